@@ -1,0 +1,56 @@
+"""Geometrically exact 3-D Reissner beams with quaternion rotations on scikit-fem."""
+
+__version__ = "0.1.0"
+
+from .dofs import BEAM_DOFNAMES, ElementLineBeamP1, beam_basis, dof_index
+from .frames import frame_matrices, frames_from_matrices, node_frames, node_tangents
+from .mapping import MappingLine3D, line_basis
+from .mesh_io import load_mesh, save_mesh
+from .meshes import (
+    arc_mesh,
+    chain_nodes,
+    element_lengths,
+    helix_mesh,
+    line_mesh,
+    mesh_length,
+    polyline_mesh,
+    validate_line_mesh,
+    with_end_boundaries,
+)
+from .model import Beam, Model
+from .section import Section, SectionShape
+from .solver import MechanismError, NewtonSettings, Result, State, solve
+
+__all__ = [
+    "BEAM_DOFNAMES",
+    "Beam",
+    "ElementLineBeamP1",
+    "MappingLine3D",
+    "MechanismError",
+    "Model",
+    "NewtonSettings",
+    "Result",
+    "Section",
+    "SectionShape",
+    "State",
+    "__version__",
+    "arc_mesh",
+    "beam_basis",
+    "chain_nodes",
+    "dof_index",
+    "element_lengths",
+    "frame_matrices",
+    "frames_from_matrices",
+    "helix_mesh",
+    "line_basis",
+    "line_mesh",
+    "load_mesh",
+    "mesh_length",
+    "node_frames",
+    "node_tangents",
+    "polyline_mesh",
+    "save_mesh",
+    "solve",
+    "validate_line_mesh",
+    "with_end_boundaries",
+]

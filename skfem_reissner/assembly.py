@@ -1,0 +1,173 @@
+"""Sparse assembly with a cached slot map, and the linear solve.
+
+The sparsity pattern of a beam model does not change between Newton
+iterations, so the map from element-matrix entries to storage slots is built
+once (:class:`Assembler`) and every iteration only sums values into slots with
+:func:`numpy.bincount`. Two storages are kept:
+
+* LAPACK band storage for a banded LU (``dgbsv``) when the bandwidth of the
+  free dofs is small (a chain of beam elements numbered along the chain has
+  a half-bandwidth of 11), which is several times faster than a general
+  sparse LU on these problems;
+* CSR for SuperLU otherwise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
+
+__all__ = ["Assembler", "SingularMatrixError"]
+
+
+class SingularMatrixError(RuntimeError):
+    """The assembled tangent is singular (a mechanism or a degenerate state)."""
+
+
+class Assembler:
+    """Cached assembly of element matrices on a fixed dof pattern.
+
+    Parameters
+    ----------
+    element_dofs : ndarray, shape (nelems, m), or a list of such arrays
+        Global dof indices of each element (rows of the element matrices);
+        several groups (e.g. beam elements and point springs) may be given.
+    ndofs : int
+        Number of global dofs.
+    free : ndarray of bool, shape (ndofs,)
+        Dofs that are unknowns of the linear system; the others are
+        eliminated (prescribed increments).
+    max_bandwidth : int
+        Use the banded solver when the half-bandwidth of the free system is
+        at most this; otherwise SuperLU.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> dofs = np.array([[0, 1], [1, 2]])
+    >>> asm = Assembler(dofs, 3, np.array([False, True, True]))
+    >>> k = np.array([[[2.0, -1.0], [-1.0, 2.0]]] * 2)
+    >>> x = asm.solve(k, np.array([1.0, 1.0]))
+    >>> np.round(x, 12).tolist()
+    [0.428571428571, 0.714285714286]
+    """
+
+    def __init__(
+        self,
+        element_dofs: np.ndarray | list[np.ndarray],
+        ndofs: int,
+        free: np.ndarray,
+        max_bandwidth: int = 64,
+    ) -> None:
+        groups = [element_dofs] if isinstance(element_dofs, np.ndarray) else element_dofs
+        groups = [np.asarray(d, dtype=np.int64) for d in groups]
+        self.ndofs = ndofs
+        self.free = np.asarray(free, dtype=bool)
+        self.free_dofs = np.flatnonzero(self.free)
+        self.nfree = self.free_dofs.size
+        index = -np.ones(ndofs, dtype=np.int64)
+        index[self.free_dofs] = np.arange(self.nfree)
+        self.free_index = index
+        rows, cols = [], []
+        for d in groups:
+            m = d.shape[1]
+            loc = index[d]
+            rows.append(np.repeat(loc, m, axis=1).ravel())
+            cols.append(np.tile(loc, (1, m)).ravel())
+        rows = np.concatenate(rows)
+        cols = np.concatenate(cols)
+        keep = (rows >= 0) & (cols >= 0)
+        self._keep = keep
+        rows, cols = rows[keep], cols[keep]
+        self._rows, self._cols = rows, cols
+        nf = self.nfree
+        self.half_bandwidth = int(np.max(np.abs(rows - cols))) if rows.size else 0
+        self.banded = self.half_bandwidth <= max_bandwidth
+        if self.banded:
+            k = self.half_bandwidth
+            self._ldab = 3 * k + 1
+            self._slots = (2 * k + rows - cols) * nf + cols
+            self._nslots = self._ldab * nf
+        else:
+            key = rows * nf + cols
+            ukey, slots = np.unique(key, return_inverse=True)
+            self._slots = slots
+            self._nslots = ukey.size
+            urow, ucol = np.divmod(ukey, nf)
+            counts = np.bincount(urow, minlength=nf)
+            self._indptr = np.concatenate([[0], np.cumsum(counts)])
+            self._indices = ucol
+
+    def _values(self, element_matrices: np.ndarray | list[np.ndarray]) -> np.ndarray:
+        if isinstance(element_matrices, np.ndarray):
+            return element_matrices.reshape(-1)[self._keep]
+        flat = np.concatenate([k.reshape(-1) for k in element_matrices])
+        return flat[self._keep]
+
+    def matrix(self, element_matrices: np.ndarray) -> sp.csr_matrix:
+        """Assemble the free-dof matrix as CSR (diagnostics, not the hot path).
+
+        Parameters
+        ----------
+        element_matrices : ndarray, shape (nelems, m, m), or a list of such
+            One array per dof group given at construction.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix, shape (nfree, nfree)
+        """
+        vals = self._values(element_matrices)
+        return sp.csr_matrix(
+            (vals, (self._rows, self._cols)), shape=(self.nfree, self.nfree)
+        )
+
+    def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
+        """Assemble the free-dof matrix and solve ``K x = rhs``.
+
+        Parameters
+        ----------
+        element_matrices : ndarray, shape (nelems, m, m), or a list of such
+            One array per dof group given at construction.
+        rhs_free : ndarray, shape (nfree,)
+
+        Returns
+        -------
+        ndarray, shape (nfree,)
+
+        Raises
+        ------
+        SingularMatrixError
+            If the factorisation meets an exactly zero pivot or the solution
+            is not finite. Near-singular matrices are not rejected here:
+            mechanisms are diagnosed up front by the solver, and a
+            degenerate direction whose residual vanishes (a symmetric
+            bifurcation state) does no harm to the step.
+        """
+        vals = self._values(element_matrices)
+        if self.banded:
+            k = self.half_bandwidth
+            ab = np.bincount(self._slots, vals, self._nslots).reshape(self._ldab, self.nfree)
+            _, _, x, info = lapack.dgbsv(
+                k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
+            )
+            if info > 0:
+                raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
+            if info < 0:  # pragma: no cover - argument error
+                raise ValueError(f"dgbsv argument {-info} invalid")
+            if not np.all(np.isfinite(x)):
+                raise SingularMatrixError("non-finite solution")
+            return x
+        data = np.bincount(self._slots, vals, self._nslots)
+        A = sp.csc_matrix(
+            sp.csr_matrix((data, self._indices, self._indptr), shape=(self.nfree,) * 2)
+        )
+        try:
+            lu = spla.splu(A)
+        except RuntimeError as err:
+            raise SingularMatrixError(str(err)) from err
+        x = lu.solve(rhs_free)
+        if not np.all(np.isfinite(x)):
+            raise SingularMatrixError("non-finite solution")
+        return x

@@ -1,0 +1,532 @@
+"""Batched kernels of the strain-based quaternion beam element.
+
+Pure numpy, no scikit-fem. Arrays here are *batch first*: vectors (n, 3),
+quaternions (n, 4), matrices (n, 3, 3), so that stacked element matrices can
+go straight to :func:`numpy.linalg.solve` and ``@``. The glue in
+:mod:`skfem_reissner.model` converts to the component-first layout used at the
+scikit-fem boundary.
+
+Formulation (FORMULATION.md section 1)
+--------------------------------------
+Per element of reference length ``L`` the unknowns are the end positions
+``r_a, r_b``, the end quaternions ``q_a, q_b`` (nodal) and the element state
+``Gamma, kappa`` (constant strains, *material* basis) with the multipliers
+``N, M`` (force and moment at end b, global basis). Inside the element the
+rotation is exact for constant curvature,
+
+    q(x) = q_a o exp(x Omega / 2),   Omega = kappa + K0,
+
+and the translational strain is constant in the material basis,
+``r'(x) = R(x) (E1 + c + Gamma)``. The element is the stationary point of
+
+    L(...) = L/2 (Gamma . C_N Gamma + kappa . C_M kappa)
+             + N . C_r + M . C_q
+
+with the kinematic closure conditions (phi = L Omega)
+
+    C_r = r_b - r_a - L R_a T(phi) (E1 + c + Gamma)      (position closure)
+    C_q = 2 vec(q_b o (q_a o exp(phi/2))*)               (rotation closure)
+
+where the quaternion mismatch is taken with non-negative scalar part, so that
+the closure vanishes for both quaternions of the same rotation. Because the
+strains stay unknowns (updated additively) and the closure is an equation,
+``|phi|`` may be any size: an element may be wound by several full turns.
+
+Stationarity in the element unknowns is the weak constitutive law
+``L C_N Gamma = int R^T N dx`` and ``L C_M kappa = int R^T M(x) dx`` with the
+equilibrium moment ``M(x) = M + (r_b - r(x)) x N``; stationarity in the nodal
+unknowns gives the end forces: ``N, M`` at b and ``-N, -(M + (r_b - r_a) x N)``
+at a. Variations of the rotations are spatial spins ``dtheta``
+(``q <- exp(dtheta/2) o q``).
+
+The 24 local unknowns are ordered ``x = [r_a, theta_a, r_b, theta_b]`` (nodal,
+0:12) and ``y = [Gamma, kappa, N, M]`` (element, 12:24). Each Newton step
+condenses ``y`` statically (:func:`condense`), leaving a 12 x 12 nodal
+element matrix.
+
+.. note:: The abstract keeps the translational strain constant in the global
+   basis. This element keeps it constant in the material basis, which makes
+   the strain energy independent of the rotations and the element objective
+   by construction; the global-basis variant is not implemented.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import rotations as rot
+
+__all__ = [
+    "ElementGeometry",
+    "closure_rank_loss",
+    "condense",
+    "element_equations",
+    "element_geometry",
+    "interior_point_kinematics",
+    "interior_point_load",
+]
+
+_I3 = np.eye(3)
+_E1 = np.array([1.0, 0.0, 0.0])
+
+
+def _mT(a: np.ndarray) -> np.ndarray:
+    """(3, 3, n) -> (n, 3, 3) or (3, n) -> (n, 3)."""
+    return np.moveaxis(a, -1, 0)
+
+
+def skew_b(v: np.ndarray) -> np.ndarray:
+    """Batch-first skew matrices, (n, 3) -> (n, 3, 3) with S @ b = v x b."""
+    s = np.zeros(v.shape[:-1] + (3, 3))
+    s[..., 0, 1] = -v[..., 2]
+    s[..., 0, 2] = v[..., 1]
+    s[..., 1, 0] = v[..., 2]
+    s[..., 1, 2] = -v[..., 0]
+    s[..., 2, 0] = -v[..., 1]
+    s[..., 2, 1] = v[..., 0]
+    return s
+
+
+def _mv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched matrix-vector product (n, 3, 3) @ (n, 3) -> (n, 3)."""
+    return np.einsum("nij,nj->ni", A, v)
+
+
+def _mtv(A: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Batched transposed product A^T v, (n, 3, 3), (n, 3) -> (n, 3)."""
+    return np.einsum("nji,nj->ni", A, v)
+
+
+def _tr(A: np.ndarray) -> np.ndarray:
+    return np.swapaxes(A, -1, -2)
+
+
+@dataclass(frozen=True)
+class ElementGeometry:
+    """Reference data of the elements, derived from the initial state.
+
+    Attributes
+    ----------
+    length : ndarray, shape (n,)
+        Reference arc length ``L`` of each element.
+    curvature : ndarray, shape (n, 3)
+        Initial curvature and twist ``K0`` (material basis).
+    chord_offset : ndarray, shape (n, 3)
+        The constant ``c`` (material basis) with ``r0_b - r0_a =
+        L R0_a T(L K0) (E1 + c)``; zero for arcs with tangent frames.
+    """
+
+    length: np.ndarray
+    curvature: np.ndarray
+    chord_offset: np.ndarray
+
+
+def element_geometry(
+    r_a: np.ndarray, r_b: np.ndarray, q_a: np.ndarray, q_b: np.ndarray
+) -> ElementGeometry:
+    """Reference length, curvature and chord offset of elements.
+
+    The relative rotation of the end frames fixes ``phi0 = L K0`` (shortest
+    branch); the length is chosen so that the chord has the length of the
+    constant-curvature arc through the end frames, ``|r0_b - r0_a| =
+    L |T(phi0) E1|``, and ``c`` absorbs any misalignment of chord and frames.
+
+    Parameters
+    ----------
+    r_a, r_b : ndarray, shape (n, 3)
+        Initial end positions.
+    q_a, q_b : ndarray, shape (n, 4)
+        Initial end quaternions.
+
+    Returns
+    -------
+    ElementGeometry
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = element_geometry(np.zeros((1, 3)), np.array([[2.0, 0, 0]]),
+    ...                      np.array([[1.0, 0, 0, 0]]), np.array([[1.0, 0, 0, 0]]))
+    >>> float(g.length[0])
+    2.0
+    """
+    rel = rot.multiply(rot.conjugate(q_a.T), q_b.T)
+    phi0 = _mT(rot.to_rotation_vector(rel, shortest=True))
+    chord_m = _mT(rot.rotate_inverse(q_a.T, (r_b - r_a).T))
+    t = _mT(rot.tangent_map_apply(phi0.T, np.broadcast_to(_E1, phi0.shape).T))
+    length = np.linalg.norm(chord_m, axis=1) / np.linalg.norm(t, axis=1)
+    Tinv = _mT(rot.tangent_map_inverse(phi0.T))
+    c = _mv(Tinv, chord_m / length[:, None]) - _E1
+    return ElementGeometry(length, phi0 / length[:, None], c)
+
+
+def element_equations(
+    geometry: ElementGeometry,
+    C_N: np.ndarray,
+    C_M: np.ndarray,
+    r_a: np.ndarray,
+    q_a: np.ndarray,
+    r_b: np.ndarray,
+    q_b: np.ndarray,
+    strain: np.ndarray,
+    curvature: np.ndarray,
+    force: np.ndarray,
+    moment: np.ndarray,
+    tangent: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Residual and consistent tangent of the element equations.
+
+    Parameters
+    ----------
+    geometry : ElementGeometry
+        Reference data of the n elements.
+    C_N, C_M : ndarray, shape (3, 3) or (n, 3, 3)
+        Translational and rotational section stiffness (material basis).
+    r_a, r_b : ndarray, shape (n, 3)
+        Current end positions (global basis).
+    q_a, q_b : ndarray, shape (n, 4)
+        Current end quaternions.
+    strain : ndarray, shape (n, 3)
+        Translational strain ``Gamma`` (material basis).
+    curvature : ndarray, shape (n, 3)
+        Curvature change ``kappa`` (material basis).
+    force, moment : ndarray, shape (n, 3)
+        Multipliers ``N, M``: force and moment at end b (global basis).
+    tangent : bool
+        Also return the tangent.
+
+    Returns
+    -------
+    g : ndarray, shape (n, 24)
+        Residual, ordered ``[r_a, theta_a, r_b, theta_b, Gamma, kappa, N, M]``:
+        the nodal rows are the element's forces on its nodes (global basis),
+        the ``Gamma, kappa`` rows the weak constitutive law, the ``N, M`` rows
+        the closure conditions.
+    J : ndarray, shape (n, 24, 24) or None
+        Derivative of ``g`` with respect to ``[dr_a, dtheta_a, dr_b,
+        dtheta_b, dGamma, dkappa, dN, dM]`` (spatial spins).
+    """
+    n = r_a.shape[0]
+    L = geometry.length
+    Lc = L[:, None]
+    Lm = L[:, None, None]
+    e = _E1 + geometry.chord_offset
+    phi = Lc * (curvature + geometry.curvature)
+    a = e + strain
+
+    Ra = _mT(rot.to_matrix(q_a.T))
+    T = _mT(rot.tangent_map(phi.T))
+    w = np.einsum("nij,njk,nk->ni", Ra, T, a)
+    p = rot.multiply(q_a.T, rot.from_rotation_vector(phi.T))
+    eq = rot.multiply(q_b.T, rot.conjugate(p))
+    eq = np.where(eq[0] < 0.0, -eq, eq)
+    we = eq[0]
+    ve = _mT(eq[1:])
+    ybar = _mtv(Ra, force)
+    # P^T M with P = w_e I - [v_e]
+    u = we[:, None] * moment + np.cross(ve, moment)
+    Re = _mT(rot.to_matrix(eq))
+    z = _mtv(Re, u)
+    mbar = _mtv(Ra, z)
+    D = _mT(rot.tangent_map_derivative(phi.T, a.T))
+
+    g = np.empty((n, 24))
+    g[:, 0:3] = -force
+    g[:, 3:6] = Lc * np.cross(force, w) - z
+    g[:, 6:9] = force
+    g[:, 9:12] = u
+    g[:, 12:15] = Lc * (_mv(np.broadcast_to(C_N, (n, 3, 3)), strain) - _mtv(T, ybar))
+    g[:, 15:18] = Lc * (
+        _mv(np.broadcast_to(C_M, (n, 3, 3)), curvature)
+        - Lc * _mtv(D, ybar)
+        - _mtv(T, mbar)
+    )
+    g[:, 18:21] = r_b - r_a - Lc * w
+    g[:, 21:24] = 2.0 * ve
+    if not tangent:
+        return g, None
+
+    I3 = np.broadcast_to(_I3, (n, 3, 3))
+    P = we[:, None, None] * I3 - skew_b(ve)
+    PT = _tr(P)
+    Sw = skew_b(w)
+    SN = skew_b(force)
+    Sz = skew_b(z)
+    RaT = _tr(Ra)
+    ReT = _tr(Re)
+    TT = _tr(T)
+    RaD = Ra @ D
+    RaT_ = Ra @ T
+    Qk = Lm * (Re @ RaT_)
+    Z = -0.5 * (moment[:, :, None] * ve[:, None, :] + skew_b(moment) @ P)
+    Y = ReT @ (skew_b(u) + Z)
+    Dm_y = _mT(rot.tangent_map_derivative(-phi.T, ybar.T))
+    Dm_m = _mT(rot.tangent_map_derivative(-phi.T, mbar.T))
+    H = _mT(rot.tangent_map_second_derivative(phi.T, a.T, ybar.T))
+    TtRaT = TT @ RaT
+    TtRaTY = TtRaT @ Y
+
+    J = np.zeros((n, 24, 24))
+    ra, ta, rb, tb = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+    sG, sk, sN, sM = slice(12, 15), slice(15, 18), slice(18, 21), slice(21, 24)
+    # nodal rows
+    J[:, ra, sN] = -I3
+    J[:, rb, sN] = I3
+    J[:, tb, tb] = Z
+    J[:, tb, ta] = -Z @ Re
+    J[:, tb, sk] = -Z @ Qk
+    J[:, tb, sM] = PT
+    J[:, ta, sN] = -Lm * Sw
+    J[:, ta, ta] = -Lm * (SN @ Sw) + Y @ Re
+    J[:, ta, sk] = Lm * Lm * (SN @ RaD) + Y @ Qk
+    J[:, ta, sG] = Lm * (SN @ RaT_)
+    J[:, ta, tb] = -Y
+    J[:, ta, sM] = -ReT @ PT
+    # constitutive rows
+    J[:, sG, sG] = Lm * np.broadcast_to(C_N, (n, 3, 3))
+    J[:, sG, sk] = Lm * Lm * Dm_y
+    J[:, sG, sN] = -Lm * TtRaT
+    J[:, sG, ta] = -Lm * (TtRaT @ SN)
+    J[:, sk, sk] = (
+        Lm * np.broadcast_to(C_M, (n, 3, 3))
+        - Lm**3 * H
+        + Lm * Lm * Dm_m
+        + Lm * (TtRaTY @ Qk)
+    )
+    J[:, sk, sG] = Lm * Lm * _tr(Dm_y)
+    J[:, sk, sN] = -Lm * Lm * (_tr(D) @ RaT)
+    J[:, sk, ta] = -Lm * Lm * (_tr(D) @ RaT @ SN) - Lm * (TtRaT @ Sz - TtRaTY @ Re)
+    J[:, sk, tb] = -Lm * TtRaTY
+    J[:, sk, sM] = -Lm * (TtRaT @ ReT @ PT)
+    # closure rows
+    J[:, sN, rb] = I3
+    J[:, sN, ra] = -I3
+    J[:, sN, ta] = Lm * Sw
+    J[:, sN, sk] = -Lm * Lm * RaD
+    J[:, sN, sG] = -Lm * RaT_
+    J[:, sM, tb] = P
+    J[:, sM, ta] = -P @ Re
+    J[:, sM, sk] = -P @ Qk
+    return g, J
+
+
+def condense(
+    g: np.ndarray,
+    J: np.ndarray,
+    regularize: np.ndarray | None = None,
+    compliance: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Static condensation of the element unknowns from one Newton step.
+
+    Solves ``J_yy dy = -(g_y + J_yx dx)`` for the element unknowns and
+    returns the nodal element matrix and right-hand side.
+
+    Parameters
+    ----------
+    g : ndarray, shape (n, 24)
+    J : ndarray, shape (n, 24, 24)
+    regularize : ndarray of bool, shape (n,), optional
+        Elements whose closure map is singular (see :func:`closure_rank_loss`).
+    compliance : ndarray, shape (n, 2), optional
+        Compliance added to the force and moment closure rows of those
+        elements (length / stiffness units).
+
+    Returns
+    -------
+    K : ndarray, shape (n, 12, 12)
+        ``J_xx - J_xy J_yy^{-1} J_yx``.
+    f : ndarray, shape (n, 12)
+        ``g_x - J_xy J_yy^{-1} g_y``.
+    X : ndarray, shape (n, 12, 13)
+        ``J_yy^{-1} [J_yx, g_y]`` for the recovery
+        ``dy = -(X[..., 12] + X[..., :12] @ dx)``.
+    """
+    Jyy = J[:, 12:, 12:]
+    if regularize is not None and np.any(regularize):
+        # perturbed Lagrangian on the closure rows of elements whose closure
+        # map is singular: these elements are wound by a multiple of 2 pi,
+        # where T(phi) loses rank and the element locks two rotation
+        # directions (infinite stiffness). A tiny compliance keeps the
+        # linear step finite; the residual, and so the solution, is unchanged.
+        Jyy = Jyy.copy()
+        idx = np.flatnonzero(regularize)
+        scale_N = compliance[idx, 0][:, None]
+        scale_M = compliance[idx, 1][:, None]
+        d = np.arange(6, 12)
+        Jyy[idx[:, None], d[:3], d[:3]] -= scale_N
+        Jyy[idx[:, None], d[3:], d[3:]] -= scale_M
+    rhs = np.concatenate([J[:, 12:, :12], g[:, 12:, None]], axis=2)
+    X = np.linalg.solve(Jyy, rhs)
+    Jxy = J[:, :12, 12:]
+    K = J[:, :12, :12] - Jxy @ X[:, :, :12]
+    f = g[:, :12] - np.einsum("nij,nj->ni", Jxy, X[:, :, 12])
+    return K, f, X
+
+
+def interior_point_kinematics(
+    geometry: ElementGeometry,
+    elements: np.ndarray,
+    xi: np.ndarray,
+    offset: np.ndarray,
+    r_a: np.ndarray,
+    q_a: np.ndarray,
+    strain: np.ndarray,
+    curvature: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """Position of interior material points and its derivative.
+
+    A point sits at arc length ``x = xi L`` from end a of its element, at the
+    offset ``s`` (material basis) from the centroid:
+    ``p = r_a + x R_a T(x Omega) (E1 + c + Gamma) + R_a exp(x Omega) s``.
+
+    Parameters
+    ----------
+    geometry : ElementGeometry
+        Reference data of all elements.
+    elements : ndarray of int, shape (m,)
+        Element of each point.
+    xi : ndarray, shape (m,)
+        Position along the element, 0 at end a, 1 at end b.
+    offset : ndarray, shape (m, 3)
+        Section offset ``s`` (material basis).
+    r_a, q_a, strain, curvature : ndarray, shape (m, 3) / (m, 4)
+        State of each point's element (gathered per point).
+
+    Returns
+    -------
+    dict
+        ``p`` (m, 3) positions; ``Jp`` (m, 3, 24) derivative of ``p`` with
+        respect to the element's 24 local unknowns (nonzero in the
+        ``r_a, theta_a, Gamma, kappa`` columns); intermediate arrays used by
+        :func:`interior_point_load`.
+    """
+    m = elements.size
+    L = geometry.length[elements]
+    x = xi * L
+    xc = x[:, None]
+    xm = x[:, None, None]
+    Omega = curvature + geometry.curvature[elements]
+    phix = xc * Omega
+    a = _E1 + geometry.chord_offset[elements] + strain
+    Ra = _mT(rot.to_matrix(q_a.T))
+    Tx = _mT(rot.tangent_map(phix.T))
+    Dx = _mT(rot.tangent_map_derivative(phix.T, a.T))
+    Rx = Ra @ _mT(rot.exp_matrix(phix.T))
+    ps = _mv(Rx, offset)
+    wx = np.einsum("nij,njk,nk->ni", Ra, Tx, a)
+    p = r_a + xc * wx + ps
+    RaT_x = Ra @ Tx
+    Sps = skew_b(ps)
+    Jp = np.zeros((m, 3, 24))
+    Jp[:, :, 0:3] = np.eye(3)
+    Jp[:, :, 3:6] = -skew_b(xc * wx + ps)
+    Jp[:, :, 12:15] = xm * RaT_x
+    Jp[:, :, 15:18] = xm * xm * (Ra @ Dx) - xm * (Sps @ RaT_x)
+    return {
+        "p": p, "Jp": Jp, "x": x, "phix": phix, "a": a, "Ra": Ra, "Tx": Tx,
+        "Dx": Dx, "ps": ps, "RaT_x": RaT_x, "arm": xc * wx + ps,
+    }
+
+
+def interior_point_load(
+    kin: dict[str, np.ndarray],
+    force: np.ndarray,
+    moment: np.ndarray | None = None,
+    tangent: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Residual and tangent of dead point loads at interior material points.
+
+    Parameters
+    ----------
+    kin : dict
+        Output of :func:`interior_point_kinematics` for m points.
+    force : ndarray, shape (m, 3)
+        Force at each point (global basis), e.g. a distributed load times
+        its quadrature weight.
+    moment : ndarray, shape (m, 3), optional
+        Moment at each point (global basis).
+    tangent : bool
+        Also return the tangent at fixed ``force`` and ``moment``.
+
+    Returns
+    -------
+    g : ndarray, shape (m, 24)
+        Contribution to the element residual (minus the virtual work).
+    J : ndarray, shape (m, 24, 24) or None
+        Its derivative with respect to the element's local unknowns.
+    """
+    m = force.shape[0]
+    x = kin["x"]
+    xc = x[:, None]
+    xm = x[:, None, None]
+    Ra, Tx, Dx, ps, phix, a = (kin[k] for k in ("Ra", "Tx", "Dx", "ps", "phix", "a"))
+    mu = np.zeros((m, 3)) if moment is None else moment
+    yf = _mtv(Ra, force)
+    nu = np.cross(ps, force) + mu
+    ynu = _mtv(Ra, nu)
+    g = np.zeros((m, 24))
+    g[:, 0:3] = -force
+    g[:, 3:6] = -(np.cross(kin["arm"], force) + mu)
+    g[:, 12:15] = -xc * _mtv(Tx, yf)
+    g[:, 15:18] = -(xc * xc * _mtv(Dx, yf) + xc * _mtv(Tx, ynu))
+    if not tangent:
+        return g, None
+    Jp = kin["Jp"]
+    Sf = skew_b(force)
+    Sps = skew_b(ps)
+    TxT = _tr(Tx)
+    RaT = _tr(Ra)
+    Dm_f = _mT(rot.tangent_map_derivative(-phix.T, yf.T))
+    Dm_nu = _mT(rot.tangent_map_derivative(-phix.T, ynu.T))
+    H = _mT(rot.tangent_map_second_derivative(phix.T, a.T, yf.T))
+    J = np.zeros((m, 24, 24))
+    # theta_a row: -d[(p - r_a) x f] = [f] d(p - r_a)
+    J[:, 3:6, :] = Sf @ Jp
+    J[:, 3:6, 0:3] = 0.0
+    # Gamma row
+    J[:, 12:15, 15:18] = xm * xm * Dm_f
+    J[:, 12:15, 3:6] = -xm * (TxT @ RaT @ Sf)
+    # kappa row
+    dnu_ta = Sf @ Sps
+    dnu_k = xm * (dnu_ta @ kin["RaT_x"])
+    J[:, 15:18, 15:18] = -(xm**3 * H) + xm * xm * Dm_nu - xm * (TxT @ RaT @ dnu_k)
+    J[:, 15:18, 12:15] = xm * xm * _tr(Dm_f)
+    J[:, 15:18, 3:6] = -(
+        xm * xm * (_tr(Dx) @ RaT @ Sf)
+        + xm * (TxT @ RaT @ skew_b(nu))
+        + xm * (TxT @ RaT @ dnu_ta)
+    )
+    return g, J
+
+
+def closure_rank_loss(geometry: ElementGeometry, curvature: np.ndarray,
+                      tol: float = 1e-6) -> np.ndarray:
+    """Elements whose closure map loses rank: ``|phi|`` near a multiple of 2 pi.
+
+    The smallest singular value of ``T(phi)`` is ``|sin(t/2) / (t/2)|``,
+    ``t = |phi|``; it vanishes at ``t = 2 pi k``, ``k >= 1``.
+
+    Parameters
+    ----------
+    geometry : ElementGeometry
+    curvature : ndarray, shape (n, 3)
+        Curvature change ``kappa`` (material basis).
+    tol : float
+        Threshold on the smallest singular value.
+
+    Returns
+    -------
+    ndarray of bool, shape (n,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> g = ElementGeometry(np.ones(2), np.zeros((2, 3)), np.zeros((2, 3)))
+    >>> closure_rank_loss(g, np.array([[0, 0, 2 * np.pi], [0, 0, 3.0]])).tolist()
+    [True, False]
+    """
+    phi = geometry.length[:, None] * (curvature + geometry.curvature)
+    t = np.sqrt(np.einsum("ni,ni->n", phi, phi))
+    return np.abs(np.sinc(t / (2.0 * np.pi))) < tol

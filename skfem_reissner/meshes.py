@@ -1,0 +1,505 @@
+"""Line meshes embedded in 3-D space.
+
+Every function here returns a plain :class:`skfem.MeshLine1` whose point
+array has shape ``(3, nnodes)`` and whose elements form a chain: element
+``e`` joins node ``e`` to node ``e + 1``, so the chain runs from node 0 to
+node ``nnodes - 1``.  The two ends are named boundaries ``"start"`` (node 0)
+and ``"end"`` (the last node).  They are stored as facet index arrays, not
+found by coordinates, so they stay distinct even when the first and the last
+node coincide (a closed ring).
+
+Note that ``skfem.Basis(mesh, element)`` without a mapping treats a line mesh
+as 1-D and ignores the y and z coordinates; integrate with
+:func:`skfem_reissner.mapping.line_basis` instead.
+"""
+
+from __future__ import annotations
+
+import numbers
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from skfem import MeshLine1
+
+__all__ = [
+    "arc_mesh",
+    "chain_nodes",
+    "element_lengths",
+    "helix_mesh",
+    "line_mesh",
+    "mesh_length",
+    "polyline_mesh",
+    "validate_line_mesh",
+    "with_end_boundaries",
+]
+
+#: Relative length below which an element counts as degenerate.
+ZERO_LENGTH_RTOL = 1e-12
+
+
+def _vector(value: ArrayLike, name: str, *, nonzero: bool = False) -> NDArray[np.float64]:
+    """Return ``value`` as a finite float vector of shape (3,)."""
+    try:
+        v = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name} must be a sequence of 3 numbers, got {value!r}") from err
+    if v.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got shape {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+    if nonzero and not np.linalg.norm(v) > 0.0:
+        raise ValueError(f"{name} must be a non-zero vector")
+    return v
+
+
+def _positive(value: float, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {value!r}")
+    value = float(value)
+    if not (np.isfinite(value) and value > 0.0):
+        raise ValueError(f"{name} must be positive and finite, got {value!r}")
+    return value
+
+
+def _nelems(value: int, name: str = "nelems") -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise TypeError(f"{name} must be a positive integer, got {value!r}")
+    if value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    return v / np.linalg.norm(v)
+
+
+def _in_plane_unit(
+    v: NDArray[np.float64], normal: NDArray[np.float64], vname: str, nname: str
+) -> NDArray[np.float64]:
+    """Unit component of ``v`` normal to the unit vector ``normal``."""
+    vu = _unit(v)
+    w = vu - np.dot(vu, normal) * normal
+    if np.linalg.norm(w) <= 1e-8:
+        raise ValueError(f"{vname} must not be parallel to {nname}")
+    return _unit(w)
+
+
+def chain_nodes(mesh: MeshLine1) -> NDArray[np.int64]:
+    """Node indices in the order of the chain, from start to end.
+
+    Parameters
+    ----------
+    mesh
+        A line mesh whose elements form a chain (see
+        :func:`validate_line_mesh`).
+
+    Returns
+    -------
+    numpy.ndarray
+        Integer array of length ``nelements + 1``: ``t[0, 0]`` followed by the
+        second node of every element.
+
+    Examples
+    --------
+    >>> chain_nodes(line_mesh((0, 0, 0), (1, 0, 0), 3))
+    array([0, 1, 2, 3])
+    """
+    t = np.asarray(mesh.t)
+    return np.concatenate(([t[0, 0]], t[1])).astype(np.int64)
+
+
+def with_end_boundaries(mesh: MeshLine1) -> MeshLine1:
+    """Return a copy of ``mesh`` with the boundaries ``"start"`` and ``"end"``.
+
+    The boundaries are the facets of the first and the last node of the chain,
+    given as index arrays, so they are correct even if the two nodes have the
+    same coordinates.  Other named boundaries are kept.
+
+    Parameters
+    ----------
+    mesh
+        A chain line mesh.
+
+    Returns
+    -------
+    skfem.MeshLine1
+        The mesh with ``mesh.boundaries["start"]`` and ``mesh.boundaries["end"]``.
+
+    Examples
+    --------
+    >>> m = with_end_boundaries(line_mesh((0, 0, 0), (0, 0, 2), 4))
+    >>> m.facets[0, m.boundaries["start"]], m.facets[0, m.boundaries["end"]]
+    (array([0], dtype=int32), array([4], dtype=int32))
+    """
+    nodes = chain_nodes(mesh)
+    facet_nodes = mesh.facets[0]
+    ends = {}
+    for name, node in (("start", nodes[0]), ("end", nodes[-1])):
+        ix = np.nonzero(facet_nodes == node)[0].astype(np.int32)
+        if len(ix) != 1:  # pragma: no cover - every used node is a facet
+            raise ValueError(f"node {node} is not a facet of the mesh")
+        ends[name] = ix
+    return mesh.with_boundaries(ends)
+
+
+def validate_line_mesh(mesh: MeshLine1, chain: bool = True) -> None:
+    """Check that ``mesh`` is a valid chain line mesh in 3-D.
+
+    The checks are: points of shape ``(3, nnodes)``, finite coordinates,
+    connectivity of shape ``(2, nelements)``, no element joining a node to
+    itself, the elements forming a single chain that visits every node once
+    (the second node of element ``e`` is the first node of element ``e + 1``)
+    and no element of length ``<= 1e-12`` times the mean element length.
+
+    Parameters
+    ----------
+    mesh
+        The mesh to check.
+    chain
+        If ``False``, skip the chain checks (for meshes holding several
+        curves, e.g. for :class:`~skfem_reissner.mapping.MappingLine3D`).
+
+    Raises
+    ------
+    TypeError
+        If ``mesh`` is not a :class:`skfem.MeshLine1`.
+    ValueError
+        On the first failed check; the message names the offending node or
+        element index.
+
+    Examples
+    --------
+    >>> validate_line_mesh(line_mesh((0, 0, 0), (1, 1, 1), 2))
+    >>> import numpy as np
+    >>> from skfem import MeshLine1
+    >>> bad = MeshLine1(np.array([[0., 1., 1.], [0., 0., 0.], [0., 0., 0.]]),
+    ...                 np.array([[0, 1], [1, 2]]))
+    >>> validate_line_mesh(bad)
+    Traceback (most recent call last):
+    ...
+    ValueError: element 1 (nodes 1 -> 2) has zero length: duplicate consecutive nodes
+    """
+    if not isinstance(mesh, MeshLine1):
+        raise TypeError(f"expected a skfem.MeshLine1, got {type(mesh).__name__}")
+    p = np.asarray(mesh.p)
+    t = np.asarray(mesh.t)
+    if p.ndim != 2 or p.shape[0] != 3:
+        raise ValueError(
+            f"mesh points must have shape (3, nnodes), got {p.shape}; "
+            "build the mesh with 3-D points"
+        )
+    bad = np.nonzero(~np.all(np.isfinite(p), axis=0))[0]
+    if len(bad) > 0:
+        raise ValueError(
+            f"node {bad[0]} has a non-finite coordinate {p[:, bad[0]].tolist()}"
+            + (f" ({len(bad)} such nodes)" if len(bad) > 1 else "")
+        )
+    if t.ndim != 2 or t.shape[0] != 2 or t.shape[1] < 1:
+        raise ValueError(f"mesh connectivity must have shape (2, nelements >= 1), got {t.shape}")
+    if t.min() < 0 or t.max() >= p.shape[1]:
+        raise ValueError("mesh connectivity refers to nodes that do not exist")
+    loops = np.nonzero(t[0] == t[1])[0]
+    if len(loops) > 0:
+        e = loops[0]
+        raise ValueError(
+            f"element {e} joins node {t[0, e]} to itself (duplicate consecutive nodes)"
+        )
+    broken = np.nonzero(t[1, :-1] != t[0, 1:])[0] if chain else []
+    if len(broken) > 0:
+        e = broken[0]
+        raise ValueError(
+            f"mesh elements do not form a chain: element {e} ends at node {t[1, e]} "
+            f"but element {e + 1} starts at node {t[0, e + 1]}"
+        )
+    if chain:
+        nodes = chain_nodes(mesh)
+        if len(np.unique(nodes)) != len(nodes):
+            values, counts = np.unique(nodes, return_counts=True)
+            raise ValueError(
+                f"mesh chain visits node {values[counts > 1][0]} more than once "
+                "(closed or self-intersecting connectivity); use separate end nodes"
+            )
+    unused = np.setdiff1d(np.arange(p.shape[1]), t)
+    if len(unused) > 0:
+        raise ValueError(f"node {unused[0]} is not used by any element")
+    lengths = np.linalg.norm(p[:, t[1]] - p[:, t[0]], axis=0)
+    tiny = np.nonzero(lengths <= ZERO_LENGTH_RTOL * lengths.mean())[0]
+    if len(tiny) > 0:
+        e = tiny[0]
+        raise ValueError(
+            f"element {e} (nodes {t[0, e]} -> {t[1, e]}) has zero length: "
+            "duplicate consecutive nodes"
+        )
+
+
+def _chain_mesh(
+    p: NDArray[np.float64], subdomains: Mapping[str, NDArray[np.integer]] | None = None
+) -> MeshLine1:
+    """Build, validate and tag the chain mesh through the columns of ``p``."""
+    n = p.shape[1]
+    t = np.vstack((np.arange(n - 1), np.arange(1, n))).astype(np.int32)
+    mesh = MeshLine1(np.ascontiguousarray(p, dtype=np.float64), t)
+    validate_line_mesh(mesh)
+    mesh = with_end_boundaries(mesh)
+    if subdomains:
+        mesh = mesh.with_subdomains(
+            {k: np.asarray(v, dtype=np.int32) for k, v in subdomains.items()}
+        )
+    return mesh
+
+
+def line_mesh(start: ArrayLike, end: ArrayLike, nelems: int) -> MeshLine1:
+    """Straight line from ``start`` to ``end`` split into equal elements.
+
+    Parameters
+    ----------
+    start, end
+        End points, each of shape (3,).  They must differ.
+    nelems
+        Number of elements, a positive integer.
+
+    Returns
+    -------
+    skfem.MeshLine1
+        Chain mesh with ``nelems + 1`` nodes and boundaries ``"start"``/``"end"``.
+
+    Examples
+    --------
+    >>> m = line_mesh((0, 0, 0), (2, 0, 0), 4)
+    >>> m.p.shape, float(mesh_length(m))
+    ((3, 5), 2.0)
+    """
+    a = _vector(start, "start")
+    b = _vector(end, "end")
+    n = _nelems(nelems)
+    if not np.linalg.norm(b - a) > 0.0:
+        raise ValueError("start and end must differ")
+    s = np.linspace(0.0, 1.0, n + 1)
+    p = a[:, None] + (b - a)[:, None] * s[None, :]
+    p[:, -1] = b
+    return _chain_mesh(p)
+
+
+def arc_mesh(
+    radius: float,
+    angle: float,
+    nelems: int,
+    start: ArrayLike = (0.0, 0.0, 0.0),
+    tangent: ArrayLike = (1.0, 0.0, 0.0),
+    normal: ArrayLike = (0.0, 0.0, 1.0),
+) -> MeshLine1:
+    """Circular arc split into elements of equal opening angle.
+
+    The arc lies in the plane through ``start`` normal to ``normal``.  It
+    starts at ``start`` with unit tangent ``tangent`` and turns towards
+    ``b = normal x tangent``; its centre is ``start + radius * b``.  Node ``i``
+    is at ``centre + radius * (-cos(phi_i) * b + sin(phi_i) * tangent)`` with
+    ``phi_i = angle * i / nelems``.  The default is an arc in the x-y plane,
+    starting at the origin along +x and turning towards +y.
+
+    Parameters
+    ----------
+    radius
+        Radius, positive.
+    angle
+        Opening angle in radians, positive; angles of ``2 pi`` or more give a
+        closed or overlapping ring whose end nodes are separate nodes.
+    nelems
+        Number of elements, a positive integer.
+    start
+        First node, shape (3,).
+    tangent
+        Direction of the arc at ``start``; its component normal to ``normal``
+        is used.
+    normal
+        Normal of the plane of the arc.
+
+    Returns
+    -------
+    skfem.MeshLine1
+        Chain mesh with ``nelems + 1`` nodes and boundaries ``"start"``/``"end"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = arc_mesh(2.0, np.pi / 2, 8)
+    >>> np.round(m.p[:, -1], 12) + 0.0
+    array([2., 2., 0.])
+    """
+    r = _positive(radius, "radius")
+    phi_end = _positive(angle, "angle")
+    n = _nelems(nelems)
+    x0 = _vector(start, "start")
+    nvec = _unit(_vector(normal, "normal", nonzero=True))
+    tvec = _in_plane_unit(_vector(tangent, "tangent", nonzero=True), nvec, "tangent", "normal")
+    bvec = np.cross(nvec, tvec)
+    centre = x0 + r * bvec
+    phi = phi_end * np.arange(n + 1) / n
+    p = (
+        centre[:, None]
+        - r * np.cos(phi)[None, :] * bvec[:, None]
+        + r * np.sin(phi)[None, :] * tvec[:, None]
+    )
+    p[:, 0] = x0
+    return _chain_mesh(p)
+
+
+def helix_mesh(
+    radius: float,
+    pitch: float,
+    turns: float,
+    nelems: int,
+    axis: ArrayLike = (0.0, 0.0, 1.0),
+    center: ArrayLike = (0.0, 0.0, 0.0),
+    radial: ArrayLike | None = None,
+) -> MeshLine1:
+    """Circular helix split into elements of equal parameter increment.
+
+    With the unit axis ``a``, the unit radial direction ``e1`` (the component
+    of ``radial`` normal to ``a``) and ``e2 = a x e1``, node ``i`` is at
+
+    ``center + radius * (cos(phi) * e1 + sin(phi) * e2) + pitch * phi / (2 pi) * a``
+
+    with ``phi = 2 pi * turns * i / nelems``.  So the helix starts at
+    ``center + radius * e1``, rises by ``pitch`` per turn along ``a`` and is
+    right-handed for positive pitch.  Its length is
+    ``turns * sqrt((2 pi radius)**2 + pitch**2)``.
+
+    Parameters
+    ----------
+    radius
+        Radius, positive.
+    pitch
+        Rise per turn along the axis; zero gives a circle, negative a
+        left-handed helix.
+    turns
+        Number of turns, positive (need not be an integer).
+    nelems
+        Number of elements, a positive integer.
+    axis
+        Direction of the helix axis.
+    center
+        Point on the axis at the level of the first node.
+    radial
+        Direction from the axis to the first node; default +x, or +y if the
+        axis is parallel to x.
+
+    Returns
+    -------
+    skfem.MeshLine1
+        Chain mesh with ``nelems + 1`` nodes and boundaries ``"start"``/``"end"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = helix_mesh(1.0, 0.5, 2, 16)
+    >>> m.p[:, 0].tolist(), bool(np.isclose(m.p[2, -1], 1.0))
+    ([1.0, 0.0, 0.0], True)
+    """
+    r = _positive(radius, "radius")
+    if isinstance(pitch, bool) or not isinstance(pitch, numbers.Real):
+        raise TypeError(f"pitch must be a real number, got {pitch!r}")
+    if not np.isfinite(pitch):
+        raise ValueError(f"pitch must be finite, got {pitch!r}")
+    nturns = _positive(turns, "turns")
+    n = _nelems(nelems)
+    avec = _unit(_vector(axis, "axis", nonzero=True))
+    c = _vector(center, "center")
+    if radial is None:
+        ex = np.array([1.0, 0.0, 0.0])
+        radial = ex if np.linalg.norm(np.cross(avec, ex)) > 1e-8 else np.array([0.0, 1.0, 0.0])
+    e1 = _in_plane_unit(_vector(radial, "radial", nonzero=True), avec, "radial", "axis")
+    e2 = np.cross(avec, e1)
+    phi = 2.0 * np.pi * nturns * np.arange(n + 1) / n
+    p = (
+        c[:, None]
+        + r * np.cos(phi)[None, :] * e1[:, None]
+        + r * np.sin(phi)[None, :] * e2[:, None]
+        + (float(pitch) * phi / (2.0 * np.pi))[None, :] * avec[:, None]
+    )
+    return _chain_mesh(p)
+
+
+def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:
+    """Chain mesh through the given points, one element per segment.
+
+    Parameters
+    ----------
+    points
+        Array of shape ``(npoints, 3)``, one row per node, ``npoints >= 2``.
+        Consecutive points must differ; the first and the last point may
+        coincide (a closed ring; the ends stay separate nodes).
+
+    Returns
+    -------
+    skfem.MeshLine1
+        Mesh with ``p = points.T`` and boundaries ``"start"``/``"end"``.
+
+    Raises
+    ------
+    ValueError
+        For a wrong shape, non-finite coordinates (naming the point) or
+        repeated consecutive points (naming the element).
+
+    Examples
+    --------
+    >>> m = polyline_mesh([[0, 0, 0], [3, 0, 0], [3, 4, 0]])
+    >>> float(mesh_length(m)), m.nelements
+    (7.0, 2)
+    """
+    try:
+        pts = np.asarray(points, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError("points must be a numeric array of shape (npoints, 3)") from err
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        hint = " (did you pass the transposed (3, npoints) array?)" if (
+            pts.ndim == 2 and pts.shape[0] == 3
+        ) else ""
+        raise ValueError(f"points must have shape (npoints, 3), got {pts.shape}{hint}")
+    if pts.shape[0] < 2:
+        raise ValueError(f"points must contain at least 2 points, got {pts.shape[0]}")
+    return _chain_mesh(pts.T.copy())
+
+
+def element_lengths(mesh: MeshLine1) -> NDArray[np.float64]:
+    """Chord length of every element.
+
+    Parameters
+    ----------
+    mesh
+        A line mesh with points of shape ``(dim, nnodes)``.
+
+    Returns
+    -------
+    numpy.ndarray
+        Lengths, shape ``(nelements,)``.
+
+    Examples
+    --------
+    >>> element_lengths(polyline_mesh([[0, 0, 0], [0, 3, 4], [0, 3, 5]]))
+    array([5., 1.])
+    """
+    p = np.asarray(mesh.p, dtype=np.float64)
+    return np.linalg.norm(p[:, mesh.t[1]] - p[:, mesh.t[0]], axis=0)
+
+
+def mesh_length(mesh: MeshLine1) -> float:
+    """Total length of the mesh, the sum of the element chord lengths.
+
+    Parameters
+    ----------
+    mesh
+        A line mesh.
+
+    Returns
+    -------
+    float
+        Sum of :func:`element_lengths`.
+
+    Examples
+    --------
+    >>> mesh_length(line_mesh((1, 1, 1), (1, 1, 4), 7))
+    3.0
+    """
+    return float(np.sum(element_lengths(mesh)))

@@ -1,0 +1,647 @@
+"""Newton-Raphson with adaptive load control for :class:`~skfem_reissner.Model`.
+
+Each Newton iteration evaluates the element equations, condenses the element
+unknowns (strains and end forces), assembles and solves the 6-per-node
+system, recovers the element increments and applies the update: positions
+and element unknowns additively, quaternions multiplicatively
+(:func:`apply_increment`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import rotations as rot
+from .assembly import Assembler, SingularMatrixError
+from .beam_kernels import (
+    closure_rank_loss,
+    condense,
+    element_equations,
+    interior_point_kinematics,
+    interior_point_load,
+)
+from .model import DOF_NAMES, Beam, Model, Where
+
+__all__ = ["MechanismError", "NewtonSettings", "Result", "State", "apply_increment", "solve"]
+
+log = logging.getLogger(__name__)
+
+_GAUSS = {n: np.polynomial.legendre.leggauss(n) for n in range(1, 9)}
+
+
+class MechanismError(RuntimeError):
+    """The supports leave rigid-body modes free."""
+
+
+@dataclass(frozen=True)
+class NewtonSettings:
+    """Controls of the Newton iteration and the adaptive load stepping.
+
+    Attributes
+    ----------
+    force_tol, moment_tol : float
+        Residual forces / moments at free dofs, relative to the force and
+        moment scale of the current state (largest external load, end force,
+        end moment).
+    displacement_tol : float
+        Position increment, relative to the model size (largest extent).
+    rotation_tol : float
+        Spin increment (radians).
+    max_iterations : int
+        Iterations before a step counts as diverged.
+    fast_iterations : int
+        A step that converges in at most this many iterations lets the next
+        step grow by ``grow``.
+    grow, cut : float
+        Step growth and cut-back factors.
+    min_step : float
+        Smallest load-factor step before giving up.
+    max_step : float
+        Largest load-factor step.
+    """
+
+    force_tol: float = 1e-10
+    moment_tol: float = 1e-10
+    displacement_tol: float = 1e-10
+    rotation_tol: float = 1e-10
+    max_iterations: int = 25
+    fast_iterations: int = 4
+    grow: float = 1.5
+    cut: float = 0.5
+    min_step: float = 1e-8
+    max_step: float = 1.0
+
+
+@dataclass(frozen=True)
+class State:
+    """A (converged) state of the model; component-first arrays.
+
+    Attributes
+    ----------
+    positions : ndarray, shape (3, nnodes)
+    quaternions : ndarray, shape (4, nnodes)
+    strains : ndarray, shape (3, nelems)
+        Translational strain (material basis).
+    curvatures : ndarray, shape (3, nelems)
+        Curvature change (material basis).
+    forces, moments : ndarray, shape (3, nelems)
+        Force and moment at end b of each element (global basis).
+    """
+
+    positions: np.ndarray
+    quaternions: np.ndarray
+    strains: np.ndarray
+    curvatures: np.ndarray
+    forces: np.ndarray
+    moments: np.ndarray
+
+
+def apply_increment(state: State, dx: np.ndarray, dy: np.ndarray) -> State:
+    """The one place where a Newton increment is applied.
+
+    Positions and element unknowns are updated additively; quaternions
+    multiplicatively with the spatial spin, ``q <- exp(dtheta/2) o q``, and
+    renormalised.
+
+    Parameters
+    ----------
+    state : State
+    dx : ndarray, shape (6, nnodes)
+        ``[dr; dtheta]`` per node (global basis).
+    dy : ndarray, shape (12, nelems)
+        ``[dGamma; dkappa; dN; dM]`` per element.
+
+    Returns
+    -------
+    State
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = State(np.zeros((3, 1)), np.array([[1.0], [0], [0], [0]]),
+    ...           *(np.zeros((3, 0)) for _ in range(4)))
+    >>> dx = np.array([[0.0], [0], [0], [0], [0], [np.pi]])
+    >>> np.round(apply_increment(s, dx, np.zeros((12, 0))).quaternions[:, 0], 12).tolist()
+    [0.0, 0.0, 0.0, 1.0]
+    """
+    q = rot.multiply(rot.from_rotation_vector(dx[3:]), state.quaternions)
+    q = q / np.linalg.norm(q, axis=0)
+    return State(
+        state.positions + dx[:3],
+        q,
+        state.strains + dy[0:3],
+        state.curvatures + dy[3:6],
+        state.forces + dy[6:9],
+        state.moments + dy[9:12],
+    )
+
+
+@dataclass
+class Result:
+    """Converged steps of a solution.
+
+    Attributes
+    ----------
+    model : Model
+    states : list of State
+        Every converged step, starting with the initial state (load factor 0).
+    load_factors : ndarray
+    iterations : list of int
+        Newton iterations of each step (0 for the initial state).
+    converged : bool
+        True if the final load factor was reached.
+    message : str
+        Why the run stopped.
+    residual_history : list of list of float
+        Scaled residual norm at each iteration of each step.
+    """
+
+    model: Model
+    states: list[State] = field(default_factory=list)
+    load_factors_list: list[float] = field(default_factory=list)
+    iterations: list[int] = field(default_factory=list)
+    reactions_list: list[np.ndarray] = field(default_factory=list)
+    converged: bool = False
+    message: str = ""
+    residual_history: list[list[float]] = field(default_factory=list)
+    timings: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def load_factors(self) -> np.ndarray:
+        """Load factor of every stored step, (nsteps,)."""
+        return np.asarray(self.load_factors_list)
+
+    def _state(self, step: int) -> State:
+        return self.states[step]
+
+    def positions(self, beam: Beam, step: int = -1) -> np.ndarray:
+        """Node positions of a beam, (3, nnodes)."""
+        return self._state(step).positions[:, self.model.node_slice(beam)]
+
+    def displacements(self, beam: Beam, step: int = -1) -> np.ndarray:
+        """Node displacements from the initial state, (3, nnodes)."""
+        return self.positions(beam, step) - self.positions(beam, 0)
+
+    def quaternions(self, beam: Beam, step: int = -1) -> np.ndarray:
+        """Node quaternions of a beam, (4, nnodes)."""
+        return self._state(step).quaternions[:, self.model.node_slice(beam)]
+
+    def reaction(self, beam: Beam, where: Where, step: int = -1) -> np.ndarray:
+        """Support reaction (force, moment; global basis) at a node, (6,).
+
+        The reaction is what the support exerts on the beam; components of
+        dofs that are not supported are zero to the solver tolerance.
+        """
+        node = self.model.global_node(beam, where)
+        return self.reactions_list[step][6 * node : 6 * node + 6].copy()
+
+    def element_results(self, beam: Beam, step: int = -1) -> dict[str, np.ndarray]:
+        """Strains and stress resultants of a beam's elements.
+
+        Returns
+        -------
+        dict of ndarray, each (3, nelems)
+            ``strain_material`` (Gamma), ``curvature_material`` (kappa),
+            ``force_b_global`` / ``moment_b_global`` (at end b),
+            ``force_a_global`` / ``moment_a_global`` (at end a, acting on the
+            element's end-a section as the b-end resultants do), and the
+            mid-element resultants ``force_mid_material``,
+            ``moment_mid_material`` in the material basis.
+        """
+        s = self._state(step)
+        es = self.model.element_slice(beam)
+        ns = self.model.node_slice(beam)
+        t = beam.mesh.t
+        r = s.positions[:, ns]
+        q = s.quaternions[:, ns]
+        N = s.forces[:, es]
+        M = s.moments[:, es]
+        geom = beam.geometry
+        kappa = s.curvatures[:, es]
+        kin = interior_point_kinematics(
+            geom, np.arange(beam.nelems), np.full(beam.nelems, 0.5),
+            np.zeros((beam.nelems, 3)), r[:, t[0]].T, q[:, t[0]].T,
+            s.strains[:, es].T, kappa.T,
+        )
+        Rm = kin["Ra"] @ np.moveaxis(rot.exp_matrix(kin["phix"].T), -1, 0)
+        Mmid = M + np.cross((r[:, t[1]].T - kin["p"]), N.T).T
+        Ma = M + np.cross((r[:, t[1]] - r[:, t[0]]).T, N.T).T
+        return {
+            "strain_material": s.strains[:, es].copy(),
+            "curvature_material": kappa.copy(),
+            "force_b_global": N.copy(),
+            "moment_b_global": M.copy(),
+            "force_a_global": N.copy(),
+            "moment_a_global": Ma,
+            "force_mid_material": np.einsum("nji,jn->in", Rm, N),
+            "moment_mid_material": np.einsum("nji,jn->in", Rm, Mmid),
+        }
+
+
+class _Compiled:
+    """Arrays of a model for the Newton loop."""
+
+    def __init__(self, model: Model) -> None:
+        self.model = model
+        beams = model.beams
+        self.edofs = model.element_dofs()
+        nodes = self.edofs[:, ::6] // 6
+        self.ea, self.eb = nodes[:, 0], nodes[:, 1]
+        from .beam_kernels import ElementGeometry
+
+        self.geometry = ElementGeometry(
+            np.concatenate([b.geometry.length for b in beams]),
+            np.concatenate([b.geometry.curvature for b in beams]),
+            np.concatenate([b.geometry.chord_offset for b in beams]),
+        )
+        self.C_N = np.concatenate(
+            [np.broadcast_to(b.section.C_N, (b.nelems, 3, 3)) for b in beams]
+        )
+        self.C_M = np.concatenate(
+            [np.broadcast_to(b.section.C_M, (b.nelems, 3, 3)) for b in beams]
+        )
+        Lg = self.geometry.length
+        self.compliance = 1e-8 * Lg[:, None] / np.stack(
+            [np.linalg.norm(self.C_N, axis=(1, 2)), np.linalg.norm(self.C_M, axis=(1, 2))],
+            axis=1,
+        )
+        p0 = np.concatenate([b.mesh.p for b in beams], axis=1).astype(float)
+        size = float(np.max(np.ptp(p0, axis=1))) or float(Lg.sum())
+        self.force_floor = 1e-5 * max(
+            float(np.linalg.norm(self.C_N, axis=(1, 2)).max()),
+            float(np.linalg.norm(self.C_M, axis=(1, 2)).max()) / size**2,
+        )
+        q0 = np.concatenate([b.frames for b in beams], axis=1)
+        ne = model.nelems
+        self.initial = State(p0, q0, *(np.zeros((3, ne)) for _ in range(4)))
+        self.size = float(np.max(np.ptp(p0, axis=1))) or float(self.geometry.length.sum())
+        nd = model.ndofs
+        # supports
+        free = np.ones(nd, dtype=bool)
+        self.disp_dofs: list[tuple[int, float]] = []  # (dof, value at lambda 1)
+        self.rot_nodes: list[tuple[int, np.ndarray]] = []
+        for sup in model.supports:
+            g = model.global_node(sup.beam, sup.node)
+            for c in sup.components:
+                free[6 * g + c] = False
+            if sup.displacement is not None:
+                for i in range(3):
+                    if np.isfinite(sup.displacement[i]):
+                        self.disp_dofs.append((6 * g + i, sup.displacement[i]))
+            if sup.rotation is not None:
+                self.rot_nodes.append((g, sup.rotation))
+        self.free = free
+        # point loads
+        self.F_dead = np.zeros(nd)
+        fol = []
+        for ld in model.point_loads:
+            g = model.global_node(ld.beam, ld.node)
+            if ld.follower:
+                fol.append((g, rot.rotate_inverse(q0[:, g], ld.force)))
+            else:
+                self.F_dead[6 * g : 6 * g + 3] += ld.force
+            self.F_dead[6 * g + 3 : 6 * g + 6] += ld.moment
+        self.follower_nodes = np.array([f[0] for f in fol], dtype=np.int64)
+        self.follower_material = (
+            np.array([f[1] for f in fol]) if fol else np.zeros((0, 3))
+        )
+        # distributed loads -> quadrature points
+        pts_e, pts_xi, pts_w, pts_f, pts_m = [], [], [], [], []
+        xg, wg = _GAUSS[3]
+        for dl in model.distributed_loads:
+            ge = model.element_slice(dl.beam).start + dl.elements
+            Le = self.geometry.length[ge]
+            for x, w in zip(xg, wg):
+                pts_e.append(ge)
+                pts_xi.append(np.full(ge.size, 0.5 * (x + 1.0)))
+                pts_w.append(0.5 * w * Le)
+                pts_f.append(np.broadcast_to(dl.force, (ge.size, 3)))
+                pts_m.append(np.broadcast_to(dl.moment, (ge.size, 3)))
+        if pts_e:
+            self.dl_elem = np.concatenate(pts_e)
+            self.dl_xi = np.concatenate(pts_xi)
+            w = np.concatenate(pts_w)[:, None]
+            self.dl_force = np.concatenate(pts_f) * w
+            self.dl_moment = np.concatenate(pts_m) * w
+        else:
+            self.dl_elem = np.zeros(0, dtype=np.int64)
+        groups = [self.edofs]
+        if self.follower_nodes.size:
+            fd = 6 * self.follower_nodes[:, None] + np.arange(6)
+            groups.append(fd)
+        self.assembler = Assembler(groups, nd, free)
+
+    def load_vector(self, lam: float, state: State) -> np.ndarray:
+        F = lam * self.F_dead
+        if self.follower_nodes.size:
+            Fg = rot.rotate(state.quaternions[:, self.follower_nodes], self.follower_material.T)
+            for i, g in enumerate(self.follower_nodes):
+                F[6 * g : 6 * g + 3] += lam * Fg[:, i]
+        return F
+
+    def targets(self, lam: float, state: State) -> np.ndarray:
+        """Prescribed increments that bring supported dofs to their targets."""
+        d = np.zeros(self.model.ndofs)
+        p0 = self.initial.positions
+        for dof, val in self.disp_dofs:
+            node, c = divmod(dof, 6)
+            d[dof] = p0[c, node] + lam * val - state.positions[c, node]
+        for node, rv in self.rot_nodes:
+            qt = rot.multiply(rot.from_rotation_vector(lam * rv), self.initial.quaternions[:, node])
+            dq = rot.multiply(qt, rot.conjugate(state.quaternions[:, node]))
+            d[6 * node + 3 : 6 * node + 6] = rot.to_rotation_vector(dq, shortest=True)
+        return d
+
+    def equations(self, state: State, lam: float, tangent: bool = True):
+        """Element residuals and tangents (with interior loads) at a state."""
+        r, q = state.positions, state.quaternions
+        ea, eb = self.ea, self.eb
+        g, J = element_equations(
+            self.geometry, self.C_N, self.C_M,
+            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
+            tangent=tangent,
+        )
+        if self.dl_elem.size and lam != 0.0:
+            e = self.dl_elem
+            kin = interior_point_kinematics(
+                self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
+                r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
+            )
+            gl, Jl = interior_point_load(kin, lam * self.dl_force, lam * self.dl_moment, tangent)
+            np.add.at(g, e, gl)
+            if tangent:
+                np.add.at(J, e, Jl)
+        return g, J
+
+    def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
+        return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
+
+    def follower_tangent(self, state: State, lam: float) -> np.ndarray:
+        """Tangent of minus the follower forces, (nfollower, 6, 6)."""
+        from .beam_kernels import skew_b
+
+        Fg = rot.rotate(state.quaternions[:, self.follower_nodes], self.follower_material.T).T
+        K = np.zeros((self.follower_nodes.size, 6, 6))
+        K[:, 0:3, 3:6] = lam * skew_b(Fg)
+        return K
+
+
+def _rigid_modes(model: Model, comp: _Compiled) -> list[tuple[Beam, np.ndarray]]:
+    """Six rigid-body modes of each beam as global dof vectors (about the origin)."""
+    modes = []
+    p = comp.initial.positions
+    for b in model.beams:
+        ns = model.node_slice(b)
+        V = np.zeros((6, model.nnodes, 6))
+        for i in range(3):
+            e = np.zeros(3)
+            e[i] = 1.0
+            V[i, ns, i] = 1.0
+            V[3 + i, ns, 0:3] = np.cross(e, p[:, ns].T)
+            V[3 + i, ns, 3 + i] = 1.0
+        modes.append((b, V.reshape(6, -1).T))
+    return modes
+
+
+def _describe_mode(t: np.ndarray, w: np.ndarray) -> str:
+    """A rigid mode ``u(x) = t + w x x`` in words."""
+    if np.linalg.norm(w) > 1e-9 * max(1.0, np.linalg.norm(t)):
+        axis = w / np.linalg.norm(w)
+        point = np.cross(w, t) / np.dot(w, w)
+        return (f"rotation about axis {np.round(axis, 6).tolist()} through "
+                f"{np.round(point, 6).tolist()}")
+    return f"translation along {np.round(t / np.linalg.norm(t), 6).tolist()}"
+
+
+def _mechanism_message(model: Model, comp: _Compiled, K_elem) -> str:
+    """Name the rigid-body modes of the beams that the supports leave free."""
+    import scipy.linalg as sla
+
+    A = comp.assembler.matrix(K_elem)
+    free = comp.free
+    scale = max(abs(A).max(), 1e-300)
+    names = []
+    for beam, V in _rigid_modes(model, comp):
+        # admissible combinations: zero at the supported dofs
+        C = V[~free]
+        N = sla.null_space(C) if C.size else np.eye(6)
+        if N.shape[1] == 0:
+            continue
+        # align the basis with the coordinate axes where possible
+        _, _, piv = sla.qr(N.T, pivoting=True)
+        N = N @ np.linalg.inv(N[piv[: N.shape[1]]])
+        label = beam.name or f"beam {model.beams.index(beam)}"
+        for k in range(N.shape[1]):
+            v = V @ N[:, k]
+            vf = v[free]
+            if np.linalg.norm(A @ vf) <= 1e-8 * scale * np.linalg.norm(vf):
+                names.append(f"{label}: {_describe_mode(N[:3, k], N[3:, k])}")
+    if names:
+        return "the supports leave free rigid-body modes: " + "; ".join(names)
+    return ""
+
+
+def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings):
+    """Newton iterations at a fixed load factor.
+
+    Returns (state, iterations, converged, reactions, history, message).
+    """
+    model = comp.model
+    nd = model.ndofs
+    history: list[float] = []
+    dprev = None
+    for it in range(settings.max_iterations + 1):
+        g, J = comp.equations(state, lam)
+        F = comp.load_vector(lam, state)
+        R = comp.nodal_residual(g, F)
+        free = comp.free
+        # scales
+        fscale = max(
+            np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
+            np.abs(state.forces).max(initial=0.0),
+            np.abs(np.einsum("nij,jn->in", comp.C_N, state.strains)).max(initial=0.0),
+        )
+        mscale = max(
+            np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
+            np.abs(state.moments).max(initial=0.0),
+            np.abs(np.einsum("nij,jn->in", comp.C_M, state.curvatures)).max(initial=0.0),
+        )
+        # floors: the forces of a strain (or curvature times size) of 1e-5,
+        # below which round-off of the element equations (~eps |C|) would
+        # otherwise dominate the relative residual of a nearly unloaded state
+        fscale = max(fscale, mscale / comp.size, comp.force_floor)
+        mscale = max(mscale, fscale * comp.size)
+        Rf = R.reshape(-1, 6)
+        fr = free.reshape(-1, 6)
+        res_f = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0) / fscale
+        res_m = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0) / mscale
+        Lc = comp.geometry.length[:, None]
+        res_cf = np.abs(g[:, 12:15]).max(initial=0.0) / (fscale * comp.size)
+        res_cm = np.abs(g[:, 15:18]).max(initial=0.0) / (mscale * comp.size)
+        res_kr = np.abs(g[:, 18:21] / Lc).max(initial=0.0)
+        res_kq = np.abs(g[:, 21:24]).max(initial=0.0)
+        targets = comp.targets(lam, state)
+        t6 = np.abs(targets).reshape(-1, 6)
+        tgt = np.abs(targets).max(initial=0.0)
+        tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * comp.size
+                  and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
+        scaled = max(res_f / settings.force_tol, res_m / settings.moment_tol,
+                     res_cf / settings.force_tol, res_cm / settings.moment_tol,
+                     res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
+        history.append(float(scaled))
+        if not np.isfinite(scaled):
+            return state, it, False, None, history, "non-finite residual"
+        incr_ok = dprev is not None and (
+            dprev[0] <= settings.displacement_tol * comp.size
+            and dprev[1] <= settings.rotation_tol
+        )
+        if scaled <= 1.0 and tgt_ok and (incr_ok or it == 0):
+            return state, it, True, R, history, "converged"
+        if it == settings.max_iterations:
+            break
+        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
+        K, f, X = condense(g, J, locked, comp.compliance)
+        Kl = [K]
+        if comp.follower_nodes.size:
+            Kl.append(comp.follower_tangent(state, lam))
+        # right-hand side with prescribed increments
+        rhs_full = -R + (np.bincount(comp.edofs.ravel(), (g[:, :12] - f).ravel(), nd))
+        dx = targets.copy()
+        if tgt > 0.0:
+            dloc = dx[comp.edofs]
+            rhs_full -= np.bincount(comp.edofs.ravel(),
+                                    np.einsum("nij,nj->ni", K, dloc).ravel(), nd)
+            if comp.follower_nodes.size:
+                fd = 6 * comp.follower_nodes[:, None] + np.arange(6)
+                rhs_full -= np.bincount(
+                    fd.ravel(), np.einsum("nij,nj->ni", Kl[1], dx[fd]).ravel(), nd
+                )
+        try:
+            dx[comp.assembler.free_dofs] = comp.assembler.solve(
+                Kl if len(Kl) > 1 else K, rhs_full[comp.assembler.free_dofs]
+            )
+        except SingularMatrixError as err:
+            msg = _mechanism_message(model, comp, Kl if len(Kl) > 1 else K)
+            if msg:
+                raise MechanismError(msg) from err
+            return state, it, False, None, history, f"singular tangent ({err})"
+        dloc = dx[comp.edofs]
+        dy = -(X[:, :, 12] + np.einsum("nij,nj->ni", X[:, :, :12], dloc))
+        d6 = dx.reshape(-1, 6)
+        dprev = (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
+        state = apply_increment(state, d6.T, dy.T)
+    return state, settings.max_iterations, False, None, history, (
+        f"no convergence in {settings.max_iterations} iterations"
+    )
+
+
+def solve(
+    model: Model,
+    steps: int = 1,
+    *,
+    settings: NewtonSettings | None = None,
+    max_steps: int = 1000,
+    **overrides,
+) -> Result:
+    """Solve a model with Newton-Raphson and adaptive load control.
+
+    The load factor runs from 0 to 1; loads and prescribed displacements and
+    rotations are scaled by it. The first step is ``1/steps``; a step that
+    does not converge is cut back, fast steps let the next one grow.
+
+    Parameters
+    ----------
+    model : Model
+    steps : int
+        Number of equal load steps to start with (more are taken if needed).
+    settings : NewtonSettings, optional
+        Tolerances and step controls; keyword ``overrides`` replace single
+        fields (e.g. ``max_iterations=50``).
+    max_steps : int
+        Upper bound on the number of attempted steps.
+
+    Returns
+    -------
+    Result
+        Every converged step; ``result.converged`` tells whether load factor
+        1 was reached and ``result.message`` why the run stopped.
+
+    Raises
+    ------
+    MechanismError
+        If the supports leave a rigid-body mode free.
+
+    Examples
+    --------
+    >>> import numpy as np, skfem_reissner as sr
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 1), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> model = sr.Model([beam])
+    >>> model.clamp(beam, "start")
+    >>> model.moment(beam, "end", [0, 0, 2 * np.pi])
+    >>> result = sr.solve(model)
+    >>> bool(np.allclose(result.positions(beam)[:, -1], 0, atol=1e-10))
+    True
+    """
+    if steps < 1:
+        raise ValueError("steps must be >= 1")
+    settings = replace(settings or NewtonSettings(), **overrides)
+    t0 = time.perf_counter()
+    comp = _Compiled(model)
+    state = comp.initial
+    g, J = comp.equations(state, 0.0)
+    K0, _, _ = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
+                        comp.compliance)
+    if comp.follower_nodes.size:
+        K0 = [K0, comp.follower_tangent(state, 0.0)]
+    msg = _mechanism_message(model, comp, K0)
+    if msg:
+        raise MechanismError(msg)
+    result = Result(model)
+    result.states.append(state)
+    result.load_factors_list.append(0.0)
+    result.iterations.append(0)
+    result.reactions_list.append(comp.nodal_residual(g, comp.load_vector(0.0, state)))
+    result.residual_history.append([])
+    lam = 0.0
+    dlam = min(1.0 / steps, settings.max_step)
+    attempts = 0
+    while lam < 1.0 - 1e-14:
+        attempts += 1
+        if attempts > max_steps:
+            result.message = f"stopped after {max_steps} attempted steps at load factor {lam}"
+            break
+        target = min(lam + dlam, 1.0)
+        new, its, ok, R, hist, msg = _newton(comp, state, target, settings)
+        if ok:
+            state = new
+            lam = target
+            result.states.append(state)
+            result.load_factors_list.append(lam)
+            result.iterations.append(its)
+            result.reactions_list.append(R)
+            result.residual_history.append(hist)
+            log.info("load factor %.6g converged in %d iterations", lam, its)
+            if its <= settings.fast_iterations:
+                dlam = min(dlam * settings.grow, settings.max_step)
+        else:
+            dlam *= settings.cut
+            log.info("step to %.6g failed (%s); cutting to %.3g", target, msg, dlam)
+            if dlam < settings.min_step:
+                result.message = (
+                    f"step to load factor {target:.6g} failed ({msg}) and the step "
+                    f"fell below min_step={settings.min_step}"
+                )
+                break
+    else:
+        result.converged = True
+        result.message = "converged"
+    result.timings["total"] = time.perf_counter() - t0
+    return result
+
+
+__all__ += ["DOF_NAMES"]

@@ -426,7 +426,7 @@ def interior_point_kinematics(
     Jp[:, :, 15:18] = xm * xm * (Ra @ Dx) - xm * (Sps @ RaT_x)
     return {
         "p": p, "Jp": Jp, "x": x, "phix": phix, "a": a, "Ra": Ra, "Tx": Tx,
-        "Dx": Dx, "ps": ps, "RaT_x": RaT_x, "arm": xc * wx + ps,
+        "Dx": Dx, "ps": ps, "RaT_x": RaT_x, "arm": xc * wx + ps, "Rx": Rx,
     }
 
 

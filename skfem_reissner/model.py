@@ -226,6 +226,7 @@ class Model:
         self.supports: list[_Support] = []
         self.point_loads: list[_PointLoad] = []
         self.distributed_loads: list[_DistributedLoad] = []
+        self.interfaces: list = []
 
     # -- numbering -------------------------------------------------------
     @property
@@ -385,3 +386,84 @@ class Model:
             if idx.size and (idx.min() < 0 or idx.max() >= beam.nelems):
                 raise IndexError("element index out of range")
         self.distributed_loads.append(_DistributedLoad(beam, f, m, idx))
+
+    # -- contact ----------------------------------------------------------
+    def foundation(self, beam: Beam, law, region=None, offset=None, order: int = 2,
+                   name: str | None = None) -> int:
+        """Elastic foundation under a beam: each point is tied to its initial position.
+
+        Parameters
+        ----------
+        beam : Beam
+        law : traction law
+            e.g. :class:`skfem_reissner.laws.Linear`; the gap is
+            ``p0 - p`` (minus the displacement of the point) in the global
+            basis.
+        region : Region, str, (start, end) or list of intervals, optional
+            Where the foundation acts (default: everywhere); see
+            :class:`skfem_reissner.interfaces.Region`.
+        offset : 2 or 3 values, optional
+            Section offset of the points (material basis, e.g. the bottom
+            face ``(0, 0, -h/2)``); default the centroid.
+        order : int
+            Gauss points per element.
+
+        Returns
+        -------
+        int
+            Index of the interface in ``result.interface(index)``.
+        """
+        from .interfaces import InterfaceSpec, Region, _offset
+
+        self._check(beam)
+        self.interfaces.append(InterfaceSpec(
+            beam, None, law, _offset(offset, "offset"), np.zeros(3), Region.coerce(region),
+            "global", None, int(order), name))
+        return len(self.interfaces) - 1
+
+    def interface(self, beam_a: Beam, beam_b: Beam, law, offset_a=None, offset_b=None,
+                  region=None, frame: str = "global", cutoff: float | None = None,
+                  order: int = 2, name: str | None = None) -> int:
+        """Bond between two layers.
+
+        Integration points on ``beam_a`` inside ``region`` are paired with the
+        closest material point of ``beam_b`` (at ``offset_b``) in the initial
+        configuration; points whose partner is farther than ``cutoff`` are not
+        part of the interface (default cutoff: the larger element length of
+        the two beams plus the smallest initial distance found).
+
+        Parameters
+        ----------
+        beam_a, beam_b : Beam
+        law : traction law
+            Force per unit length on layer A as a function of the gap
+            ``p_B - p_A - Delta0``.
+        offset_a, offset_b : 2 or 3 values, optional
+            Section offsets (material basis) of the bonded faces.
+        region : optional
+            Bonded part of layer A (intervals of arc length, box, mesh tags);
+            everything else is delaminated.
+        frame : {"global", "interface"}
+            Basis of the gap and of the law: global, or the material frame of
+            layer A at the point (tangential, normal 2, normal 3).
+        cutoff : float, optional
+        order : int
+            Gauss points per element of layer A.
+
+        Returns
+        -------
+        int
+            Index of the interface in ``result.interface(index)``.
+        """
+        from .interfaces import InterfaceSpec, Region, _offset
+
+        self._check(beam_a)
+        self._check(beam_b)
+        if frame not in ("global", "interface"):
+            raise ValueError(f"frame must be 'global' or 'interface', got {frame!r}")
+        if cutoff is not None and not cutoff > 0:
+            raise ValueError(f"cutoff must be positive, got {cutoff}")
+        self.interfaces.append(InterfaceSpec(
+            beam_a, beam_b, law, _offset(offset_a, "offset_a"), _offset(offset_b, "offset_b"),
+            Region.coerce(region), frame, cutoff, int(order), name))
+        return len(self.interfaces) - 1

@@ -169,6 +169,22 @@ class Result:
     message: str = ""
     residual_history: list[list[float]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
+    force_corrections: list[np.ndarray | None] = field(default_factory=list)
+    interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
+
+    def interface(self, index: int = 0, step: int = -1) -> dict[str, np.ndarray]:
+        """Points, gaps and tractions of an interface at a step.
+
+        Returns
+        -------
+        dict
+            ``points_a`` / ``points_b`` (3, npoints) current point positions
+            (global), ``gap`` (3, npoints) and ``traction`` (3, npoints) in the
+            interface's basis (global or interface frame of layer A; traction
+            per unit length acting on layer A), ``arclength`` (npoints,) of
+            the points along layer A, and ``history`` for laws with memory.
+        """
+        return self.interface_data[step][index]
 
     @property
     def load_factors(self) -> np.ndarray:
@@ -220,6 +236,11 @@ class Result:
         q = s.quaternions[:, ns]
         N = s.forces[:, es]
         M = s.moments[:, es]
+        corr = self.force_corrections[step] if self.force_corrections else None
+        if corr is not None:
+            # multipliers of elements with interface points: lambda = lambda' + mu
+            N = N + corr[es, :3].T
+            M = M + corr[es, 3:].T
         geom = beam.geometry
         kappa = s.curvatures[:, es]
         kin = interior_point_kinematics(
@@ -330,10 +351,38 @@ class _Compiled:
         else:
             self.dl_elem = np.zeros(0, dtype=np.int64)
         groups = [self.edofs]
+        self.follower_dofs = 6 * self.follower_nodes[:, None] + np.arange(6)
         if self.follower_nodes.size:
-            fd = 6 * self.follower_nodes[:, None] + np.arange(6)
-            groups.append(fd)
+            groups.append(self.follower_dofs)
+        from .interfaces import CompiledInterface
+
+        self.interfaces = [CompiledInterface(spec, self) for spec in model.interfaces]
+        groups += [itf.pair_dofs for itf in self.interfaces]
         self.assembler = Assembler(groups, nd, free)
+
+    def interface_terms(self, state: State, X: np.ndarray, K: np.ndarray, R: np.ndarray):
+        """Add the interfaces to a Newton step, in place on ``K`` and ``R``.
+
+        Returns the list of (dofs, matrices) groups for the assembler (the
+        element group first), the right-hand-side constants (ndofs,) and the
+        end-force corrections ``mu`` (nelems, 6) of the interface elements.
+        """
+        nd = self.model.ndofs
+        groups = [(self.edofs, K)]
+        const = np.zeros(nd)
+        mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
+        for itf in self.interfaces:
+            out = itf.contribute(self, state, X)
+            R += np.bincount(itf.pair_dofs.ravel(), out["res"].ravel(), nd)
+            const += np.bincount(itf.pair_dofs.ravel(), out["pair_const"].ravel(), nd)
+            for el, kg in out["geo"]:
+                np.add.at(K, el, kg)
+            for el, c in out["const_elem"]:
+                const += np.bincount(self.edofs[el].ravel(), c.ravel(), nd)
+            for el, m in out["mu"]:
+                np.add.at(mu, el, m)
+            groups.append((itf.pair_dofs, out["pair"]))
+        return groups, const, mu
 
     def load_vector(self, lam: float, state: State) -> np.ndarray:
         F = lam * self.F_dead
@@ -449,7 +498,8 @@ def _mechanism_message(model: Model, comp: _Compiled, K_elem) -> str:
 def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings):
     """Newton iterations at a fixed load factor.
 
-    Returns (state, iterations, converged, reactions, history, message).
+    Returns (state, iterations, converged, reactions, history, message, mu),
+    ``mu`` the end-force corrections of interface elements at the last state.
     """
     model = comp.model
     nd = model.ndofs
@@ -457,10 +507,12 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
     dprev = None
     for it in range(settings.max_iterations + 1):
         g, J = comp.equations(state, lam)
+        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
+        K, f, X = condense(g, J, locked, comp.compliance)
         F = comp.load_vector(lam, state)
         R = comp.nodal_residual(g, F)
+        groups, const, mu = comp.interface_terms(state, X, K, R)
         free = comp.free
-        # scales
         fscale = max(
             np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
             np.abs(state.forces).max(initial=0.0),
@@ -495,41 +547,33 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
                      res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
         history.append(float(scaled))
         if not np.isfinite(scaled):
-            return state, it, False, None, history, "non-finite residual"
+            return state, it, False, None, history, "non-finite residual", None
         incr_ok = dprev is not None and (
             dprev[0] <= settings.displacement_tol * comp.size
             and dprev[1] <= settings.rotation_tol
         )
         if scaled <= 1.0 and tgt_ok and (incr_ok or it == 0):
-            return state, it, True, R, history, "converged"
+            return state, it, True, R, history, "converged", mu
         if it == settings.max_iterations:
             break
-        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-        K, f, X = condense(g, J, locked, comp.compliance)
-        Kl = [K]
         if comp.follower_nodes.size:
-            Kl.append(comp.follower_tangent(state, lam))
-        # right-hand side with prescribed increments
-        rhs_full = -R + (np.bincount(comp.edofs.ravel(), (g[:, :12] - f).ravel(), nd))
+            groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
+        # right-hand side: condensed element residual, interface constants and
+        # prescribed increments
+        rhs_full = -R + np.bincount(comp.edofs.ravel(), (g[:, :12] - f).ravel(), nd) - const
         dx = targets.copy()
         if tgt > 0.0:
-            dloc = dx[comp.edofs]
-            rhs_full -= np.bincount(comp.edofs.ravel(),
-                                    np.einsum("nij,nj->ni", K, dloc).ravel(), nd)
-            if comp.follower_nodes.size:
-                fd = 6 * comp.follower_nodes[:, None] + np.arange(6)
+            for dofs, mats in groups:
                 rhs_full -= np.bincount(
-                    fd.ravel(), np.einsum("nij,nj->ni", Kl[1], dx[fd]).ravel(), nd
+                    dofs.ravel(), np.einsum("nij,nj->ni", mats, dx[dofs]).ravel(), nd
                 )
+        mats = [m for _, m in groups]
         try:
             dx[comp.assembler.free_dofs] = comp.assembler.solve(
-                Kl if len(Kl) > 1 else K, rhs_full[comp.assembler.free_dofs]
+                mats if len(mats) > 1 else mats[0], rhs_full[comp.assembler.free_dofs]
             )
         except SingularMatrixError as err:
-            msg = _mechanism_message(model, comp, Kl if len(Kl) > 1 else K)
-            if msg:
-                raise MechanismError(msg) from err
-            return state, it, False, None, history, f"singular tangent ({err})"
+            return state, it, False, None, history, f"singular tangent ({err})", None
         dloc = dx[comp.edofs]
         dy = -(X[:, :, 12] + np.einsum("nij,nj->ni", X[:, :, :12], dloc))
         d6 = dx.reshape(-1, 6)
@@ -537,7 +581,18 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
         state = apply_increment(state, d6.T, dy.T)
     return state, settings.max_iterations, False, None, history, (
         f"no convergence in {settings.max_iterations} iterations"
-    )
+    ), None
+
+
+def _store(result, comp, state, lam, its, R, hist, mu) -> None:
+    """Append a converged step to a result."""
+    result.states.append(state)
+    result.load_factors_list.append(lam)
+    result.iterations.append(its)
+    result.reactions_list.append(R)
+    result.residual_history.append(hist)
+    result.force_corrections.append(mu)
+    result.interface_data.append([itf.data(comp, state) for itf in comp.interfaces])
 
 
 def solve(
@@ -594,19 +649,19 @@ def solve(
     comp = _Compiled(model)
     state = comp.initial
     g, J = comp.equations(state, 0.0)
-    K0, _, _ = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
-                        comp.compliance)
+    K0, _, X0 = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
+                         comp.compliance)
+    R0 = comp.nodal_residual(g, comp.load_vector(0.0, state))
+    groups, _, mu0 = comp.interface_terms(state, X0, K0, R0)
     if comp.follower_nodes.size:
-        K0 = [K0, comp.follower_tangent(state, 0.0)]
-    msg = _mechanism_message(model, comp, K0)
+        groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, 0.0)))
+    mats = [m for _, m in groups]
+    msg = _mechanism_message(model, comp, mats if len(mats) > 1 else mats[0])
     if msg:
         raise MechanismError(msg)
     result = Result(model)
-    result.states.append(state)
-    result.load_factors_list.append(0.0)
-    result.iterations.append(0)
-    result.reactions_list.append(comp.nodal_residual(g, comp.load_vector(0.0, state)))
-    result.residual_history.append([])
+    result._compiled = comp
+    _store(result, comp, state, 0.0, 0, R0, [], mu0)
     lam = 0.0
     dlam = min(1.0 / steps, settings.max_step)
     attempts = 0
@@ -616,15 +671,13 @@ def solve(
             result.message = f"stopped after {max_steps} attempted steps at load factor {lam}"
             break
         target = min(lam + dlam, 1.0)
-        new, its, ok, R, hist, msg = _newton(comp, state, target, settings)
+        new, its, ok, R, hist, msg, mu = _newton(comp, state, target, settings)
         if ok:
             state = new
             lam = target
-            result.states.append(state)
-            result.load_factors_list.append(lam)
-            result.iterations.append(its)
-            result.reactions_list.append(R)
-            result.residual_history.append(hist)
+            for itf in comp.interfaces:
+                itf.update_history(comp, state)
+            _store(result, comp, state, lam, its, R, hist, mu)
             log.info("load factor %.6g converged in %d iterations", lam, its)
             if its <= settings.fast_iterations:
                 dlam = min(dlam * settings.grow, settings.max_step)

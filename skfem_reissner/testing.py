@@ -17,7 +17,13 @@ from . import rotations as rot
 from .beam_kernels import ElementGeometry, element_equations
 from .solver import State, _Compiled, apply_increment
 
-__all__ = ["check_element_tangent", "check_model_tangent", "rigid_motion_residual"]
+__all__ = [
+    "check_element_tangent",
+    "check_law_tangent",
+    "check_model_tangent",
+    "check_reduced_tangent",
+    "rigid_motion_residual",
+]
 
 
 def _perturb_local(state: dict, k: int, h: float) -> dict:
@@ -168,3 +174,98 @@ def rigid_motion_residual(model, rotation_vector, translation) -> float:
     s = State(pos, quat, s0.strains, s0.curvatures, s0.forces, s0.moments)
     r = _full_residual(comp, s, 0.0)
     return float(np.abs(r).max())
+
+
+def _solve_elements(comp: _Compiled, state: State, lam: float, iterations: int = 30) -> State:
+    """Solve the element equations for the element unknowns at fixed nodes."""
+    from .beam_kernels import closure_rank_loss, condense
+
+    for _ in range(iterations):
+        g, J = comp.equations(state, lam)
+        if np.abs(g[:, 12:]).max() < 1e-13 * max(1.0, np.abs(g).max()):
+            break
+        _, _, X = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
+                           comp.compliance)
+        dy = -X[:, :, 12]
+        state = apply_increment(state, np.zeros((6, state.positions.shape[1])), dy.T)
+    return state
+
+
+def _reduced_system(comp: _Compiled, state: State, lam: float):
+    from .beam_kernels import closure_rank_loss, condense
+
+    g, J = comp.equations(state, lam)
+    K, _, X = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
+                       comp.compliance)
+    R = comp.nodal_residual(g, comp.load_vector(lam, state))
+    groups, _, _ = comp.interface_terms(state, X, K, R)
+    if comp.follower_nodes.size:
+        groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
+    return R, groups
+
+
+def check_reduced_tangent(model, state: State | None = None, lam: float = 1.0,
+                          h: float = 1e-6) -> float:
+    """Condensed tangent against finite differences of the reduced residual.
+
+    The reduced residual is the nodal residual (beams, interfaces, loads)
+    with the element unknowns eliminated exactly: for each perturbed nodal
+    state the element equations are solved again. Its derivative is what the
+    6-per-node Newton system uses, so this checks the condensation and every
+    interface term together.
+
+    Returns
+    -------
+    float
+        ``max |K - K_fd| / max |K_fd|`` over all dofs.
+    """
+    comp = _Compiled(model)
+    state = _solve_elements(comp, comp.initial if state is None else state, lam)
+    nd = model.ndofs
+    _, groups = _reduced_system(comp, state, lam)
+    K = np.zeros((nd, nd))
+    for dofs, mats in groups:
+        for e in range(dofs.shape[0]):
+            K[np.ix_(dofs[e], dofs[e])] += mats[e]
+    Kfd = np.zeros_like(K)
+    for k in range(nd):
+        cols = []
+        for sgn in (1.0, -1.0):
+            dx = np.zeros(nd)
+            dx[k] = sgn * h
+            s = apply_increment(state, dx.reshape(-1, 6).T, np.zeros((12, model.nelems)))
+            s = _solve_elements(comp, s, lam)
+            cols.append(_reduced_system(comp, s, lam)[0])
+        Kfd[:, k] = (cols[0] - cols[1]) / (2.0 * h)
+    return float(np.abs(K - Kfd).max() / np.abs(Kfd).max())
+
+
+def check_law_tangent(law, gaps: np.ndarray, history=None, h: float = 1e-7) -> float:
+    """Largest relative difference of a law's ``dt_dgap`` and central FD.
+
+    Parameters
+    ----------
+    law : traction law (see :mod:`skfem_reissner.laws`)
+    gaps : ndarray, shape (m, 3)
+    history : optional history of the law
+    h : float
+        Finite-difference step (scaled by max(1, |gap|)).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from skfem_reissner.laws import Linear
+    >>> check_law_tangent(Linear([1.0, 2.0, 3.0]), np.ones((2, 3))) < 1e-8
+    True
+    """
+    gaps = np.asarray(gaps, dtype=float)
+    _, dt = law.traction(gaps, history)
+    step = h * np.maximum(1.0, np.linalg.norm(gaps, axis=1))
+    fd = np.zeros_like(dt)
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = 1.0
+        tp, _ = law.traction(gaps + step[:, None] * e, history)
+        tm, _ = law.traction(gaps - step[:, None] * e, history)
+        fd[:, :, j] = (tp - tm) / (2.0 * step[:, None])
+    return float(np.abs(dt - fd).max() / max(np.abs(fd).max(), 1e-300))

@@ -44,7 +44,7 @@ from .beam_kernels import (
     skew_b,
 )
 
-__all__ = ["Region", "InterfaceSpec"]
+__all__ = ["InterfaceSpec", "Region"]
 
 _GAUSS = {n: np.polynomial.legendre.leggauss(n) for n in range(1, 9)}
 
@@ -433,7 +433,7 @@ class CompiledInterface:
 
     def data(self, comp, state) -> dict[str, np.ndarray]:
         """Point positions, gaps and tractions at a state."""
-        gap, d, kA, kB = self.gaps(comp, state)
+        gap, _, kA, kB = self.gaps(comp, state)
         t, _ = self.law.traction(gap, self.history)
         out = {"points_a": kA["p"].T.copy(), "gap": gap.T.copy(), "traction": t.T.copy(),
                "arclength": self.arclength.copy()}

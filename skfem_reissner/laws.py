@@ -88,11 +88,11 @@ class Linear:
 
     def initial_history(self, npoints: int) -> None:
         """No memory."""
-        return None
+        return
 
     def updated_history(self, gap: np.ndarray, history) -> None:
         """No memory."""
-        return None
+        return
 
     def energy(self, gap: np.ndarray, history=None) -> np.ndarray:
         """Stored energy per unit length ``1/2 Delta . K Delta``."""

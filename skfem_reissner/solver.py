@@ -291,11 +291,6 @@ class _Compiled:
             axis=1,
         )
         p0 = np.concatenate([b.mesh.p for b in beams], axis=1).astype(float)
-        size = float(np.max(np.ptp(p0, axis=1))) or float(Lg.sum())
-        self.force_floor = 1e-5 * max(
-            float(np.linalg.norm(self.C_N, axis=(1, 2)).max()),
-            float(np.linalg.norm(self.C_M, axis=(1, 2)).max()) / size**2,
-        )
         q0 = np.concatenate([b.frames for b in beams], axis=1)
         ne = model.nelems
         self.initial = State(p0, q0, *(np.zeros((3, ne)) for _ in range(4)))
@@ -350,6 +345,12 @@ class _Compiled:
             self.dl_moment = np.concatenate(pts_m) * w
         else:
             self.dl_elem = np.zeros(0, dtype=np.int64)
+        self.dl_force_scale = (
+            float(np.abs(self.dl_force).max()) if self.dl_elem.size else 0.0
+        )
+        self.dl_moment_scale = (
+            float(np.abs(self.dl_moment).max()) if self.dl_elem.size else 0.0
+        )
         groups = [self.edofs]
         self.follower_dofs = 6 * self.follower_nodes[:, None] + np.arange(6)
         if self.follower_nodes.size:
@@ -440,20 +441,43 @@ class _Compiled:
         return K
 
 
-def _rigid_modes(model: Model, comp: _Compiled) -> list[tuple[Beam, np.ndarray]]:
-    """Six rigid-body modes of each beam as global dof vectors (about the origin)."""
+def _rigid_modes(model: Model, comp: _Compiled) -> list[tuple[list[Beam], np.ndarray]]:
+    """Six rigid-body modes (about the origin) of each group of bonded beams.
+
+    Beams joined by interfaces move together; a group with a foundation is
+    left out (the foundation holds it).
+    """
+    parent = {id(b): id(b) for b in model.beams}
+
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+
+    grounded = set()
+    for spec in model.interfaces:
+        if spec.beam_b is None:
+            grounded.add(id(spec.beam_a))
+        else:
+            parent[find(id(spec.beam_a))] = find(id(spec.beam_b))
+    groups: dict[int, list[Beam]] = {}
+    for b in model.beams:
+        groups.setdefault(find(id(b)), []).append(b)
     modes = []
     p = comp.initial.positions
-    for b in model.beams:
-        ns = model.node_slice(b)
+    for beams in groups.values():
+        if any(id(b) in grounded for b in beams):
+            continue
         V = np.zeros((6, model.nnodes, 6))
-        for i in range(3):
-            e = np.zeros(3)
-            e[i] = 1.0
-            V[i, ns, i] = 1.0
-            V[3 + i, ns, 0:3] = np.cross(e, p[:, ns].T)
-            V[3 + i, ns, 3 + i] = 1.0
-        modes.append((b, V.reshape(6, -1).T))
+        for b in beams:
+            ns = model.node_slice(b)
+            for i in range(3):
+                e = np.zeros(3)
+                e[i] = 1.0
+                V[i, ns, i] = 1.0
+                V[3 + i, ns, 0:3] = np.cross(e, p[:, ns].T)
+                V[3 + i, ns, 3 + i] = 1.0
+        modes.append((beams, V.reshape(6, -1).T))
     return modes
 
 
@@ -467,16 +491,13 @@ def _describe_mode(t: np.ndarray, w: np.ndarray) -> str:
     return f"translation along {np.round(t / np.linalg.norm(t), 6).tolist()}"
 
 
-def _mechanism_message(model: Model, comp: _Compiled, K_elem) -> str:
-    """Name the rigid-body modes of the beams that the supports leave free."""
+def _mechanism_message(model: Model, comp: _Compiled) -> str:
+    """Name the rigid-body modes that the supports leave free (kinematic check)."""
     import scipy.linalg as sla
 
-    A = comp.assembler.matrix(K_elem)
     free = comp.free
-    scale = max(abs(A).max(), 1e-300)
     names = []
-    for beam, V in _rigid_modes(model, comp):
-        # admissible combinations: zero at the supported dofs
+    for beams, V in _rigid_modes(model, comp):
         C = V[~free]
         N = sla.null_space(C) if C.size else np.eye(6)
         if N.shape[1] == 0:
@@ -484,12 +505,9 @@ def _mechanism_message(model: Model, comp: _Compiled, K_elem) -> str:
         # align the basis with the coordinate axes where possible
         _, _, piv = sla.qr(N.T, pivoting=True)
         N = N @ np.linalg.inv(N[piv[: N.shape[1]]])
-        label = beam.name or f"beam {model.beams.index(beam)}"
+        label = " + ".join(b.name or f"beam {model.beams.index(b)}" for b in beams)
         for k in range(N.shape[1]):
-            v = V @ N[:, k]
-            vf = v[free]
-            if np.linalg.norm(A @ vf) <= 1e-8 * scale * np.linalg.norm(vf):
-                names.append(f"{label}: {_describe_mode(N[:3, k], N[3:, k])}")
+            names.append(f"{label}: {_describe_mode(N[:3, k], N[3:, k])}")
     if names:
         return "the supports leave free rigid-body modes: " + "; ".join(names)
     return ""
@@ -512,29 +530,34 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
         F = comp.load_vector(lam, state)
         R = comp.nodal_residual(g, F)
         groups, const, mu = comp.interface_terms(state, X, K, R)
+        if comp.follower_nodes.size:
+            groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
         free = comp.free
         fscale = max(
             np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
             np.abs(state.forces).max(initial=0.0),
             np.abs(np.einsum("nij,jn->in", comp.C_N, state.strains)).max(initial=0.0),
+            abs(lam) * comp.dl_force_scale,
         )
         mscale = max(
             np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
             np.abs(state.moments).max(initial=0.0),
             np.abs(np.einsum("nij,jn->in", comp.C_M, state.curvatures)).max(initial=0.0),
+            abs(lam) * comp.dl_moment_scale,
         )
-        # floors: the forces of a strain (or curvature times size) of 1e-5,
-        # below which round-off of the element equations (~eps |C|) would
-        # otherwise dominate the relative residual of a nearly unloaded state
-        fscale = max(fscale, mscale / comp.size, comp.force_floor)
+        fscale = max(fscale, mscale / comp.size, 1e-300)
         mscale = max(mscale, fscale * comp.size)
+        # round-off floor of the residual: eps times the largest stiffness
+        # times the model size (penalty-like stiffness sets it)
+        kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
+        floor = 1e4 * np.finfo(float).eps * kmax * comp.size
         Rf = R.reshape(-1, 6)
         fr = free.reshape(-1, 6)
-        res_f = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0) / fscale
-        res_m = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0) / mscale
+        rf = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0)
+        rm = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0)
         Lc = comp.geometry.length[:, None]
-        res_cf = np.abs(g[:, 12:15]).max(initial=0.0) / (fscale * comp.size)
-        res_cm = np.abs(g[:, 15:18]).max(initial=0.0) / (mscale * comp.size)
+        rcf = np.abs(g[:, 12:15]).max(initial=0.0) / comp.size
+        rcm = np.abs(g[:, 15:18]).max(initial=0.0) / comp.size
         res_kr = np.abs(g[:, 18:21] / Lc).max(initial=0.0)
         res_kq = np.abs(g[:, 21:24]).max(initial=0.0)
         targets = comp.targets(lam, state)
@@ -542,9 +565,11 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
         tgt = np.abs(targets).max(initial=0.0)
         tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * comp.size
                   and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
-        scaled = max(res_f / settings.force_tol, res_m / settings.moment_tol,
-                     res_cf / settings.force_tol, res_cm / settings.moment_tol,
-                     res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
+        kin = max(res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
+        scaled = max(rf / (settings.force_tol * fscale), rm / (settings.moment_tol * mscale),
+                     rcf / (settings.force_tol * fscale), rcm / (settings.moment_tol * mscale),
+                     kin)
+        at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size and kin <= 1.0
         history.append(float(scaled))
         if not np.isfinite(scaled):
             return state, it, False, None, history, "non-finite residual", None
@@ -552,12 +577,10 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
             dprev[0] <= settings.displacement_tol * comp.size
             and dprev[1] <= settings.rotation_tol
         )
-        if scaled <= 1.0 and tgt_ok and (incr_ok or it == 0):
+        if tgt_ok and ((scaled <= 1.0 and (incr_ok or it == 0)) or (incr_ok and at_floor)):
             return state, it, True, R, history, "converged", mu
         if it == settings.max_iterations:
             break
-        if comp.follower_nodes.size:
-            groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
         # right-hand side: condensed element residual, interface constants and
         # prescribed increments
         rhs_full = -R + np.bincount(comp.edofs.ravel(), (g[:, :12] - f).ravel(), nd) - const
@@ -652,13 +675,10 @@ def solve(
     K0, _, X0 = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
                          comp.compliance)
     R0 = comp.nodal_residual(g, comp.load_vector(0.0, state))
-    groups, _, mu0 = comp.interface_terms(state, X0, K0, R0)
-    if comp.follower_nodes.size:
-        groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, 0.0)))
-    mats = [m for _, m in groups]
-    msg = _mechanism_message(model, comp, mats if len(mats) > 1 else mats[0])
+    msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)
+    _, _, mu0 = comp.interface_terms(state, X0, K0, R0)
     result = Result(model)
     result._compiled = comp
     _store(result, comp, state, 0.0, 0, R0, [], mu0)

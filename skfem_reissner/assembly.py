@@ -65,7 +65,7 @@ class Assembler:
         groups = [np.asarray(d, dtype=np.int64) for d in groups]
         self.ndofs = ndofs
         self.free = np.asarray(free, dtype=bool)
-        self.free_dofs = np.flatnonzero(self.free)
+        self.free_dofs = self._ordering(groups, ndofs, self.free)
         self.nfree = self.free_dofs.size
         index = -np.ones(ndofs, dtype=np.int64)
         index[self.free_dofs] = np.arange(self.nfree)
@@ -99,6 +99,37 @@ class Assembler:
             counts = np.bincount(urow, minlength=nf)
             self._indptr = np.concatenate([[0], np.cumsum(counts)])
             self._indices = ucol
+
+    @staticmethod
+    def _ordering(groups, ndofs: int, free: np.ndarray) -> np.ndarray:
+        """Free dofs in an order with a small bandwidth.
+
+        Nodes (6 consecutive dofs) keep the natural order when that is
+        already banded (one chain); coupled layers are renumbered by reverse
+        Cuthill-McKee on the node graph, which interleaves facing nodes.
+        """
+        from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+        nnodes = -(-ndofs // 6)
+        rows, cols = [], []
+        for d in groups:
+            nodes = d[:, ::6] // 6  # groups hold whole nodes (6 dofs each)
+            m = nodes.shape[1]
+            rows.append(np.repeat(nodes, m, axis=1).ravel())
+            cols.append(np.tile(nodes, (1, m)).ravel())
+        r = np.concatenate(rows)
+        c = np.concatenate(cols)
+        natural = np.flatnonzero(free)
+        if r.size == 0 or np.max(np.abs(r - c)) <= 2:
+            return natural
+        graph = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(nnodes, nnodes))
+        perm = np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True))
+        rank = np.empty(nnodes, dtype=np.int64)
+        rank[perm] = np.arange(nnodes)
+        if np.max(np.abs(rank[r] - rank[c])) >= np.max(np.abs(r - c)):
+            return natural
+        order = np.argsort(rank[natural // 6] * 6 + natural % 6, kind="stable")
+        return natural[order]
 
     def _values(self, element_matrices: np.ndarray | list[np.ndarray]) -> np.ndarray:
         if isinstance(element_matrices, np.ndarray):

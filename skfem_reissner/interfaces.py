@@ -37,6 +37,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .beam_kernels import (
+    _E1,
     ElementGeometry,
     element_equations,
     interior_point_kinematics,
@@ -178,31 +179,48 @@ def _closest_points(beam, offset, targets, cutoff):
     found = np.isfinite(dist)
     e = np.where(found, elems[np.minimum(idx, elems.size - 1)], 0)
     xi = np.where(found, xis[np.minimum(idx, elems.size - 1)], 0.0)
-    # refine the parameter on the element (vectorised shrinking grid search);
-    # candidates that leave the element continue on the neighbour
-    width = 1.0 / nsub
-    offs = np.linspace(-1.0, 1.0, 5)
-    for _ in range(40):
-        cand = xi[:, None] + width * offs[None, :]
-        ce = np.repeat(e[:, None], 5, axis=1)
-        lo = cand < 0.0
-        hi = cand > 1.0
-        ce = np.where(lo & (ce > 0), ce - 1, ce)
-        cand = np.where(lo & (ce < e[:, None]), cand + 1.0, cand)
-        ce = np.where(hi & (ce < ne - 1), ce + 1, ce)
-        cand = np.where(hi & (ce > e[:, None]), cand - 1.0, cand)
-        cand = np.clip(cand, 0.0, 1.0)
-        pc = _initial_points(geom, beam, ce.ravel(), cand.ravel(), offset, p0, q0)["p"]
-        d2 = np.sum((pc.reshape(-1, 5, 3) - targets[:, None, :]) ** 2, axis=2)
-        best = np.argmin(d2, axis=1)
-        r = np.arange(e.size)
-        e, xi = ce[r, best], cand[r, best]
-        width *= 0.45
+    # refine by Newton on (p(xi) - target) . p'(xi) = 0, with
+    # p' = L R(x) (a + Omega x s) and p'' = L^2 R(x) Omega x (a + Omega x s)
+    # (initial state: a = E1 + c, Omega = K0); a step leaving the element
+    # continues on the neighbour
+    for _ in range(8):
+        kin = _initial_points(geom, beam, e, xi, offset, p0, q0)
+        Le = geom.length[e]
+        Om = geom.curvature[e]
+        a = _E1 + geom.chord_offset[e]
+        v = a + np.cross(Om, offset)
+        d1 = Le[:, None] * np.einsum("nij,nj->ni", kin["Rx"], v)
+        d2 = Le[:, None] ** 2 * np.einsum("nij,nj->ni", kin["Rx"], np.cross(Om, v))
+        res = kin["p"] - targets
+        f1 = np.einsum("ni,ni->n", res, d1)
+        f2 = np.einsum("ni,ni->n", d1, d1) + np.einsum("ni,ni->n", res, d2)
+        step = -f1 / np.where(f2 > 0, f2, np.einsum("ni,ni->n", d1, d1))
+        xi = xi + np.clip(step, -0.5, 0.5)
+        back = (xi < 0.0) & (e > 0)
+        fwd = (xi > 1.0) & (e < ne - 1)
+        e = np.where(back, e - 1, np.where(fwd, e + 1, e))
+        xi = np.where(back, xi + 1.0, np.where(fwd, xi - 1.0, xi))
+        xi = np.clip(xi, 0.0, 1.0)
     p = _initial_points(geom, beam, e, xi, offset, p0, q0)["p"]
     d = np.linalg.norm(p - targets, axis=1)
     if cutoff is not None:
         found &= d <= cutoff
     return found, e, xi, p
+
+
+class _Grouping:
+    """Sum per-point arrays by element (the grouping is fixed)."""
+
+    def __init__(self, elems: np.ndarray) -> None:
+        self.elems = elems
+        self.order = np.argsort(elems, kind="stable")
+        sorted_e = elems[self.order]
+        self.starts = np.flatnonzero(np.r_[True, sorted_e[1:] != sorted_e[:-1]])
+        self.unique = sorted_e[self.starts]
+
+    def sum(self, values: np.ndarray) -> np.ndarray:
+        """Sum of ``values`` (m, ...) over the points of each unique element."""
+        return np.add.reduceat(values[self.order], self.starts, axis=0)
 
 
 class CompiledInterface:
@@ -265,6 +283,8 @@ class CompiledInterface:
         if self.local:
             self.gap0_local = np.einsum("nji,nj->ni", self.R0_a, self.gap0)
         self.history = self.law.initial_history(self.npoints)
+        self.group_a = _Grouping(self.elem_a)
+        self.group_b = None if self.foundation else _Grouping(self.elem_b)
         # dof groups: per element of A (and B) for the geometric part, per
         # point pair for the force stiffness
         ed = comp.edofs
@@ -305,39 +325,35 @@ class CompiledInterface:
         return gap, t
 
     # -- residual and tangent ------------------------------------------------
-    def _side(self, comp, state, kin, elems, force, X):
-        """Nodal residual and geometric tangent of forces ``force`` at points of one side.
+    def _side(self, comp, state, kin, grouping, force, X, J):
+        """Nodal residual and geometric tangent of forces at the points of one side.
 
-        Returns P_tilde (m,3,12), the residual (m,12), the element-level
-        geometric tangent (nelem_unique, 12, 12) on ``uelems``, the constant
-        right-hand-side part per unique element, and mu per unique element.
+        Returns P_tilde (m,3,12), the residual (m,12), the elements, their
+        geometric tangent (k,12,12) and right-hand-side constants (k,12),
+        the end-force corrections mu (k,6), and X0s, Ps per point.
         """
+        elems = grouping.elems
         X1s = X[elems, 0:6, :12]
         X0s = X[elems, 0:6, 12]
         Jp = kin["Jp"]
         Px, Ps = Jp[:, :, :12], Jp[:, :, 12:18]
         Pt = Px - Ps @ X1s
         res = -np.einsum("nik,ni->nk", Pt, force)
-        # element-level geometric part
-        uel, inv = np.unique(elems, return_inverse=True)
+        uel = grouping.unique
         _, Jl = interior_point_load(kin, force, None, tangent=True)
-        Qp = -Jl[:, :18, :18]
-        Q = np.zeros((uel.size, 18, 18))
-        np.add.at(Q, inv, Qp)
-        PsTf = np.zeros((uel.size, 6))
-        np.add.at(PsTf, inv, np.einsum("nik,ni->nk", Ps, force))
+        Q = -grouping.sum(Jl[:, :18, :18])
+        PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, force))
+        Bs = J[uel, 18:24, 12:18]
+        mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
         r, q = state.positions, state.quaternions
         ea, eb = comp.ea[uel], comp.eb[uel]
         geo = ElementGeometry(comp.geometry.length[uel], comp.geometry.curvature[uel],
                               comp.geometry.chord_offset[uel])
-        zero3 = np.zeros((uel.size, 3))
-        args = (r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-                state.strains[:, uel].T, state.curvatures[:, uel].T)
         zC = np.zeros((3, 3))
-        _, J0 = element_equations(geo, zC, zC, *args, zero3, zero3)
-        Bs = J0[:, 18:24, 12:18]
-        mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
-        _, JG = element_equations(geo, zC, zC, *args, mu[:, :3], mu[:, 3:])
+        _, JG = element_equations(
+            geo, zC, zC, r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+            state.strains[:, uel].T, state.curvatures[:, uel].T, mu[:, :3], mu[:, 3:],
+        )
         Q -= JG[:, :18, :18]
         X1u = X[uel, 0:6, :12]
         W = np.concatenate([np.broadcast_to(np.eye(12), (uel.size, 12, 12)), -X1u], axis=1)
@@ -345,7 +361,7 @@ class CompiledInterface:
         const = np.einsum("nki,nkj,nj->ni", W, Q[:, :, 12:18], X[uel, 0:6, 12])
         return Pt, res, uel, Kg, const, mu, X0s, Ps
 
-    def contribute(self, comp, state, X):
+    def contribute(self, comp, state, X, J):
         """Residual, tangents and right-hand-side constants of the interface.
 
         Parameters
@@ -354,6 +370,8 @@ class CompiledInterface:
         state : State
         X : ndarray, shape (nelems, 12, 13)
             Condensation output of all elements (see ``condense``).
+        J : ndarray, shape (nelems, 24, 24)
+            Element tangents (their closure rows give ``B_s``).
 
         Returns
         -------
@@ -377,7 +395,7 @@ class CompiledInterface:
             t, Kt = t_law, dt_law
         fA = w * t
         D = self.weight[:, None, None] * Kt
-        PtA, resA, uA, KgA, cA, muA, X0sA, PsA = self._side(comp, state, kA, self.elem_a, fA, X)
+        PtA, resA, uA, KgA, cA, muA, X0sA, PsA = self._side(comp, state, kA, self.group_a, fA, X, J)
         out: dict[str, Any] = {"geo": [(uA, KgA)], "const_elem": [(uA, cA)], "mu": [(uA, muA)]}
         cpA = -np.einsum("nij,nj->ni", PsA, X0sA)  # constant part of dpA
         PtAT = np.swapaxes(PtA, 1, 2)
@@ -389,7 +407,7 @@ class CompiledInterface:
         else:
             fB = -fA
             PtB, resB, uB, KgB, cB, muB, X0sB, PsB = self._side(
-                comp, state, kB, self.elem_b, fB, X)
+                comp, state, kB, self.group_b, fB, X, J)
             out["geo"].append((uB, KgB))
             out["const_elem"].append((uB, cB))
             out["mu"].append((uB, muB))

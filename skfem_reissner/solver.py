@@ -15,6 +15,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import fast_kernels
 from . import rotations as rot
 from .assembly import Assembler, SingularMatrixError
 from .beam_kernels import (
@@ -62,6 +63,10 @@ class NewtonSettings:
         Smallest load-factor step before giving up.
     max_step : float
         Largest load-factor step.
+    kernel : str
+        Element kernel: ``"numba"`` (compiled, :mod:`skfem_reissner.fast_kernels`),
+        ``"numpy"`` (batched reference) or ``"auto"`` (numba when it is
+        installed and the model has no distributed loads).
     """
 
     force_tol: float = 1e-10
@@ -74,6 +79,7 @@ class NewtonSettings:
     cut: float = 0.5
     min_step: float = 1e-8
     max_step: float = 1.0
+    kernel: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -361,7 +367,8 @@ class _Compiled:
         groups += [itf.pair_dofs for itf in self.interfaces]
         self.assembler = Assembler(groups, nd, free)
 
-    def interface_terms(self, state: State, X: np.ndarray, K: np.ndarray, R: np.ndarray):
+    def interface_terms(self, state: State, X: np.ndarray, J: np.ndarray, K: np.ndarray,
+                        R: np.ndarray):
         """Add the interfaces to a Newton step, in place on ``K`` and ``R``.
 
         Returns the list of (dofs, matrices) groups for the assembler (the
@@ -373,15 +380,15 @@ class _Compiled:
         const = np.zeros(nd)
         mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
         for itf in self.interfaces:
-            out = itf.contribute(self, state, X)
+            out = itf.contribute(self, state, X, J)
             R += np.bincount(itf.pair_dofs.ravel(), out["res"].ravel(), nd)
             const += np.bincount(itf.pair_dofs.ravel(), out["pair_const"].ravel(), nd)
             for el, kg in out["geo"]:
-                np.add.at(K, el, kg)
+                K[el] += kg  # unique elements
             for el, c in out["const_elem"]:
                 const += np.bincount(self.edofs[el].ravel(), c.ravel(), nd)
             for el, m in out["mu"]:
-                np.add.at(mu, el, m)
+                mu[el] += m
             groups.append((itf.pair_dofs, out["pair"]))
         return groups, const, mu
 
@@ -427,6 +434,44 @@ class _Compiled:
             if tangent:
                 np.add.at(J, e, Jl)
         return g, J
+
+    # --- compiled element kernel (fast_kernels) -----------------------------
+    def use_fast_kernel(self, kernel: str = "auto") -> bool:
+        """Whether :meth:`element_system` takes the compiled path."""
+        if kernel not in ("auto", "numpy", "numba"):
+            raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
+        if kernel == "numpy":
+            return False
+        if kernel == "numba":
+            if not fast_kernels.available:
+                raise RuntimeError("kernel='numba' needs numba (pip install numba)")
+            if self.dl_elem.size or self.interfaces:
+                raise ValueError(
+                    "kernel='numba' does not support distributed loads or interfaces"
+                )
+            return True
+        return fast_kernels.available and self.dl_elem.size == 0 and not self.interfaces
+
+    def element_system(self, state: State, lam: float, kernel: str = "auto"):
+        """Residual and condensed element system ``(g, K, f, X)`` at a state.
+
+        The compiled kernel (one fused pass) when :meth:`use_fast_kernel`,
+        else :meth:`equations` followed by :func:`condense`.
+        """
+        locked = closure_rank_loss(self.geometry, state.curvatures.T)
+        if self.use_fast_kernel(kernel):
+            r, q = state.positions, state.quaternions
+            ea, eb = self.ea, self.eb
+            return fast_kernels.element_system(
+                self.geometry, self.C_N, self.C_M,
+                r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+                state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
+                locked, self.compliance,
+            )
+        g, J = self.equations(state, lam)
+        K, f, X = condense(g, J, locked, self.compliance)
+        return g, K, f, X
+    # --- end compiled element kernel ----------------------------------------
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
         return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
@@ -523,13 +568,19 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
     nd = model.ndofs
     history: list[float] = []
     dprev = None
+    fast = comp.use_fast_kernel(settings.kernel)  # compiled kernel: g, K, f, X at once
     for it in range(settings.max_iterations + 1):
-        g, J = comp.equations(state, lam)
-        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-        K, f, X = condense(g, J, locked, comp.compliance)
+        if fast:
+            g, K, f, X = comp.element_system(state, lam, settings.kernel)
+            J = None  # only the interfaces need it, and they take the numpy path
+        else:
+            g, J = comp.equations(state, lam)
+        if not fast:
+            locked = closure_rank_loss(comp.geometry, state.curvatures.T)
+            K, f, X = condense(g, J, locked, comp.compliance)
         F = comp.load_vector(lam, state)
         R = comp.nodal_residual(g, F)
-        groups, const, mu = comp.interface_terms(state, X, K, R)
+        groups, const, mu = comp.interface_terms(state, X, J, K, R)
         if comp.follower_nodes.size:
             groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
         free = comp.free
@@ -678,7 +729,7 @@ def solve(
     msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)
-    _, _, mu0 = comp.interface_terms(state, X0, K0, R0)
+    _, _, mu0 = comp.interface_terms(state, X0, J, K0, R0)
     result = Result(model)
     result._compiled = comp
     _store(result, comp, state, 0.0, 0, R0, [], mu0)

@@ -198,7 +198,7 @@ def _reduced_system(comp: _Compiled, state: State, lam: float):
     K, _, X = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
                        comp.compliance)
     R = comp.nodal_residual(g, comp.load_vector(lam, state))
-    groups, _, _ = comp.interface_terms(state, X, K, R)
+    groups, _, _ = comp.interface_terms(state, X, J, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
     return R, groups

@@ -1,0 +1,267 @@
+"""Foundations and bonded layers (VERIFICATION.md: Hetenyi, Newmark)."""
+
+import numpy as np
+import pytest
+
+import skfem_reissner as sr
+from skfem_reissner import rotations as rot
+from skfem_reissner.interfaces import Region
+from skfem_reissner.laws import Linear
+from skfem_reissner.testing import check_law_tangent, check_reduced_tangent
+
+BIG = 1e9  # penalty: no uplift, shear-rigid layers
+
+
+def _rate(h, err):
+    return np.polyfit(np.log(h), np.log(err), 1)[0]
+
+
+def _winkler(n, EI=1.0, k=1.0, P=1e-4):
+    lam = (k / (4 * EI)) ** 0.25
+    L = 20.0 / lam  # e^{-lambda L / 2} ~ 5e-5: the ends do not reach the load
+    beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
+                   sr.Section(1e6, 1e6, 1e6, 1.0, EI, EI))
+    model = sr.Model([beam])
+    model.foundation(beam, Linear(k))
+    mid = n // 2
+    model.fix(beam, mid, ["theta^1"])  # a centroid foundation holds no torsion
+    model.force(beam, mid, [0.0, -P, 0.0])
+    result = sr.solve(model)
+    w = -result.displacements(beam)[1, mid]
+    M = abs(result.element_results(beam)["moment_b_global"][2, mid - 1])
+    return w / (P * lam / (2 * k)) - 1.0, M / (P / (4 * lam)) - 1.0
+
+
+def test_winkler_foundation_hetenyi():
+    meshes = [128, 256, 512]
+    errs = np.array([_winkler(n) for n in meshes])
+    assert np.abs(errs[-1]).max() < 1e-3
+    for j in range(2):
+        assert _rate(1.0 / np.array(meshes), np.abs(errs[:, j])) == pytest.approx(2.0, abs=0.1)
+
+
+def _newmark(K, q, L, EA1, EA2, EI1, EI2, r):
+    EI0 = EI1 + EI2
+    EAs = 1.0 / (1.0 / EA1 + 1.0 / EA2)
+    EIinf = EI0 + EAs * r**2
+    a = np.sqrt(K * EIinf / (EAs * EI0))
+    x = a * L / 2
+    if x < 0.05:  # the closed form cancels: its series
+        bracket = 5 * x**4 / 24 - 61 * x**6 / 720 + 277 * x**8 / 8064
+    else:
+        bracket = a**2 * L**2 / 8 - 1 + 1 / np.cosh(x)
+    return 5 * q * L**4 / (384 * EIinf) + (EIinf - EI0) / EIinf * q / (EI0 * a**4) * bracket
+
+
+def _two_layer(n, K, q=1e-6, L=1.0, n_bottom=None, region=None, frame="global",
+               hold_top=False):
+    EA, EI = 1e4, 1.0
+    h = np.sqrt(12 * EI / EA)
+    sec = sr.Section(EA, BIG, BIG, 1.0, EI, EI)
+    top = sr.Beam(sr.line_mesh([0, 0, h / 2], [L, 0, h / 2], n), sec, name="top")
+    bot = sr.Beam(sr.line_mesh([0, 0, -h / 2], [L, 0, -h / 2], n_bottom or n), sec,
+                  name="bottom")
+    model = sr.Model([top, bot])
+    model.fix(bot, "start", ["r^1", "r^2", "r^3", "theta^1"])
+    model.fix(bot, "end", ["r^2", "r^3"])
+    # without shear connection (K = 0) the top layer would slide freely
+    model.fix(top, "start", ["r^1", "r^2", "theta^1"] if hold_top else ["r^2", "theta^1"])
+    model.interface(top, bot, Linear([K, BIG, BIG]), offset_a=[0, 0, -h / 2],
+                    offset_b=[0, 0, h / 2], region=region, frame=frame)
+    model.distributed_force(top, [0, 0, -q])
+    return model, top, bot, (EA, EA, EI, EI, h)
+
+
+@pytest.mark.parametrize("K", [1e2, 1e3, 1e4, 1e5, 1e6])
+def test_two_layer_slip_newmark(K):
+    n = 64
+    model, top, bot, props = _two_layer(n, K)
+    result = sr.solve(model)
+    assert result.converged and result.iterations[-1] <= 3
+    w = -result.displacements(bot)[2, n // 2]
+    exact = _newmark(K, 1e-6, 1.0, *props)
+    # constant-strain elements: O(h^2), ~2e-4 at 64 elements for every K
+    assert w == pytest.approx(exact, rel=1e-3)
+
+
+def test_two_layer_slip_limits():
+    n = 64
+    model, top, bot, (EA1, EA2, EI1, EI2, r) = _two_layer(n, 0.0, hold_top=True)
+    result = sr.solve(model)
+    assert result.converged
+    w0 = -result.displacements(bot)[2, n // 2]
+    assert w0 == pytest.approx(5e-6 / (384 * (EI1 + EI2)), rel=1e-3)
+    model, top, bot, _ = _two_layer(n, 1e10)
+    winf = -sr.solve(model).displacements(bot)[2, n // 2]
+    EIinf = EI1 + EI2 + r**2 / (1 / EA1 + 1 / EA2)
+    assert winf == pytest.approx(5e-6 / (384 * EIinf), rel=1e-3)
+
+
+def _cantilever_pair(n, delaminated, K=1e5, P=1e-6):
+    L, EA, EI = 1.0, 1e4, 1.0
+    h = np.sqrt(12 * EI / EA)
+    sec = sr.Section(EA, BIG, BIG, 1.0, EI, EI)
+    top = sr.Beam(sr.line_mesh([0, 0, h / 2], [L, 0, h / 2], n), sec)
+    bot = sr.Beam(sr.line_mesh([0, 0, -h / 2], [L, 0, -h / 2], n), sec)
+    model = sr.Model([top, bot])
+    model.clamp(top, "start")
+    model.clamp(bot, "start")
+    if delaminated < L:
+        model.interface(top, bot, Linear([K, BIG, BIG]), offset_a=[0, 0, -h / 2],
+                        offset_b=[0, 0, h / 2], region=(0.0, L - delaminated))
+    model.force(top, "end", [0.0, 0.0, -P])
+    result = sr.solve(model)
+    return -result.displacements(top)[2, -1], EI, L, P
+
+
+def test_delamination_between_bonded_and_free_and_monotonic():
+    n = 40
+    lengths = [0.0, 0.1, 0.3, 0.5, 0.8, 1.0]
+    w = [_cantilever_pair(n, a)[0] for a in lengths]
+    _, EI, L, P = _cantilever_pair(n, 1.0)
+    # fully delaminated: the top layer carries the load alone
+    assert w[-1] == pytest.approx(P * L**3 / (3 * EI), rel=1e-3)
+    assert all(np.diff(w) > 0)
+    assert w[0] < w[-1]
+
+
+def test_inner_delamination_and_coordinate_box_region():
+    # the same unbonded middle segment given as two intervals and as a box
+    L, h = 1.0, np.sqrt(12 * 1.0 / 1e4)
+    results = []
+    for region in (Region(intervals=((0.0, 0.4), (0.6, 1.0))),
+                   Region(box=((-1, -1, -1), (0.4, 1, 1))),):
+        model, top, bot, _ = _two_layer(40, 1e4, region=region)
+        results.append(sr.solve(model).displacements(bot)[2])
+    w_inner = results[0]
+    model, top, bot, _ = _two_layer(40, 1e4)
+    w_bonded = sr.solve(model).displacements(bot)[2]
+    assert np.all(np.abs(w_inner) >= np.abs(w_bonded) - 1e-15)
+    assert np.abs(w_inner).max() > np.abs(w_bonded).max() * (1 + 1e-4)
+    # the box bonds only x <= 0.4: more delaminated than the inner segment
+    assert np.abs(results[1]).max() > np.abs(w_inner).max()
+    del L, h
+
+
+def test_non_matching_meshes_converge_to_matching():
+    K = 1e4
+    model, top, bot, props = _two_layer(64, K)
+    ref = -sr.solve(model).displacements(bot)[2, 32]
+    errs = []
+    meshes = [16, 32, 64]
+    for n in meshes:
+        model, top, bot, _ = _two_layer(n, K, n_bottom=(3 * n) // 2)
+        w = -sr.solve(model).displacements(top)[2, n // 2]
+        errs.append(abs(w - ref) / ref)
+    assert errs[-1] < 1e-3
+    assert errs[0] > errs[1] > errs[2]
+
+
+def test_three_layer_stack_full_composite_action():
+    # three equal layers bonded rigidly act as one section: EI = sum EI_i + sum EA_i z_i^2
+    n, L, EA, EI, P = 64, 1.0, 1e4, 1.0, 1e-6
+    h = np.sqrt(12 * EI / EA)
+    sec = sr.Section(EA, BIG, BIG, 1.0, EI, EI)
+    layers = [sr.Beam(sr.line_mesh([0, 0, z], [L, 0, z], n), sec) for z in (h, 0.0, -h)]
+    model = sr.Model(layers)
+    for b in layers:
+        model.clamp(b, "start")
+    for upper, lower in zip(layers[:-1], layers[1:]):
+        model.interface(upper, lower, Linear(1e11), offset_a=[0, 0, -h / 2],
+                        offset_b=[0, 0, h / 2])
+    model.force(layers[1], "end", [0.0, 0.0, -P])
+    w = -sr.solve(model).displacements(layers[1])[2, -1]
+    EI_composite = 3 * EI + 2 * EA * h**2
+    assert w == pytest.approx(P * L**3 / (3 * EI_composite), rel=2e-3)
+
+
+def _random_state(model, rng, scale=0.02):
+    from skfem_reissner.solver import _Compiled
+
+    s = _Compiled(model).initial
+    q = rot.multiply(rot.from_rotation_vector(0.3 * rng.normal(size=(3, s.quaternions.shape[1]))),
+                     s.quaternions)
+    return type(s)(s.positions + scale * rng.normal(size=s.positions.shape), q,
+                   s.strains, s.curvatures, s.forces, s.moments)
+
+
+@pytest.mark.parametrize("frame", ["global", "interface"])
+def test_interface_tangent_on_random_states(frame):
+    rng = np.random.default_rng(7)
+    b1 = sr.Beam(sr.arc_mesh(radius=2.0, angle=1.0, nelems=3), sr.Section(50, 40, 30, 5, 4, 3))
+    b2 = sr.Beam(sr.arc_mesh(radius=2.2, angle=1.0, nelems=2, start=(0, -0.2, 0)),
+                 sr.Section(60, 30, 20, 4, 5, 3))
+    model = sr.Model([b1, b2])
+    model.clamp(b1, "start")
+    model.clamp(b2, "end")
+    model.interface(b1, b2, Linear([3.0, 5.0, 7.0]), offset_a=[0, -0.1, 0.05],
+                    offset_b=[0, 0.1, 0.0], frame=frame, cutoff=1.0)
+    assert check_reduced_tangent(model, _random_state(model, rng)) < 1e-6
+
+
+def test_foundation_tangent_on_random_state():
+    rng = np.random.default_rng(8)
+    beam = sr.Beam(sr.helix_mesh(radius=1.0, pitch=0.5, turns=0.5, nelems=4),
+                   sr.Section(50, 40, 30, 5, 4, 3))
+    model = sr.Model([beam])
+    model.foundation(beam, Linear([3.0, 5.0, 7.0]), offset=[0.0, 0.1, -0.2], order=3)
+    assert check_reduced_tangent(model, _random_state(model, rng)) < 1e-6
+
+
+def _bonded_rollup(q_rigid=None):
+    n, L, EA, EI = 16, 1.0, 1e4, 1.0
+    h = np.sqrt(12 * EI / EA)
+    q = rot.from_rotation_vector(np.zeros(3) if q_rigid is None else q_rigid)
+    sec = sr.Section(EA, 1e6, 1e6, 1.0, EI, EI)
+    beams = []
+    for z in (h / 2, -h / 2):
+        mesh = sr.line_mesh([0, 0, z], [L, 0, z], n)
+        frames = sr.node_frames(mesh)
+        mesh = type(mesh)(rot.rotate(q[:, None], mesh.p), mesh.t)
+        beams.append(sr.Beam(mesh, sec, frames=rot.multiply(q[:, None], frames)))
+    top, bot = beams
+    model = sr.Model(beams)
+    model.clamp(top, "start")
+    model.clamp(bot, "start")
+    model.interface(top, bot, Linear(1e10), offset_a=[0, 0, -h / 2], offset_b=[0, 0, h / 2],
+                    frame="interface")
+    EI_c = 2 * EI + 0.5 * EA * h**2
+    moment = rot.rotate(q, np.array([0.0, -np.pi * EI_c / L / 2, 0.0]))
+    model.moment(top, "end", moment)
+    model.moment(bot, "end", moment)
+    return model, top, bot, q
+
+
+def test_bonded_rollup_stays_bonded_and_is_objective():
+    model, top, bot, _ = _bonded_rollup()
+    r0 = sr.solve(model, steps=2)
+    assert r0.converged
+    tip = r0.displacements(top)[:, -1]
+    assert np.linalg.norm(tip) > 0.5  # rolled up to a half circle
+    gap = r0.interface(0)["gap"]
+    assert np.abs(gap).max() < 1e-4 * np.linalg.norm(tip)
+    model1, top1, bot1, q = _bonded_rollup(np.array([0.5, 1.0, -0.7]))
+    r1 = sr.solve(model1, steps=2)
+    assert np.abs(r1.positions(top1) - rot.rotate(q[:, None], r0.positions(top))).max() < 1e-9
+    assert np.abs(r1.interface(0)["gap"] - gap).max() < 1e-9 * np.linalg.norm(tip)
+
+
+def test_linear_law_and_errors():
+    assert check_law_tangent(Linear([1.0, 2.0, 3.0]), np.random.default_rng(0).normal(size=(4, 3))) < 1e-8
+    with pytest.raises(ValueError, match="non-negative"):
+        Linear([-1.0, 1.0, 1.0])
+    model, top, bot, _ = _two_layer(4, 1.0)
+    with pytest.raises(ValueError, match="frame"):
+        model.interface(top, bot, Linear(1.0), frame="local")
+    far = sr.Beam(sr.line_mesh([0, 5, 0], [1, 5, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
+    m = sr.Model([top, far])
+    m.clamp(top, "start")
+    m.clamp(far, "start")
+    m.interface(top, far, Linear(1.0), cutoff=0.5)
+    with pytest.raises(ValueError, match="within the cutoff"):
+        sr.solve(m)
+    m2 = sr.Model([top])
+    m2.clamp(top, "start")
+    m2.foundation(top, Linear(1.0), region="no-such-tag")
+    with pytest.raises(ValueError, match="no-such-tag"):
+        sr.solve(m2)

@@ -1,0 +1,713 @@
+"""Compiled (numba) element kernel: equations and static condensation fused.
+
+:func:`element_system` computes, element by element in one compiled loop,
+exactly what :func:`~skfem_reissner.beam_kernels.element_equations` (with the
+tangent) followed by :func:`~skfem_reissner.beam_kernels.condense` computes:
+the element residual ``g`` (24) and, after condensation of the element
+unknowns, the nodal matrix ``K`` (12 x 12), right-hand side ``f`` (12) and
+the recovery matrix ``X`` (12 x 13). No 24 x 24 tangent is formed.
+
+The rotation helpers (quaternion product, rotation matrix, exponential,
+tangent map ``T``, its derivatives ``D`` and ``H`` and its inverse) are
+scalar versions of those in :mod:`skfem_reissner.rotations`; they use the
+same Taylor coefficients and switch points (taken from that module), so the
+two agree to round-off on both sides of every switch.
+
+Condensation
+------------
+With ``u = [Gamma, kappa]`` and ``v = [N, M]`` the element block of the
+tangent is a saddle-point matrix::
+
+    J_yy = [[A, C^T],      C = [[-L R_a T, -L^2 R_a D],
+            [C, -S ]],          [0,        -P Q_k    ]]
+
+(``S`` is zero, or the small compliance of a locked element). ``C`` is
+block upper triangular with blocks ``-L R_a T`` and ``-L P R_e R_a T``,
+whose inverses are known in closed form (``T^{-1}`` is the inverse tangent
+map, ``P^{-1}`` and ``R^{-1}`` are explicit). For ``S = 0`` the system is
+solved by block substitution, ``X_u = C^{-1} R_v``, ``X_v = C^{-T} (R_u -
+A X_u)``, using only 3 x 3 products. An element whose closure map loses rank
+(``locked``: ``|phi|`` at a multiple of 2 pi, where ``T`` is singular) is
+solved with a dense 12 x 12 LU with partial pivoting of the regularised
+``J_yy`` instead.
+
+``available`` is False when numba cannot be imported; the module still
+imports, but :func:`element_system` then raises :class:`RuntimeError`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .rotations import _SERIES
+
+__all__ = ["available", "element_system"]
+
+try:  # pragma: no cover - depends on the environment
+    import numba
+    from numba import njit, prange
+
+    available = True
+except ImportError:  # pragma: no cover - depends on the environment
+    numba = None
+    available = False
+
+    def njit(*args, **kwargs):  # noqa: D103 - stand-in decorator
+        if args and callable(args[0]):
+            return args[0]
+        return lambda f: f
+
+    prange = range
+
+
+# ---------------------------------------------------------------------------
+# coefficient tables (shared with rotations.py)
+# ---------------------------------------------------------------------------
+
+_NAMES = ("sinc", "half_sinc", "alpha", "beta", "a1", "b1", "a2", "b2", "gamma")
+_NCOEF = max(len(_SERIES[n][0]) for n in _NAMES)
+_COEF = np.zeros((len(_NAMES), _NCOEF))
+_DEG = np.zeros(len(_NAMES), dtype=np.int64)
+_XS = np.zeros(len(_NAMES))
+for _i, _n in enumerate(_NAMES):
+    _c, _x = _SERIES[_n]
+    _COEF[_i, : len(_c)] = _c
+    _DEG[_i] = len(_c)
+    _XS[_i] = _x
+_XMIN = float(_XS.min())
+del _i, _n, _c, _x
+
+# indices into the coefficient vector
+
+
+_JIT = {"cache": True, "fastmath": False, "nogil": True}
+
+
+# ---------------------------------------------------------------------------
+# 3-vectors and 3x3 matrices as tuples (row-major), kept in registers
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _coefficients(x):
+    """The nine even coefficient functions of ``x = theta**2``.
+
+    The Taylor series (Horner, zero-padded to a common length, which leaves
+    the result unchanged) below each function's switch point, the closed
+    form of rotations.py above it. Returns ``(sinc, half_sinc, alpha, beta,
+    a1, b1, a2, b2, gamma)``.
+    """
+    C = _COEF
+    r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = r8 = 0.0
+    for k in range(_NCOEF - 1, -1, -1):
+        r0 = r0 * x + C[0, k]
+        r1 = r1 * x + C[1, k]
+        r2 = r2 * x + C[2, k]
+        r3 = r3 * x + C[3, k]
+        r4 = r4 * x + C[4, k]
+        r5 = r5 * x + C[5, k]
+        r6 = r6 * x + C[6, k]
+        r7 = r7 * x + C[7, k]
+        r8 = r8 * x + C[8, k]
+    if x >= _XMIN:
+        t = np.sqrt(x)
+        h = np.sin(0.5 * t)
+        hc = np.cos(0.5 * t)
+        s = 2.0 * h * hc
+        c = (hc - h) * (hc + h)
+        XS = _XS
+        if x >= XS[0]:
+            r0 = s / t
+        if x >= XS[1]:
+            r1 = h / t
+        if x >= XS[2]:
+            r2 = 2.0 * h * h / x
+        if x >= XS[3]:
+            r3 = (t - s) / (x * t)
+        if x >= XS[4]:
+            r4 = (t * s - 4.0 * h * h) / (x * x)
+        if x >= XS[5]:
+            r5 = (3.0 * s - t * c - 2.0 * t) / (x * x * t)
+        if x >= XS[6]:
+            r6 = (x * c - 5.0 * t * s + 16.0 * h * h) / (x * x * x)
+        if x >= XS[7]:
+            r7 = (x * s - 14.0 * t * h * h + 15.0 * (t - s)) / (x * x * x * t)
+        if x >= XS[8]:
+            r8 = (1.0 - 0.5 * t * hc / h) / x
+    return r0, r1, r2, r3, r4, r5, r6, r7, r8
+
+
+@njit(**_JIT)
+def _qmul(p, q):
+    """Quaternion product ``p o q``."""
+    p0, p1, p2, p3 = p
+    q0, q1, q2, q3 = q
+    return (
+        p0 * q0 - p1 * q1 - p2 * q2 - p3 * q3,
+        p0 * q1 + p1 * q0 + p2 * q3 - p3 * q2,
+        p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
+        p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0,
+    )
+
+
+@njit(**_JIT)
+def _to_matrix(q):
+    """Rotation matrix of a quaternion (homogeneous quadratic form)."""
+    w, x, y, z = q
+    ww, xx, yy, zz = w * w, x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    return (
+        ww + xx - yy - zz, 2.0 * (xy - wz), 2.0 * (xz + wy),
+        2.0 * (xy + wz), ww - xx + yy - zz, 2.0 * (yz - wx),
+        2.0 * (xz - wy), 2.0 * (yz + wx), ww - xx - yy + zz,
+    )
+
+
+@njit(**_JIT)
+def _spin(diag, k_skew, k_outer, p):
+    """``diag I + k_skew [p]x + k_outer p p^T``."""
+    p0, p1, p2 = p
+    o01 = k_outer * p0 * p1
+    o02 = k_outer * p0 * p2
+    o12 = k_outer * p1 * p2
+    s0, s1, s2 = k_skew * p0, k_skew * p1, k_skew * p2
+    return (
+        diag + k_outer * p0 * p0, o01 - s2, o02 + s1,
+        o01 + s2, diag + k_outer * p1 * p1, o12 - s0,
+        o02 - s1, o12 + s0, diag + k_outer * p2 * p2,
+    )
+
+
+@njit(**_JIT)
+def _skew(v):
+    return (0.0, -v[2], v[1], v[2], 0.0, -v[0], -v[1], v[0], 0.0)
+
+
+@njit(**_JIT)
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(**_JIT)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(**_JIT)
+def _vadd(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(**_JIT)
+def _vsub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(**_JIT)
+def _vneg(a):
+    return (-a[0], -a[1], -a[2])
+
+
+@njit(**_JIT)
+def _mv(A, v):
+    """``A @ v``."""
+    return (
+        A[0] * v[0] + A[1] * v[1] + A[2] * v[2],
+        A[3] * v[0] + A[4] * v[1] + A[5] * v[2],
+        A[6] * v[0] + A[7] * v[1] + A[8] * v[2],
+    )
+
+
+@njit(**_JIT)
+def _mtv(A, v):
+    """``A^T @ v``."""
+    return (
+        A[0] * v[0] + A[3] * v[1] + A[6] * v[2],
+        A[1] * v[0] + A[4] * v[1] + A[7] * v[2],
+        A[2] * v[0] + A[5] * v[1] + A[8] * v[2],
+    )
+
+
+@njit(**_JIT)
+def _mm(A, B):
+    """``A @ B``."""
+    a0, a1, a2, a3, a4, a5, a6, a7, a8 = A
+    b0, b1, b2, b3, b4, b5, b6, b7, b8 = B
+    return (
+        a0 * b0 + a1 * b3 + a2 * b6, a0 * b1 + a1 * b4 + a2 * b7, a0 * b2 + a1 * b5 + a2 * b8,
+        a3 * b0 + a4 * b3 + a5 * b6, a3 * b1 + a4 * b4 + a5 * b7, a3 * b2 + a4 * b5 + a5 * b8,
+        a6 * b0 + a7 * b3 + a8 * b6, a6 * b1 + a7 * b4 + a8 * b7, a6 * b2 + a7 * b5 + a8 * b8,
+    )
+
+
+@njit(**_JIT)
+def _tr(A):
+    return (A[0], A[3], A[6], A[1], A[4], A[7], A[2], A[5], A[8])
+
+
+@njit(**_JIT)
+def _madd(A, B):
+    return (A[0] + B[0], A[1] + B[1], A[2] + B[2], A[3] + B[3], A[4] + B[4], A[5] + B[5],
+            A[6] + B[6], A[7] + B[7], A[8] + B[8])
+
+
+@njit(**_JIT)
+def _msc(s, A):
+    """``s * A``."""
+    return (s * A[0], s * A[1], s * A[2], s * A[3], s * A[4], s * A[5], s * A[6], s * A[7],
+            s * A[8])
+
+
+@njit(**_JIT)
+def _col(A, j):
+    return (A[j], A[3 + j], A[6 + j])
+
+
+@njit(**_JIT)
+def _tangent_derivative(phi, a, alpha, beta, a1, b1):
+    """``D(phi, a) = d(T(phi) a)/dphi``."""
+    c = _cross(phi, a)
+    d = _cross(phi, c)
+    g0 = a1 * c[0] + b1 * d[0] - beta * a[0]
+    g1 = a1 * c[1] + b1 * d[1] - beta * a[1]
+    g2 = a1 * c[2] + b1 * d[2] - beta * a[2]
+    h0 = alpha * a[0] + beta * c[0]
+    h1 = alpha * a[1] + beta * c[1]
+    h2 = alpha * a[2] + beta * c[2]
+    e = beta * _dot(phi, a)
+    p0, p1, p2 = phi
+    return (
+        g0 * p0 + e, g0 * p1 + h2, g0 * p2 - h1,
+        g1 * p0 - h2, g1 * p1 + e, g1 * p2 + h0,
+        g2 * p0 + h1, g2 * p1 - h0, g2 * p2 + e,
+    )
+
+
+@njit(**_JIT)
+def _tangent_second_derivative(phi, a, y, x, beta, a1, b1, a2, b2):
+    """``H(phi, a, y) = d[D(phi, a)^T y]/dphi`` (symmetric)."""
+    u = _cross(a, y)
+    pa, py, ay = _dot(phi, a), _dot(phi, y), _dot(a, y)
+    s1 = _dot(phi, u)
+    s2 = pa * py - x * ay
+    k = 0.5 * (a2 * s1 + b2 * s2)
+    e = a1 * s1 + b1 * s2 - 2.0 * beta * ay
+    w0 = py * a[0] + pa * y[0] - 2.0 * ay * phi[0]
+    w1 = py * a[1] + pa * y[1] - 2.0 * ay * phi[1]
+    w2 = py * a[2] + pa * y[2] - 2.0 * ay * phi[2]
+    q0 = a1 * u[0] + b1 * w0 + k * phi[0]
+    q1 = a1 * u[1] + b1 * w1 + k * phi[1]
+    q2 = a1 * u[2] + b1 * w2 + k * phi[2]
+    f0, f1, f2 = beta * a[0], beta * a[1], beta * a[2]
+    p0, p1, p2 = phi
+    y0, y1, y2 = y
+    h01 = p0 * q1 + q0 * p1 + f0 * y1 + y0 * f1
+    h02 = p0 * q2 + q0 * p2 + f0 * y2 + y0 * f2
+    h12 = p1 * q2 + q1 * p2 + f1 * y2 + y1 * f2
+    return (
+        p0 * q0 + q0 * p0 + f0 * y0 + y0 * f0 + e, h01, h02,
+        h01, p1 * q1 + q1 * p1 + f1 * y1 + y1 * f1 + e, h12,
+        h02, h12, p2 * q2 + q2 * p2 + f2 * y2 + y2 * f2 + e,
+    )
+
+
+# ---------------------------------------------------------------------------
+# the element
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _lu_solve(A, B, out, n, m):
+    """Solve ``A X = B`` (n x n, n x m) by LU with partial pivoting.
+
+    ``A`` and ``B`` are overwritten; the solution is written into ``out``.
+    """
+    for k in range(n):
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, n):
+            if abs(A[i, k]) > big:
+                big = abs(A[i, k])
+                p = i
+        if p != k:
+            for j in range(n):
+                A[k, j], A[p, j] = A[p, j], A[k, j]
+            for j in range(m):
+                B[k, j], B[p, j] = B[p, j], B[k, j]
+        piv = A[k, k]
+        for i in range(k + 1, n):
+            lik = A[i, k] / piv
+            A[i, k] = lik
+            for j in range(k + 1, n):
+                A[i, j] -= lik * A[k, j]
+            for j in range(m):
+                B[i, j] -= lik * B[k, j]
+    for j in range(m):
+        for i in range(n - 1, -1, -1):
+            s = B[i, j]
+            for k in range(i + 1, n):
+                s -= A[i, k] * out[k, j]
+            out[i, j] = s / A[i, i]
+
+
+@njit(**_JIT)
+def _put(A, r0, c0, B):
+    """``A[r0:r0+3, c0:c0+3] = B`` (B a 3x3 tuple)."""
+    for i in range(3):
+        for j in range(3):
+            A[r0 + i, c0 + j] = B[3 * i + j]
+
+
+@njit(**_JIT)
+def _put_col(A, r0, j, v):
+    A[r0, j] = v[0]
+    A[r0 + 1, j] = v[1]
+    A[r0 + 2, j] = v[2]
+
+
+@njit(**_JIT)
+def _get_col(A, r0, j):
+    return (A[r0, j], A[r0 + 1, j], A[r0 + 2, j])
+
+
+@njit(**_JIT)
+def _put_x(X, j, XG, Xk, XN, XM):
+    for i in range(3):
+        X[i, j] = XG[i]
+        X[3 + i, j] = Xk[i]
+        X[6 + i, j] = XN[i]
+        X[9 + i, j] = XM[i]
+
+
+@njit(**_JIT)
+def _put_k(K, j, kra, kta, krb, ktb):
+    for i in range(3):
+        K[i, j] = kra[i]
+        K[3 + i, j] = kta[i]
+        K[6 + i, j] = krb[i]
+        K[9 + i, j] = ktb[i]
+
+
+@njit(**_JIT)
+def _solve_col(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
+    """One column of ``J_yy^{-1} R`` by block substitution (see module doc)."""
+    Xk = _mv(E2, RM)
+    XG = _mv(E1, _vsub(RN, _mv(C12, Xk)))
+    WG = _vsub(_vsub(RG, _mv(AGG, XG)), _mv(AGK, Xk))
+    Wk = _vsub(_vsub(Rk, _mv(AKG, XG)), _mv(AKK, Xk))
+    XN = _mtv(E1, WG)
+    XM = _mtv(E2, _vsub(Wk, _mtv(C12, XN)))
+    return XG, Xk, XN, XM
+
+
+@njit(**_JIT)
+def _condensed_col(X, j, bra, bta, brb, btb, J):
+    """Column j of ``b - J_xy X``, rows ``[r_a, theta_a, r_b, theta_b]``.
+
+    ``J_xy`` has the rows ``[0, 0, -I, 0]`` (r_a), ``[0, 0, I, 0]`` (r_b),
+    ``[JtaG, Jtak, JtaN, JtaM]`` (theta_a) and ``[0, Jtbk, 0, JtbM]`` (theta_b).
+    """
+    JtaG, Jtak, JtaN, JtaM, Jtbk, JtbM = J
+    XG = _get_col(X, 0, j)
+    Xk = _get_col(X, 3, j)
+    XN = _get_col(X, 6, j)
+    XM = _get_col(X, 9, j)
+    kra = _vadd(bra, XN)
+    krb = _vsub(brb, XN)
+    s = _vadd(_vadd(_mv(JtaG, XG), _mv(Jtak, Xk)), _vadd(_mv(JtaN, XN), _mv(JtaM, XM)))
+    kta = _vsub(bta, s)
+    ktb = _vsub(btb, _vadd(_mv(Jtbk, Xk), _mv(JtbM, XM)))
+    return kra, kta, krb, ktb
+
+
+@njit(**_JIT)
+def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
+             M_all, locked, compliance, g_out, K_out, f_out, X_out, Rs, Jyy):
+    L = L_all[e]
+    L2 = L * L
+    CN = (CN_all[e, 0, 0], CN_all[e, 0, 1], CN_all[e, 0, 2], CN_all[e, 1, 0], CN_all[e, 1, 1],
+          CN_all[e, 1, 2], CN_all[e, 2, 0], CN_all[e, 2, 1], CN_all[e, 2, 2])
+    CM = (CM_all[e, 0, 0], CM_all[e, 0, 1], CM_all[e, 0, 2], CM_all[e, 1, 0], CM_all[e, 1, 1],
+          CM_all[e, 1, 2], CM_all[e, 2, 0], CM_all[e, 2, 1], CM_all[e, 2, 2])
+    G = (G_all[e, 0], G_all[e, 1], G_all[e, 2])
+    kap = (kap_all[e, 0], kap_all[e, 1], kap_all[e, 2])
+    N = (N_all[e, 0], N_all[e, 1], N_all[e, 2])
+    M = (M_all[e, 0], M_all[e, 1], M_all[e, 2])
+    qa = (q_a[e, 0], q_a[e, 1], q_a[e, 2], q_a[e, 3])
+    qb = (q_b[e, 0], q_b[e, 1], q_b[e, 2], q_b[e, 3])
+
+    phi = (L * (kap[0] + K0[e, 0]), L * (kap[1] + K0[e, 1]), L * (kap[2] + K0[e, 2]))
+    a = ((1.0 + cho[e, 0]) + G[0], (0.0 + cho[e, 1]) + G[1], (0.0 + cho[e, 2]) + G[2])
+    x = _dot(phi, phi)
+    sinc, hs, alpha, beta, a1, b1, a2, b2, gam = _coefficients(x)
+
+    Ra = _to_matrix(qa)
+    T = _spin(sinc, alpha, beta, phi)
+    RaT = _mm(Ra, T)
+    w = _mv(Ra, _mv(T, a))
+    # p = q_a o exp(phi / 2); eq = q_b o p* with non-negative scalar part
+    p = _qmul(qa, (np.cos(0.5 * np.sqrt(x)), hs * phi[0], hs * phi[1], hs * phi[2]))
+    eq = _qmul(qb, (p[0], -p[1], -p[2], -p[3]))
+    if eq[0] < 0.0:
+        eq = (-eq[0], -eq[1], -eq[2], -eq[3])
+    we = eq[0]
+    ve = (eq[1], eq[2], eq[3])
+    ybar = _mtv(Ra, N)
+    u = _vadd((we * M[0], we * M[1], we * M[2]), _cross(ve, M))
+    Re = _to_matrix(eq)
+    z = _mtv(Re, u)
+    mbar = _mtv(Ra, z)
+    D = _tangent_derivative(phi, a, alpha, beta, a1, b1)
+
+    # ---- residual
+    g = g_out[e]
+    Nw = _cross(N, w)
+    CNG = _mv(CN, G)
+    TtY = _mtv(T, ybar)
+    CMk = _mv(CM, kap)
+    DtY = _mtv(D, ybar)
+    TtM = _mtv(T, mbar)
+    for i in range(3):
+        g[i] = -N[i]
+        g[3 + i] = L * Nw[i] - z[i]
+        g[6 + i] = N[i]
+        g[9 + i] = u[i]
+        g[12 + i] = L * (CNG[i] - TtY[i])
+        g[15 + i] = L * (CMk[i] - L * DtY[i] - TtM[i])
+        g[18 + i] = r_b[e, i] - r_a[e, i] - L * w[i]
+        g[21 + i] = 2.0 * ve[i]
+
+    # ---- tangent blocks
+    P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]
+    PT = _tr(P)
+    SN = _skew(N)
+    Sw = _skew(w)
+    RaD = _mm(Ra, D)
+    Qk = _msc(L, _mm(Re, RaT))
+    Mv = (M[0] * ve[0], M[0] * ve[1], M[0] * ve[2], M[1] * ve[0], M[1] * ve[1], M[1] * ve[2],
+          M[2] * ve[0], M[2] * ve[1], M[2] * ve[2])
+    Z = _msc(-0.5, _madd(Mv, _mm(_skew(M), P)))
+    Y = _mm(_tr(Re), _madd(_skew(u), Z))
+    mphi = _vneg(phi)
+    Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
+    Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
+    H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
+    TtRaT = _tr(RaT)
+    TtRaTY = _mm(TtRaT, Y)
+    # element block [[A, C^T], [C, -S]]
+    AGG = _msc(L, CN)
+    AGK = _msc(L2, Dmy)
+    AKG = _tr(AGK)
+    AKK = _madd(_madd(_msc(L, CM), _msc(-L2 * L, H)),
+                _madd(_msc(L2, Dmm), _msc(L, _mm(TtRaTY, Qk))))
+    C12 = _msc(-L2, RaD)
+    # right-hand side blocks (J_yx) of the theta_a and theta_b columns
+    RG_ta = _msc(-L, _mm(TtRaT, SN))
+    Rk_ta = _madd(_madd(_msc(-L2, _mm(_tr(RaD), SN)), _msc(-L, _mm(TtRaT, _skew(z)))),
+                  _msc(L, _mm(TtRaTY, Re)))
+    Rk_tb = _msc(-L, TtRaTY)
+    RN_ta = _msc(L, Sw)
+    RM_ta = _msc(-1.0, _mm(P, Re))
+    gG = (g[12], g[13], g[14])
+    gk = (g[15], g[16], g[17])
+    gN = (g[18], g[19], g[20])
+    gM = (g[21], g[22], g[23])
+    # nodal rows: J_xy (theta rows) and J_xx
+    JtaG = _msc(L, _mm(SN, RaT))
+    Jtak = _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk))
+    JtaN = _msc(-L, Sw)
+    JtaM = _msc(-1.0, _mm(_tr(Re), PT))
+    Jtbk = _msc(-1.0, _mm(Z, Qk))
+    JtbM = PT
+    Ktata = _madd(_msc(-L, _mm(SN, Sw)), _mm(Y, Re))
+    Ktatb = _msc(-1.0, Y)
+    Ktbta = _msc(-1.0, _mm(Z, Re))
+    zero = (0.0, 0.0, 0.0)
+
+    X = X_out[e]
+    if locked[e]:
+        # dense LU of the regularised J_yy; all 13 right-hand sides
+        for i in range(12):
+            for j in range(12):
+                Jyy[i, j] = 0.0
+            for j in range(13):
+                Rs[i, j] = 0.0
+        C11 = _msc(-L, RaT)
+        C22 = _msc(-1.0, _mm(P, Qk))
+        _put(Jyy, 0, 0, AGG)
+        _put(Jyy, 0, 3, AGK)
+        _put(Jyy, 3, 0, AKG)
+        _put(Jyy, 3, 3, AKK)
+        _put(Jyy, 6, 0, C11)
+        _put(Jyy, 6, 3, C12)
+        _put(Jyy, 9, 3, C22)
+        _put(Jyy, 0, 6, _tr(C11))
+        _put(Jyy, 3, 6, _tr(C12))
+        _put(Jyy, 3, 9, _tr(C22))
+        for i in range(3):
+            Jyy[6 + i, 6 + i] -= compliance[e, 0]
+            Jyy[9 + i, 9 + i] -= compliance[e, 1]
+            Rs[6 + i, i] = -1.0
+            Rs[6 + i, 6 + i] = 1.0
+        _put(Rs, 0, 3, RG_ta)
+        _put(Rs, 3, 3, Rk_ta)
+        _put(Rs, 6, 3, RN_ta)
+        _put(Rs, 9, 3, RM_ta)
+        _put(Rs, 3, 9, Rk_tb)
+        _put(Rs, 9, 9, P)
+        _put_col(Rs, 0, 12, gG)
+        _put_col(Rs, 3, 12, gk)
+        _put_col(Rs, 6, 12, gN)
+        _put_col(Rs, 9, 12, gM)
+        _lu_solve(Jyy, Rs, X, 12, 13)
+    else:
+        Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
+        na = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
+        ne = we * we + ve[0] * ve[0] + ve[1] * ve[1] + ve[2] * ve[2]
+        Rai = _msc(1.0 / (na * na), _tr(Ra))
+        Rei = _msc(1.0 / (ne * ne), _tr(Re))
+        # (we I - [ve])^-1 = (we^2 I + we [ve] + ve ve^T) / (we |eq|^2)
+        Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
+        # C11^-1 = (-L Ra T)^-1;  C22^-1 = (-L P Re Ra T)^-1 = C11^-1 Re^-1 P^-1
+        E1 = _msc(-1.0 / L, _mm(Tinv, Rai))
+        E2 = _mm(E1, _mm(Rei, Pi))
+        for c in range(3):
+            # column r_b (column r_a is its negative)
+            RN = (1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0, 1.0 if c == 2 else 0.0)
+            XG, Xk, XN, XM = _solve_col(zero, zero, RN, zero, E1, E2, C12, AGG, AGK, AKG,
+                                        AKK)
+            _put_x(X, 6 + c, XG, Xk, XN, XM)
+            _put_x(X, c, _vneg(XG), _vneg(Xk), _vneg(XN), _vneg(XM))
+            # column theta_a
+            XG, Xk, XN, XM = _solve_col(_col(RG_ta, c), _col(Rk_ta, c), _col(RN_ta, c),
+                                        _col(RM_ta, c), E1, E2, C12, AGG, AGK, AKG, AKK)
+            _put_x(X, 3 + c, XG, Xk, XN, XM)
+            # column theta_b
+            XG, Xk, XN, XM = _solve_col(zero, _col(Rk_tb, c), zero, _col(P, c), E1, E2, C12,
+                                        AGG, AGK, AKG, AKK)
+            _put_x(X, 9 + c, XG, Xk, XN, XM)
+        XG, Xk, XN, XM = _solve_col(gG, gk, gN, gM, E1, E2, C12, AGG, AGK, AKG, AKK)
+        _put_x(X, 12, XG, Xk, XN, XM)
+
+    # ---- condensed nodal matrix K = J_xx - J_xy X and f = g_x - J_xy X_g
+    K = K_out[e]
+    f = f_out[e]
+    J = (JtaG, Jtak, JtaN, JtaM, Jtbk, JtbM)
+    for c in range(3):
+        # columns r_a, r_b: J_xx is zero there and X_ra = -X_rb
+        kra, kta, krb, ktb = _condensed_col(X, 6 + c, zero, zero, zero, zero, J)
+        _put_k(K, 6 + c, kra, kta, krb, ktb)
+        _put_k(K, c, _vneg(kra), _vneg(kta), _vneg(krb), _vneg(ktb))
+        kra, kta, krb, ktb = _condensed_col(X, 3 + c, zero, _col(Ktata, c), zero,
+                                            _col(Ktbta, c), J)
+        _put_k(K, 3 + c, kra, kta, krb, ktb)
+        kra, kta, krb, ktb = _condensed_col(X, 9 + c, zero, _col(Ktatb, c), zero,
+                                            _col(Z, c), J)
+        _put_k(K, 9 + c, kra, kta, krb, ktb)
+    kra, kta, krb, ktb = _condensed_col(X, 12, (g[0], g[1], g[2]), (g[3], g[4], g[5]),
+                                        (g[6], g[7], g[8]), (g[9], g[10], g[11]), J)
+    for i in range(3):
+        f[i] = kra[i]
+        f[3 + i] = kta[i]
+        f[6 + i] = krb[i]
+        f[9 + i] = ktb[i]
+
+
+@njit(**_JIT)
+def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
+                  g, K, f, X, start, stop):
+    Rs = np.empty((12, 13))
+    Jyy = np.empty((12, 12))
+    for e in range(start, stop):
+        _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
+                 g, K, f, X, Rs, Jyy)
+
+
+@njit(parallel=True, **_JIT)
+def _element_loop_parallel(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
+                           compliance, g, K, f, X, nchunks):
+    n = L.shape[0]
+    for c in prange(nchunks):
+        start = (n * c) // nchunks
+        stop = (n * (c + 1)) // nchunks
+        _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
+                      compliance, g, K, f, X, start, stop)
+
+
+def _as(a, shape):
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
+
+
+def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, force, moment,
+                   locked=None, compliance=None, *, parallel=None):
+    """Element residual and condensed system in one compiled pass.
+
+    Same as ``g, J = element_equations(geometry, C_N, C_M, r_a, q_a, r_b, q_b,
+    strain, curvature, force, moment)`` followed by ``K, f, X = condense(g, J,
+    locked, compliance)``, without forming ``J``.
+
+    Parameters
+    ----------
+    geometry : ElementGeometry
+        ``length`` (n,), ``curvature`` (n, 3), ``chord_offset`` (n, 3).
+    C_N, C_M : ndarray, shape (3, 3) or (n, 3, 3)
+    r_a, r_b : ndarray, shape (n, 3)
+    q_a, q_b : ndarray, shape (n, 4)
+    strain, curvature, force, moment : ndarray, shape (n, 3)
+    locked : ndarray of bool, shape (n,), optional
+        Elements whose closure map is singular (regularised with
+        ``compliance``); none if omitted.
+    compliance : ndarray, shape (n, 2), optional
+        Required when ``locked`` has a True entry.
+    parallel : bool, optional
+        Use the multi-threaded loop (default: when there are at least 2000
+        elements and numba has more than one thread).
+
+    Returns
+    -------
+    g : ndarray, shape (n, 24)
+    K : ndarray, shape (n, 12, 12)
+    f : ndarray, shape (n, 12)
+    X : ndarray, shape (n, 12, 13)
+    """
+    if not available:
+        raise RuntimeError("skfem_reissner.fast_kernels needs numba (pip install numba)")
+    L = np.ascontiguousarray(geometry.length, dtype=float)
+    n = L.shape[0]
+    v3 = (n, 3)
+    args = [
+        L,
+        _as(geometry.curvature, v3),
+        _as(geometry.chord_offset, v3),
+        _as(C_N, (n, 3, 3)),
+        _as(C_M, (n, 3, 3)),
+        _as(r_a, v3),
+        _as(q_a, (n, 4)),
+        _as(r_b, v3),
+        _as(q_b, (n, 4)),
+        _as(strain, v3),
+        _as(curvature, v3),
+        _as(force, v3),
+        _as(moment, v3),
+    ]
+    if locked is None:
+        locked = np.zeros(n, dtype=np.bool_)
+    locked = np.ascontiguousarray(locked, dtype=np.bool_)
+    if compliance is None:
+        if locked.any():
+            raise ValueError("compliance is required for locked elements")
+        compliance = np.zeros((n, 2))
+    compliance = _as(compliance, (n, 2))
+    g = np.empty((n, 24))
+    K = np.empty((n, 12, 12))
+    f = np.empty((n, 12))
+    X = np.empty((n, 12, 13))
+    nthreads = numba.get_num_threads()
+    if parallel is None:
+        parallel = n >= 2000 and nthreads > 1
+    if parallel and n > 0:
+        _element_loop_parallel(*args, locked, compliance, g, K, f, X, nthreads)
+    else:
+        _element_loop(*args, locked, compliance, g, K, f, X, 0, n)
+    return g, K, f, X

@@ -19,10 +19,19 @@ from .meshes import (
 )
 from .model import Beam, Model
 from .section import Section, SectionShape
-from .solver import MechanismError, NewtonSettings, Result, State, solve
+from .solver import (
+    ArcLengthSettings,
+    MechanismError,
+    NewtonSettings,
+    Result,
+    State,
+    solve,
+    solve_path,
+)
 
 __all__ = [
     "BEAM_DOFNAMES",
+    "ArcLengthSettings",
     "Beam",
     "ElementLineBeamP1",
     "MappingLine3D",
@@ -51,6 +60,7 @@ __all__ = [
     "polyline_mesh",
     "save_mesh",
     "solve",
+    "solve_path",
     "validate_line_mesh",
     "with_end_boundaries",
 ]

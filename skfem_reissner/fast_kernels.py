@@ -52,7 +52,7 @@ except ImportError:  # pragma: no cover - depends on the environment
     numba = None
     available = False
 
-    def njit(*args, **kwargs):  # noqa: D103 - stand-in decorator
+    def njit(*args, **kwargs):
         if args and callable(args[0]):
             return args[0]
         return lambda f: f

@@ -176,6 +176,7 @@ class Result:
     residual_history: list[list[float]] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
     force_corrections: list[np.ndarray | None] = field(default_factory=list)
+    limit_points: list[int] = field(default_factory=list)
     interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
 
     def interface(self, index: int = 0, step: int = -1) -> dict[str, np.ndarray]:
@@ -413,6 +414,19 @@ class _Compiled:
             d[6 * node + 3 : 6 * node + 6] = rot.to_rotation_vector(dq, shortest=True)
         return d
 
+    def target_rates(self) -> np.ndarray:
+        """Derivative of the prescribed increments with respect to the load factor."""
+        d = np.zeros(self.model.ndofs)
+        for dof, val in self.disp_dofs:
+            d[dof] = val
+        for node, rv in self.rot_nodes:
+            d[6 * node + 3 : 6 * node + 6] = rv
+        return d
+
+    def load_rate(self, state: State) -> np.ndarray:
+        """Derivative of the nodal loads with respect to the load factor."""
+        return self.load_vector(1.0, state)
+
     def equations(self, state: State, lam: float, tangent: bool = True):
         """Element residuals and tangents (with interior loads) at a state."""
         r, q = state.positions, state.quaternions
@@ -558,69 +572,133 @@ def _mechanism_message(model: Model, comp: _Compiled) -> str:
     return ""
 
 
+@dataclass
+class _Linearization:
+    """Everything a Newton step needs at one state (targets and scaled
+    residual are attached by the path follower)."""
+
+    g: np.ndarray
+    K: np.ndarray
+    f: np.ndarray
+    X: np.ndarray
+    F: np.ndarray
+    R: np.ndarray
+    groups: list
+    const: np.ndarray
+    mu: np.ndarray | None
+
+
+def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
+               kernel: str = "auto") -> _Linearization:
+    """Element equations, condensation, loads and interfaces at a state."""
+    if fast:
+        g, K, f, X = comp.element_system(state, lam, kernel)
+        J = None  # only the interfaces need it, and they take the numpy path
+    else:
+        g, J = comp.equations(state, lam)
+    if not fast:
+        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
+        K, f, X = condense(g, J, locked, comp.compliance)
+    F = comp.load_vector(lam, state)
+    R = comp.nodal_residual(g, F)
+    groups, const, mu = comp.interface_terms(state, X, J, K, R)
+    if comp.follower_nodes.size:
+        groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
+    return _Linearization(g, K, f, X, F, R, groups, const, mu)
+
+
+def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearization,
+                    settings: NewtonSettings):
+    """Scaled residual, whether it is at the round-off floor, and the targets.
+
+    Returns (scaled, at_floor, targets, tgt_ok).
+    """
+    g, F, R, groups = lin.g, lin.F, lin.R, lin.groups
+    free = comp.free
+    fscale = max(
+        np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
+        np.abs(state.forces).max(initial=0.0),
+        np.abs(np.einsum("nij,jn->in", comp.C_N, state.strains)).max(initial=0.0),
+        abs(lam) * comp.dl_force_scale,
+    )
+    mscale = max(
+        np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
+        np.abs(state.moments).max(initial=0.0),
+        np.abs(np.einsum("nij,jn->in", comp.C_M, state.curvatures)).max(initial=0.0),
+        abs(lam) * comp.dl_moment_scale,
+    )
+    fscale = max(fscale, mscale / comp.size, 1e-300)
+    mscale = max(mscale, fscale * comp.size)
+    # round-off floor of the residual: eps times the largest stiffness
+    # times the model size (penalty-like stiffness sets it)
+    kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
+    floor = 1e4 * np.finfo(float).eps * kmax * comp.size
+    Rf = R.reshape(-1, 6)
+    fr = free.reshape(-1, 6)
+    rf = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0)
+    rm = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0)
+    Lc = comp.geometry.length[:, None]
+    rcf = np.abs(g[:, 12:15]).max(initial=0.0) / comp.size
+    rcm = np.abs(g[:, 15:18]).max(initial=0.0) / comp.size
+    res_kr = np.abs(g[:, 18:21] / Lc).max(initial=0.0)
+    res_kq = np.abs(g[:, 21:24]).max(initial=0.0)
+    targets = comp.targets(lam, state)
+    t6 = np.abs(targets).reshape(-1, 6)
+    tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * comp.size
+              and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
+    kin = max(res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
+    scaled = max(rf / (settings.force_tol * fscale), rm / (settings.moment_tol * mscale),
+                 rcf / (settings.force_tol * fscale), rcm / (settings.moment_tol * mscale),
+                 kin)
+    at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size and kin <= 1.0
+    return scaled, at_floor, targets, tgt_ok
+
+
+def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
+               extra_rhs: np.ndarray | None = None):
+    """Solve the condensed system for the free dofs, ``dx`` holding the
+    prescribed increments on entry (full vector, modified in place).
+
+    With ``extra_rhs`` (ndofs,) a second right-hand side is solved with the
+    same factorisation and its free-dof solution returned (arc length).
+    """
+    nd = comp.model.ndofs
+    rhs = -lin.R + np.bincount(comp.edofs.ravel(), (lin.g[:, :12] - lin.f).ravel(), nd) - lin.const
+    if np.any(dx):
+        for dofs, mats in lin.groups:
+            rhs -= np.bincount(dofs.ravel(), np.einsum("nij,nj->ni", mats, dx[dofs]).ravel(), nd)
+    mats = [m for _, m in lin.groups]
+    fd = comp.assembler.free_dofs
+    b = rhs[fd] if extra_rhs is None else np.stack([rhs[fd], extra_rhs[fd]], axis=1)
+    x = comp.assembler.solve(mats if len(mats) > 1 else mats[0], b)
+    if extra_rhs is None:
+        dx[fd] = x
+        return None
+    dx[fd] = x[:, 0]
+    return x[:, 1]
+
+
+def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
+             dlam_X: np.ndarray | None = None):
+    """Element increments from the nodal ones and the updated state."""
+    dloc = dx[comp.edofs]
+    dy = -(lin.X[:, :, 12] + np.einsum("nij,nj->ni", lin.X[:, :, :12], dloc))
+    d6 = dx.reshape(-1, 6)
+    return apply_increment(state, d6.T, dy.T), (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
+
+
 def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings):
     """Newton iterations at a fixed load factor.
 
     Returns (state, iterations, converged, reactions, history, message, mu),
     ``mu`` the end-force corrections of interface elements at the last state.
     """
-    model = comp.model
-    nd = model.ndofs
     history: list[float] = []
     dprev = None
-    fast = comp.use_fast_kernel(settings.kernel)  # compiled kernel: g, K, f, X at once
+    fast = comp.use_fast_kernel(settings.kernel)
     for it in range(settings.max_iterations + 1):
-        if fast:
-            g, K, f, X = comp.element_system(state, lam, settings.kernel)
-            J = None  # only the interfaces need it, and they take the numpy path
-        else:
-            g, J = comp.equations(state, lam)
-        if not fast:
-            locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-            K, f, X = condense(g, J, locked, comp.compliance)
-        F = comp.load_vector(lam, state)
-        R = comp.nodal_residual(g, F)
-        groups, const, mu = comp.interface_terms(state, X, J, K, R)
-        if comp.follower_nodes.size:
-            groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
-        free = comp.free
-        fscale = max(
-            np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
-            np.abs(state.forces).max(initial=0.0),
-            np.abs(np.einsum("nij,jn->in", comp.C_N, state.strains)).max(initial=0.0),
-            abs(lam) * comp.dl_force_scale,
-        )
-        mscale = max(
-            np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
-            np.abs(state.moments).max(initial=0.0),
-            np.abs(np.einsum("nij,jn->in", comp.C_M, state.curvatures)).max(initial=0.0),
-            abs(lam) * comp.dl_moment_scale,
-        )
-        fscale = max(fscale, mscale / comp.size, 1e-300)
-        mscale = max(mscale, fscale * comp.size)
-        # round-off floor of the residual: eps times the largest stiffness
-        # times the model size (penalty-like stiffness sets it)
-        kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
-        floor = 1e4 * np.finfo(float).eps * kmax * comp.size
-        Rf = R.reshape(-1, 6)
-        fr = free.reshape(-1, 6)
-        rf = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0)
-        rm = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0)
-        Lc = comp.geometry.length[:, None]
-        rcf = np.abs(g[:, 12:15]).max(initial=0.0) / comp.size
-        rcm = np.abs(g[:, 15:18]).max(initial=0.0) / comp.size
-        res_kr = np.abs(g[:, 18:21] / Lc).max(initial=0.0)
-        res_kq = np.abs(g[:, 21:24]).max(initial=0.0)
-        targets = comp.targets(lam, state)
-        t6 = np.abs(targets).reshape(-1, 6)
-        tgt = np.abs(targets).max(initial=0.0)
-        tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * comp.size
-                  and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
-        kin = max(res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
-        scaled = max(rf / (settings.force_tol * fscale), rm / (settings.moment_tol * mscale),
-                     rcf / (settings.force_tol * fscale), rcm / (settings.moment_tol * mscale),
-                     kin)
-        at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size and kin <= 1.0
+        lin = _linearize(comp, state, lam, fast, settings.kernel)
+        scaled, at_floor, targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
         history.append(float(scaled))
         if not np.isfinite(scaled):
             return state, it, False, None, history, "non-finite residual", None
@@ -629,30 +707,15 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
             and dprev[1] <= settings.rotation_tol
         )
         if tgt_ok and ((scaled <= 1.0 and (incr_ok or it == 0)) or (incr_ok and at_floor)):
-            return state, it, True, R, history, "converged", mu
+            return state, it, True, lin.R, history, "converged", lin.mu
         if it == settings.max_iterations:
             break
-        # right-hand side: condensed element residual, interface constants and
-        # prescribed increments
-        rhs_full = -R + np.bincount(comp.edofs.ravel(), (g[:, :12] - f).ravel(), nd) - const
         dx = targets.copy()
-        if tgt > 0.0:
-            for dofs, mats in groups:
-                rhs_full -= np.bincount(
-                    dofs.ravel(), np.einsum("nij,nj->ni", mats, dx[dofs]).ravel(), nd
-                )
-        mats = [m for _, m in groups]
         try:
-            dx[comp.assembler.free_dofs] = comp.assembler.solve(
-                mats if len(mats) > 1 else mats[0], rhs_full[comp.assembler.free_dofs]
-            )
+            _increment(comp, lin, dx)
         except SingularMatrixError as err:
             return state, it, False, None, history, f"singular tangent ({err})", None
-        dloc = dx[comp.edofs]
-        dy = -(X[:, :, 12] + np.einsum("nij,nj->ni", X[:, :, :12], dloc))
-        d6 = dx.reshape(-1, 6)
-        dprev = (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
-        state = apply_increment(state, d6.T, dy.T)
+        state, dprev = _recover(comp, state, lin, dx)
     return state, settings.max_iterations, False, None, history, (
         f"no convergence in {settings.max_iterations} iterations"
     ), None
@@ -769,3 +832,285 @@ def solve(
 
 
 __all__ += ["DOF_NAMES"]
+
+
+@dataclass(frozen=True)
+class ArcLengthSettings:
+    """Controls of arc-length path following (:func:`solve_path`).
+
+    Attributes
+    ----------
+    initial_increment : float
+        Load-factor increment of the first predictor; it sets the initial arc
+        length ``ds`` from the tangent.
+    constraint : {"cylindrical", "normal-plane"}
+        Crisfield's cylindrical constraint ``|Du|^2 = ds^2`` on the
+        translations of all nodes (prescribed ones included), or the
+        updated normal plane ``Du . du = 0``.
+    target_iterations : int
+        The arc length is scaled by ``sqrt(target / iterations)`` (between
+        ``1/2`` and ``2``) after each step.
+    min_arc_length, max_arc_length : float
+        Bounds of ``ds`` relative to the first one.
+    max_steps : int
+        Converged steps before stopping.
+    max_load_factor : float
+        The path ends at this load factor (the last step lands on it).
+    min_load_factor : float
+        The path is abandoned if the load factor falls below this.
+    """
+
+    initial_increment: float = 0.05
+    constraint: str = "cylindrical"
+    target_iterations: int = 5
+    min_arc_length: float = 1e-6
+    max_arc_length: float = 10.0
+    max_steps: int = 1000
+    max_load_factor: float = 1.0
+    min_load_factor: float = -1.0
+
+
+class _ModelPath:
+    """The path-following problem of a model (see :func:`follow_path`)."""
+
+    def __init__(self, comp: _Compiled, settings: NewtonSettings) -> None:
+        self.comp = comp
+        self.settings = settings
+        self.rates = comp.target_rates()
+
+    def converged(self, state, lam, it, dprev):
+        """(linearization, converged, message) at a state."""
+        comp, settings = self.comp, self.settings
+        lin = _linearize(comp, state, lam, False)
+        lin.targets = comp.targets(lam, state)
+        if it == 0:
+            return lin, False, ""
+        scaled, at_floor, _, tgt_ok = _residual_check(comp, state, lam, lin, settings)
+        lin.scaled = scaled
+        if not np.isfinite(scaled):
+            return lin, None, "non-finite residual"
+        incr_ok = dprev is not None and (
+            dprev[0] <= settings.displacement_tol * comp.size
+            and dprev[1] <= settings.rotation_tol
+        )
+        return lin, bool(tgt_ok and incr_ok and (scaled <= 1.0 or at_floor)), ""
+
+    def solve_ab(self, state, lin):
+        """Increment ``a`` at fixed load factor and ``b`` per unit load factor."""
+        comp, rates = self.comp, self.rates
+        rhs_b = comp.load_rate(state)
+        if np.any(rates):
+            for dofs, mats in lin.groups:
+                rhs_b -= np.bincount(dofs.ravel(),
+                                     np.einsum("nij,nj->ni", mats, rates[dofs]).ravel(),
+                                     comp.model.ndofs)
+        a = lin.targets.copy()
+        bf = _increment(comp, lin, a, rhs_b)
+        b = rates.copy()
+        b[comp.assembler.free_dofs] = bf
+        return a, b
+
+    @staticmethod
+    def norm_part(v: np.ndarray) -> np.ndarray:
+        """The translations of all nodes: the part of an increment the arc length measures."""
+        return v.reshape(-1, 6)[:, :3].ravel()
+
+    def update(self, state, lin, dx):
+        """Apply a nodal increment (element unknowns recovered)."""
+        return _recover(self.comp, state, lin, dx)
+
+    def newton(self, state, lam):
+        """Plain Newton solve at a fixed load factor: (state, its, ok, message)."""
+        out = _newton(self.comp, state, lam, self.settings)
+        return out[0], out[1], out[2], out[5]
+
+
+def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
+    """One arc-length step (predictor and corrector) from a converged state.
+
+    Returns (state, lam, iterations, converged, lin, message, Du).
+    """
+    Du = None
+    dprev = None
+    for it in range(max_iterations + 1):
+        try:
+            lin, ok, why = problem.converged(state, lam, it, dprev)
+        except SingularMatrixError as err:
+            return state, lam, it, False, None, f"singular tangent ({err})", Du
+        if ok is None:
+            return state, lam, it, False, None, why, Du
+        if ok:
+            return state, lam, it, True, lin, "converged", Du
+        if it == max_iterations:
+            break
+        try:
+            a, b = problem.solve_ab(state, lin)
+        except SingularMatrixError as err:
+            return state, lam, it, False, None, f"singular tangent ({err})", Du
+        if Du is None:
+            Du = np.zeros_like(a)
+        aT, bT, DuT = problem.norm_part(a), problem.norm_part(b), problem.norm_part(Du)
+        if it == 0:
+            sgn = 1.0 if direction is None else (np.sign(np.dot(bT, direction)) or 1.0)
+            dlam = sgn * ds / max(np.linalg.norm(bT), 1e-300)
+        elif constraint == "normal-plane":
+            dlam = -np.dot(DuT, aT) / np.dot(DuT, bT)
+        else:
+            u = DuT + aT
+            qa, qb, qc = bT @ bT, 2.0 * bT @ u, u @ u - ds * ds
+            disc = qb * qb - 4.0 * qa * qc
+            if disc < 0.0:
+                return state, lam, it, False, None, "no real root of the constraint", Du
+            roots = ((-qb + np.sqrt(disc)) / (2 * qa), (-qb - np.sqrt(disc)) / (2 * qa))
+            # the root that does not turn back along the path
+            dlam = max(roots, key=lambda r: np.dot(u + r * bT, DuT))
+        dx = a + dlam * b
+        state, dprev = problem.update(state, lin, dx)
+        lam = lam + dlam
+        Du = Du + dx
+    return state, lam, max_iterations, False, None, (
+        f"no convergence in {max_iterations} iterations"), Du
+
+
+def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
+                on_step=None):
+    """Arc-length continuation of a problem from a converged state at load factor 0.
+
+    ``problem`` provides ``converged(state, lam, it, dprev)``,
+    ``solve_ab(state, lin)``, ``norm_part(v)``, ``update(state, lin, dx)`` and
+    ``newton(state, lam)`` (see :class:`_ModelPath`); ``on_step(state, lam,
+    iterations, lin)`` is called for every converged point.
+
+    Returns (state, lam, limit_steps, converged, message): ``limit_steps``
+    counts converged points (1 = first) after which the load factor turned.
+    """
+    lin0, _, _ = problem.converged(state, 0.0, 0, None)
+    _, b = problem.solve_ab(state, lin0)
+    ds0 = arc.initial_increment * np.linalg.norm(problem.norm_part(b))
+    if not ds0 > 0:
+        raise ValueError("the loads and prescribed motions move nothing: no path to follow")
+    ds, lam, direction, dlam_prev = ds0, 0.0, None, None
+    limits: list[int] = []
+    steps = 0
+    while steps < arc.max_steps:
+        new, lam_new, its, ok, lin, why, Du = _arc_step(
+            problem, state, lam, ds, direction, max_iterations, arc.constraint)
+        landed = False
+        if ok and Du is not None and np.linalg.norm(problem.norm_part(Du)) > 3.0 * ds:
+            ok, why = False, "the corrector left the arc (step longer than 3 ds)"
+        if ok and lam_new > arc.max_load_factor and dlam_prev is not None and (
+                lam_new - lam > 2.0 * abs(dlam_prev)):
+            ok, why = False, "overshot the final load factor"
+        if ok and lam_new > arc.max_load_factor:
+            # land on the final load factor with a plain Newton solve
+            new, its, ok, why = problem.newton(state, arc.max_load_factor)
+            if ok:
+                lam_new, landed = arc.max_load_factor, True
+                lin, _, _ = problem.converged(new, lam_new, 0, None)
+        if not ok:
+            ds *= 0.5
+            log.info("arc-length step failed (%s); arc length cut to %.3g", why, ds)
+            if ds < arc.min_arc_length * ds0:
+                return state, lam, limits, False, (
+                    f"arc-length step failed ({why}) and the arc length fell below "
+                    f"{arc.min_arc_length:g} of the first")
+            continue
+        steps += 1
+        dlam = lam_new - lam
+        if dlam_prev is not None and dlam != 0.0 and np.sign(dlam) != np.sign(dlam_prev):
+            limits.append(steps - 1)
+        state, lam = new, lam_new
+        if on_step is not None:
+            on_step(state, lam, its, lin)
+        if Du is not None and not landed:
+            direction = problem.norm_part(Du)
+        dlam_prev = dlam if dlam != 0.0 else dlam_prev
+        if lam >= arc.max_load_factor - 1e-14:
+            return state, lam, limits, True, "converged"
+        if lam < arc.min_load_factor:
+            return state, lam, limits, False, f"load factor fell below {arc.min_load_factor}"
+        ds = float(np.clip(ds * np.sqrt(arc.target_iterations / max(its, 1)),
+                           0.5 * ds, 2.0 * ds))
+        ds = float(np.clip(ds, arc.min_arc_length * ds0, arc.max_arc_length * ds0))
+    return state, lam, limits, False, f"stopped after {arc.max_steps} steps at load factor {lam:.6g}"
+
+
+def solve_path(
+    model: Model,
+    *,
+    settings: NewtonSettings | None = None,
+    arc: ArcLengthSettings | None = None,
+    **overrides,
+) -> Result:
+    """Follow the equilibrium path with arc-length continuation.
+
+    The load factor scales the loads and the prescribed displacements and
+    rotations, so the same routine does load control and displacement
+    control (a prescribed end displacement as the control). Limit points
+    (where the load factor turns) are reported in ``result.limit_points``;
+    snap-backs are followed.
+
+    Parameters
+    ----------
+    model : Model
+        Without distributed loads (their load-factor derivative acts inside
+        the elements and is not part of this routine).
+    settings : NewtonSettings, optional
+        Tolerances; ``max_iterations`` bounds the corrector.
+    arc : ArcLengthSettings, optional
+        Path-following controls; keyword ``overrides`` replace fields of
+        either settings object.
+
+    Returns
+    -------
+    Result
+        Every converged point of the path; ``converged`` is true when
+        ``arc.max_load_factor`` was reached.
+
+    Examples
+    --------
+    >>> import numpy as np, skfem_reissner as sr
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1e3, 1e3, 1e3, 1, 1, 1))
+    >>> model = sr.Model([beam])
+    >>> model.clamp(beam, "start")
+    >>> model.force(beam, "end", [0.0, -2.0, 0.0])
+    >>> result = sr.solve_path(model)
+    >>> result.converged, float(result.load_factors[-1])
+    (True, 1.0)
+    """
+    settings = settings or NewtonSettings()
+    arc = arc or ArcLengthSettings()
+    fields_n = set(NewtonSettings.__dataclass_fields__)
+    fields_a = set(ArcLengthSettings.__dataclass_fields__)
+    unknown = set(overrides) - fields_n - fields_a
+    if unknown:
+        raise TypeError(f"unknown settings: {sorted(unknown)}")
+    settings = replace(settings, **{k: v for k, v in overrides.items() if k in fields_n})
+    arc = replace(arc, **{k: v for k, v in overrides.items() if k in fields_a})
+    if arc.constraint not in ("cylindrical", "normal-plane"):
+        raise ValueError(f"constraint must be 'cylindrical' or 'normal-plane', got {arc.constraint!r}")
+    t0 = time.perf_counter()
+    comp = _Compiled(model)
+    if comp.dl_elem.size:
+        raise ValueError("solve_path does not take distributed loads; use solve()")
+    msg = _mechanism_message(model, comp)
+    if msg:
+        raise MechanismError(msg)
+    state = comp.initial
+    lin0 = _linearize(comp, state, 0.0, False)
+    result = Result(model)
+    result._compiled = comp
+    _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
+
+    def on_step(state, lam, its, lin):
+        for itf in comp.interfaces:
+            itf.update_history(comp, state)
+        _store(result, comp, state, lam, its, lin.R, [getattr(lin, "scaled", 0.0)], lin.mu)
+
+    _, _, limits, ok, message = follow_path(
+        _ModelPath(comp, settings), state, arc, settings.max_iterations, on_step)
+    result.limit_points = limits
+    result.converged = ok
+    result.message = message
+    result.timings["total"] = time.perf_counter() - t0
+    return result

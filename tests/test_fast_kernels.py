@@ -1,0 +1,293 @@
+"""The compiled element kernel against the numpy reference (equations + condense)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import skfem_reissner as sr
+from skfem_reissner import fast_kernels
+from skfem_reissner import rotations as rot
+from skfem_reissner.beam_kernels import (
+    ElementGeometry,
+    closure_rank_loss,
+    condense,
+    element_equations,
+)
+
+needs_numba = pytest.mark.skipif(
+    not fast_kernels.available, reason="numba is not installed (optional extra 'fast')"
+)
+
+BEND_SECTION = {"EA": 1e7, "GA2": 5e6, "GA3": 5e6, "GJ": 5e6 / 6, "EI2": 1e7 / 12,
+                "EI3": 1e7 / 12}
+NAMES = ["r_a", "q_a", "r_b", "q_b", "strain", "curvature", "force", "moment"]
+
+
+def _spd(rng, n):
+    A = rng.normal(size=(n, 3, 3))
+    return A @ A.transpose(0, 2, 1) + 3.0 * np.eye(3)
+
+
+def _quat(rng, n, scale):
+    return rot.from_rotation_vector(scale * rng.normal(size=(3, n))).T
+
+
+def _random_state(rng, n, curvature_scale):
+    """Random curved, twisted, non-equilibrium states, kept well-conditioned.
+
+    Elements wound close to a multiple of 2 pi (where ``T`` is singular and
+    both solvers lose digits in proportion to its condition number) and
+    nearly half-turn closure mismatches are redrawn.
+    """
+    L = rng.uniform(0.5, 2.0, n)
+    K0 = rng.normal(size=(n, 3))
+    kappa = curvature_scale * rng.normal(size=(n, 3))
+    for _ in range(100):
+        t = np.linalg.norm(L[:, None] * (K0 + kappa), axis=1)
+        bad = (t > 4.0) & (np.abs(t - 2 * np.pi * np.round(t / (2 * np.pi))) < 1.0)
+        if not bad.any():
+            break
+        kappa[bad] = curvature_scale * rng.normal(size=(bad.sum(), 3))
+    geometry = ElementGeometry(L, K0, 0.05 * rng.normal(size=(n, 3)))
+    state = {
+        "r_a": rng.normal(size=(n, 3)), "q_a": _quat(rng, n, 2.0),
+        "r_b": rng.normal(size=(n, 3)), "q_b": _quat(rng, n, 2.0),
+        "strain": 0.1 * rng.normal(size=(n, 3)), "curvature": kappa,
+        "force": rng.normal(size=(n, 3)), "moment": rng.normal(size=(n, 3)),
+    }
+    # closure mismatch away from a half turn (P = w I - [v] singular at w = 0)
+    for _ in range(100):
+        p = rot.multiply(state["q_a"].T,
+                         rot.from_rotation_vector((L[:, None] * (K0 + kappa)).T))
+        w = np.abs(rot.multiply(state["q_b"].T, rot.conjugate(p))[0])
+        bad = w < 0.3
+        if not bad.any():
+            break
+        state["q_b"][bad] = _quat(rng, int(bad.sum()), 0.5)
+        state["q_b"][bad] = rot.multiply(p[:, bad], state["q_b"][bad].T).T
+    return geometry, state
+
+
+def _reference(geometry, C_N, C_M, state, locked=None, compliance=None):
+    g, J = element_equations(geometry, C_N, C_M, **state)
+    return (g, *condense(g, J, locked, compliance))
+
+
+def _fast(geometry, C_N, C_M, state, locked=None, compliance=None, **kw):
+    return fast_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in NAMES),
+                                       locked, compliance, **kw)
+
+
+def _rel(a, b):
+    """Largest per-element difference relative to the element's largest entry."""
+    n = a.shape[0]
+    d = np.abs(a - b).reshape(n, -1).max(axis=1)
+    s = np.abs(a).reshape(n, -1).max(axis=1)
+    return float((d / s).max())
+
+
+def _assert_agree(ref, new, tol=1e-12):
+    for name, a, b in zip("gKfX", ref, new):
+        assert a.shape == b.shape, name
+        assert _rel(a, b) < tol, (name, _rel(a, b))
+
+
+@needs_numba
+@pytest.mark.parametrize("curvature_scale", [0.0, 1e-3, 1.0, 4.0])
+def test_matches_numpy_on_random_states(curvature_scale):
+    rng = np.random.default_rng(7)
+    n = 200
+    geometry, state = _random_state(rng, n, curvature_scale)
+    C_N, C_M = _spd(rng, n), _spd(rng, n)
+    if curvature_scale == 4.0:
+        # elements wound by several radians, up to more than two full turns
+        t = np.linalg.norm(geometry.length[:, None]
+                           * (geometry.curvature + state["curvature"]), axis=1)
+        assert t.max() > 4 * np.pi
+    _assert_agree(_reference(geometry, C_N, C_M, state), _fast(geometry, C_N, C_M, state))
+
+
+@needs_numba
+def test_matches_numpy_with_shared_section_and_stiff_beam():
+    # the solver's case: one (3, 3) section, realistic stiffness contrast
+    rng = np.random.default_rng(3)
+    n = 50
+    geometry, state = _random_state(rng, n, 0.5)
+    sec = sr.Section(**BEND_SECTION)
+    _assert_agree(_reference(geometry, sec.C_N, sec.C_M, state),
+                  _fast(geometry, sec.C_N, sec.C_M, state))
+
+
+@needs_numba
+def test_matches_numpy_at_the_series_switches():
+    # |phi|^2 on both sides of every switch point of rotations.py, down to 0
+    from skfem_reissner.rotations import _SERIES
+
+    switches = sorted({xs for _, xs in _SERIES.values()})
+    x = [0.0, 1e-300, 1e-20, 1e-8]
+    for xs in switches:
+        x += [xs * (1 - 1e-12), xs, xs * (1 + 1e-12), xs * (1 - 1e-6), xs * (1 + 1e-6)]
+    x = np.array(x)
+    rng = np.random.default_rng(11)
+    n = x.size
+    geometry, state = _random_state(rng, n, 0.0)
+    axis = rng.normal(size=(n, 3))
+    axis /= np.linalg.norm(axis, axis=1)[:, None]
+    phi = np.sqrt(x)[:, None] * axis
+    # all of phi in the initial curvature, or split with the curvature change
+    K0 = 0.5 * phi / geometry.length[:, None]
+    geometry = ElementGeometry(geometry.length, K0, geometry.chord_offset)
+    state["curvature"] = phi / geometry.length[:, None] - K0
+    C_N, C_M = _spd(rng, n), _spd(rng, n)
+    _assert_agree(_reference(geometry, C_N, C_M, state), _fast(geometry, C_N, C_M, state))
+
+
+@needs_numba
+@pytest.mark.parametrize("turns", [1, 2])
+def test_matches_numpy_on_a_locked_element(turns):
+    # an element wound by exactly 2 pi k locks (T singular): the regularised
+    # dense path, next to ordinary elements in the same batch
+    rng = np.random.default_rng(5)
+    n = 6
+    geometry, state = _random_state(rng, n, 0.3)
+    axis = np.array([0.3, -0.4, np.sqrt(1 - 0.25)])
+    K0 = geometry.curvature.copy()
+    K0[0] = 2 * np.pi * turns * axis / geometry.length[0]
+    state["curvature"][0] = 0.0
+    K0[1] = 0.0
+    state["curvature"][1] = 2 * np.pi * turns * axis / geometry.length[1]
+    geometry = ElementGeometry(geometry.length, K0, geometry.chord_offset)
+    locked = closure_rank_loss(geometry, state["curvature"])
+    assert locked[:2].all() and not locked[2:].any()
+    sec = sr.Section(**BEND_SECTION)
+    C_N = np.broadcast_to(sec.C_N, (n, 3, 3))
+    C_M = np.broadcast_to(sec.C_M, (n, 3, 3))
+    compliance = 1e-8 * geometry.length[:, None] / np.stack(
+        [np.linalg.norm(C_N, axis=(1, 2)), np.linalg.norm(C_M, axis=(1, 2))], axis=1)
+    ref = _reference(geometry, C_N, C_M, state, locked, compliance)
+    new = _fast(geometry, C_N, C_M, state, locked, compliance)
+    # ordinary elements of the batch: to round-off
+    _assert_agree([a[2:] for a in ref], [b[2:] for b in new])
+    # the regularised J_yy of a locked element has a condition number of
+    # ~1e21: the reference itself moves by ~1e-8 relative when J is perturbed
+    # by 1e-16 relative, so the two kernels can only agree to that level
+    g, J = element_equations(geometry, C_N, C_M, **state)
+    pert = condense(g, J * (1 + 1e-16 * rng.normal(size=J.shape)), locked, compliance)
+    sensitivity = max(_rel(a[:2], b[:2]) for a, b in zip(ref[1:], pert))
+    assert sensitivity > 1e-11
+    assert _rel(ref[0][:2], new[0][:2]) < 1e-14
+    for a, b in zip(ref[1:], new[1:]):
+        assert _rel(a[:2], b[:2]) < max(1e3 * sensitivity, 1e-6)
+    # without the regularisation the locked element has no finite condensation
+    with np.errstate(all="ignore"):
+        unreg = _fast(geometry, C_N, C_M, state)
+    assert not np.allclose(unreg[3][0], new[3][0])
+
+
+@needs_numba
+def test_dense_lu_with_partial_pivoting_matches_lapack():
+    # the solver of locked elements, on its own (a zero leading pivot forces a swap)
+    rng = np.random.default_rng(13)
+    for _ in range(20):
+        A = rng.normal(size=(12, 12))
+        A[0, 0] = 0.0
+        B = rng.normal(size=(12, 13))
+        X = np.empty((12, 13))
+        fast_kernels._lu_solve(A.copy(), B.copy(), X, 12, 13)
+        ref = np.linalg.solve(A, B)
+        assert np.abs(X - ref).max() < 1e-14 * np.linalg.cond(A) * np.abs(ref).max()
+
+
+@needs_numba
+def test_parallel_and_serial_loops_agree_exactly():
+    rng = np.random.default_rng(9)
+    n = 257
+    geometry, state = _random_state(rng, n, 1.0)
+    C_N, C_M = _spd(rng, n), _spd(rng, n)
+    a = _fast(geometry, C_N, C_M, state, parallel=False)
+    b = _fast(geometry, C_N, C_M, state, parallel=True)
+    for x, y in zip(a, b):
+        assert np.array_equal(x, y)
+
+
+@needs_numba
+def test_empty_batch():
+    geometry = ElementGeometry(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
+    z3, z4 = np.zeros((0, 3)), np.zeros((0, 4))
+    g, K, f, X = fast_kernels.element_system(geometry, np.eye(3), np.eye(3), z3, z4, z3, z4,
+                                             z3, z3, z3, z3)
+    assert g.shape == (0, 24) and K.shape == (0, 12, 12)
+    assert f.shape == (0, 12) and X.shape == (0, 12, 13)
+
+
+def _bend_model(nelems=16):
+    beam = sr.Beam(sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=nelems),
+                   sr.Section(**BEND_SECTION))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, 0.0, 600.0])
+    return beam, model
+
+
+@needs_numba
+def test_bend_45_degrees_same_tip_with_both_kernels():
+    beam, model = _bend_model()
+    tips, its = [], []
+    for kernel in ("numpy", "numba"):
+        result = sr.solve(model, steps=4, kernel=kernel)
+        assert result.converged
+        tips.append(result.positions(beam)[:, -1])
+        its.append(result.iterations)
+    assert its[0] == its[1]
+    assert np.abs(tips[0] - tips[1]).max() <= 1e-12 * np.abs(tips[0]).max()
+
+
+@needs_numba
+def test_rollup_with_locked_elements_same_with_both_kernels():
+    # one full turn on 1 element: the element is locked at the solution
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [2.0, 0, 0], 1), sr.Section(1e4, 1e4, 1e4, 1, 3, 3))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.moment(beam, "end", [0.0, 0.0, 2 * np.pi * 3.0 / 2.0])
+    q = []
+    for kernel in ("numpy", "numba"):
+        result = sr.solve(model, steps=1, kernel=kernel)
+        assert result.converged
+        q.append(result.quaternions(beam)[:, -1])
+    assert np.allclose(q[0], q[1], atol=1e-12)
+
+
+def test_kernel_setting_is_checked():
+    _, model = _bend_model(2)
+    with pytest.raises(ValueError, match="kernel"):
+        sr.solve(model, kernel="fortran")
+
+
+@needs_numba
+def test_numba_kernel_refuses_distributed_loads():
+    beam, model = _bend_model(4)
+    model.distributed_force(beam, [0.0, 0.0, 1.0])
+    with pytest.raises(ValueError, match="distributed"):
+        sr.solve(model, kernel="numba")
+    assert sr.solve(model, kernel="auto").converged  # numpy path
+
+
+def test_module_imports_without_numba():
+    code = (
+        "import sys; sys.modules['numba'] = None\n"
+        "from skfem_reissner import fast_kernels as fk\n"
+        "assert fk.available is False\n"
+        "try:\n"
+        "    fk.element_system(*[None] * 11)\n"
+        "except RuntimeError as err:\n"
+        "    assert 'numba' in str(err)\n"
+        "else:\n"
+        "    raise AssertionError('no error')\n"
+        "import skfem_reissner as sr, numpy as np\n"
+        "b = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))\n"
+        "m = sr.Model([b]); m.clamp(b, 'start'); m.moment(b, 'end', [0, 0, 1.0])\n"
+        "assert sr.solve(m).converged\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -738,6 +738,7 @@ def solve(
     *,
     settings: NewtonSettings | None = None,
     max_steps: int = 1000,
+    load_factors=None,
     **overrides,
 ) -> Result:
     """Solve a model with Newton-Raphson and adaptive load control.
@@ -756,6 +757,9 @@ def solve(
         fields (e.g. ``max_iterations=50``).
     max_steps : int
         Upper bound on the number of attempted steps.
+    load_factors : sequence of float, optional
+        Load factors to visit in turn (default ``[1]``), e.g. ``[0.5, 0, 1]``
+        for loading, unloading and reloading; the step size carries over.
 
     Returns
     -------
@@ -781,6 +785,9 @@ def solve(
     """
     if steps < 1:
         raise ValueError("steps must be >= 1")
+    goals = [1.0] if load_factors is None else [float(v) for v in load_factors]
+    if not goals or not all(np.isfinite(goals)):
+        raise ValueError(f"load_factors must be finite numbers, got {load_factors}")
     settings = replace(settings or NewtonSettings(), **overrides)
     t0 = time.perf_counter()
     comp = _Compiled(model)
@@ -799,34 +806,40 @@ def solve(
     lam = 0.0
     dlam = min(1.0 / steps, settings.max_step)
     attempts = 0
-    while lam < 1.0 - 1e-14:
-        attempts += 1
-        if attempts > max_steps:
-            result.message = f"stopped after {max_steps} attempted steps at load factor {lam}"
-            break
-        target = min(lam + dlam, 1.0)
-        new, its, ok, R, hist, msg, mu = _newton(comp, state, target, settings)
-        if ok:
-            state = new
-            lam = target
-            for itf in comp.interfaces:
-                itf.update_history(comp, state)
-            _store(result, comp, state, lam, its, R, hist, mu)
-            log.info("load factor %.6g converged in %d iterations", lam, its)
-            if its <= settings.fast_iterations:
-                dlam = min(dlam * settings.grow, settings.max_step)
-        else:
-            dlam *= settings.cut
-            log.info("step to %.6g failed (%s); cutting to %.3g", target, msg, dlam)
-            if dlam < settings.min_step:
-                result.message = (
-                    f"step to load factor {target:.6g} failed ({msg}) and the step "
-                    f"fell below min_step={settings.min_step}"
-                )
+    result.converged = True
+    result.message = "converged"
+    for goal in goals:
+        direction = 1.0 if goal >= lam else -1.0
+        while direction * (goal - lam) > 1e-14:
+            attempts += 1
+            if attempts > max_steps:
+                result.converged = False
+                result.message = (f"stopped after {max_steps} attempted steps at load "
+                                  f"factor {lam}")
                 break
-    else:
-        result.converged = True
-        result.message = "converged"
+            target = lam + direction * min(dlam, abs(goal - lam))
+            new, its, ok, R, hist, msg, mu = _newton(comp, state, target, settings)
+            if ok:
+                state = new
+                lam = target
+                for itf in comp.interfaces:
+                    itf.update_history(comp, state)
+                _store(result, comp, state, lam, its, R, hist, mu)
+                log.info("load factor %.6g converged in %d iterations", lam, its)
+                if its <= settings.fast_iterations:
+                    dlam = min(dlam * settings.grow, settings.max_step)
+            else:
+                dlam *= settings.cut
+                log.info("step to %.6g failed (%s); cutting to %.3g", target, msg, dlam)
+                if dlam < settings.min_step:
+                    result.converged = False
+                    result.message = (
+                        f"step to load factor {target:.6g} failed ({msg}) and the step "
+                        f"fell below min_step={settings.min_step}"
+                    )
+                    break
+        if not result.converged:
+            break
     result.timings["total"] = time.perf_counter() - t0
     return result
 

@@ -1,0 +1,281 @@
+"""The adhesive shear test: two bonded beams pulled apart (the package's main job).
+
+Two beams overlap over a bonded length and are held together by the tanh
+adhesive between their facing surfaces. The lower beam is clamped at its far
+end (x = 0); the upper beam is gripped at its far end and pulled along x by
+an imposed displacement (displacement control, followed by arc length so
+that snap-backs are traced). The output is the force-displacement curve of
+both beams, the gap and traction along the bond at every step and the
+deformed layers; after the bond breaks both beams are back in their
+initial shape (the law is elastic).
+
+Units are consistent but free; the defaults read as mm, N and MPa:
+aluminium adherends 50 x 25 x 2, a 25 mm overlap.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .laws import TanhAdhesive, TanhDamage
+from .meshes import line_mesh
+from .model import Beam, Model
+from .section import Section
+from .solver import Result, solve_path
+
+__all__ = ["ShearTest", "ShearTestResult", "build_shear_test", "run_shear_test",
+           "write_shear_test"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class ShearTest:
+    """Parameters of the shear test (defaults: mm, N, MPa).
+
+    Attributes
+    ----------
+    length : float
+        Length of each beam.
+    overlap : float
+        Bonded overlap length.
+    width, thickness : float
+        Rectangular section (width along G2 = y, thickness along G3 = z).
+    E, nu : float
+        Adherend Young's modulus and Poisson ratio.
+    k : float
+        Initial adhesive stiffness per unit length (force / length^2), equal
+        in all directions so that the bond has a potential.
+    d0, w : float
+        Adhesive break distance and transition width of
+        ``s(d) = 1/2 [1 - tanh((d - d0) / w)]``.
+    pull : float
+        Imposed displacement of the grip at the end of the test.
+    nelems : int
+        Elements per beam.
+    order : int
+        Gauss points per element on the bond.
+    irreversible : bool
+        Use the damage variant of the law (largest distance reached).
+    initial_increment, max_arc_length, max_steps
+        Arc-length controls (see :class:`skfem_reissner.ArcLengthSettings`).
+    """
+
+    length: float = 50.0
+    overlap: float = 25.0
+    width: float = 25.0
+    thickness: float = 2.0
+    E: float = 7.0e4
+    nu: float = 0.33
+    k: float = 1.25e5
+    d0: float = 0.05
+    w: float = 0.02
+    pull: float = 1.0
+    nelems: int = 100
+    order: int = 2
+    irreversible: bool = False
+    initial_increment: float = 0.01
+    max_arc_length: float = 2.0
+    max_steps: int = 3000
+
+    def __post_init__(self) -> None:
+        for name in ("length", "overlap", "width", "thickness", "E", "k", "d0", "w", "pull"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v}")
+        if self.overlap > self.length:
+            raise ValueError(f"overlap {self.overlap} exceeds the beam length {self.length}")
+        if int(self.nelems) < 2:
+            raise ValueError(f"nelems must be at least 2, got {self.nelems}")
+
+
+@dataclass
+class ShearTestResult:
+    """Result of :func:`run_shear_test`.
+
+    Attributes
+    ----------
+    params : ShearTest
+    result : Result
+        The solver's converged path.
+    lower, upper : Beam
+    imposed : ndarray
+        Imposed grip displacement at every step.
+    force : ndarray
+        Axial force: the pull of the clamp on the lower beam (positive in
+        tension), at every step.
+    force_grip : ndarray
+        Axial force of the grip on the upper beam.
+    lower_end, upper_start : ndarray
+        Axial displacement of the lower beam's overlap end and of the upper
+        beam's overlap end.
+    """
+
+    params: ShearTest
+    result: Result
+    lower: Beam
+    upper: Beam
+    imposed: np.ndarray
+    force: np.ndarray
+    force_grip: np.ndarray
+    lower_end: np.ndarray
+    upper_start: np.ndarray
+
+    @property
+    def peak(self) -> tuple[float, float]:
+        """Peak force and the imposed displacement where it occurs."""
+        i = int(np.argmax(self.force))
+        return float(self.force[i]), float(self.imposed[i])
+
+
+def build_shear_test(p: ShearTest) -> tuple[Model, Beam, Beam]:
+    """The model of the shear test.
+
+    Examples
+    --------
+    >>> model, lower, upper = build_shear_test(ShearTest(nelems=4))
+    >>> len(model.beams), len(model.interfaces)
+    (2, 1)
+    """
+    sec = Section.rectangle(width=p.width, height=p.thickness, E=p.E, nu=p.nu)
+    n = int(p.nelems)
+    lower = Beam(line_mesh([0.0, 0.0, 0.0], [p.length, 0.0, 0.0], n), sec, name="lower")
+    x0 = p.length - p.overlap
+    upper = Beam(line_mesh([x0, 0.0, p.thickness], [x0 + p.length, 0.0, p.thickness], n), sec,
+                 name="upper")
+    model = Model([lower, upper])
+    model.clamp(lower, "start")
+    model.prescribe(upper, "end", displacement=[p.pull, 0.0, 0.0], rotation=[0.0, 0.0, 0.0])
+    law = (TanhDamage if p.irreversible else TanhAdhesive)(p.k, p.d0, p.w)
+    h = p.thickness / 2
+    model.interface(lower, upper, law, offset_a=[0.0, 0.0, h], offset_b=[0.0, 0.0, -h],
+                    region=(x0, p.length), cutoff=0.1 * p.thickness, order=p.order,
+                    name="adhesive")
+    return model, lower, upper
+
+
+def _curves(result: Result, lower: Beam, upper: Beam, pull: float):
+    n = len(result.load_factors)
+    force = np.array([-result.reaction(lower, "start", s)[0] for s in range(n)])
+    grip = np.array([result.reaction(upper, "end", s)[0] for s in range(n)])
+    lower_end = np.array([result.displacements(lower, s)[0, -1] for s in range(n)])
+    upper_start = np.array([result.displacements(upper, s)[0, 0] for s in range(n)])
+    return result.load_factors * pull, force, grip, lower_end, upper_start
+
+
+def run_shear_test(p: ShearTest | None = None) -> ShearTestResult:
+    """Run the shear test along the whole path (rise, peak, break, return).
+
+    Examples
+    --------
+    >>> out = run_shear_test(ShearTest(nelems=10, max_arc_length=4.0))
+    >>> out.result.converged, abs(out.force[-1]) < 1e-6 * out.peak[0]
+    (True, True)
+    """
+    p = p or ShearTest()
+    model, lower, upper = build_shear_test(p)
+    result = solve_path(model, initial_increment=p.initial_increment,
+                        max_arc_length=p.max_arc_length, max_steps=p.max_steps)
+    if not result.converged:
+        log.warning("shear test stopped early: %s", result.message)
+    return ShearTestResult(p, result, lower, upper, *_curves(result, lower, upper, p.pull))
+
+
+def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
+                     plot: bool = True) -> dict[str, Path]:
+    """Write the curve (CSV, PNG), the bond history and the layers (npz, VTK).
+
+    Files: ``curve.csv``, ``curve.png`` (needs matplotlib), ``bond.npz`` (gap,
+    traction and bond factor along the bond at every step),
+    ``layers.npz`` (node positions and quaternions of both layers at every
+    step), ``parameters.csv`` and, with ``vtk``, a ``vtk/`` folder with
+    ``.vtu`` files and ``.pvd`` series for ParaView (needs meshio).
+
+    Returns
+    -------
+    dict
+        Name -> path of everything written.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    r = out.result
+    files: dict[str, Path] = {}
+    path = folder / "curve.csv"
+    with path.open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        wr.writerow(["step", "load_factor", "imposed_displacement", "force_clamp",
+                     "force_grip", "displacement_lower_overlap_end",
+                     "displacement_upper_overlap_end", "newton_iterations"])
+        for i in range(len(r.load_factors)):
+            wr.writerow([i, r.load_factors[i], out.imposed[i], out.force[i], out.force_grip[i],
+                         out.lower_end[i], out.upper_start[i], r.iterations[i]])
+    files["curve"] = path
+    path = folder / "parameters.csv"
+    with path.open("w", newline="") as fh:
+        wr = csv.writer(fh)
+        for key, val in asdict(out.params).items():
+            wr.writerow([key, val])
+    files["parameters"] = path
+    steps = range(len(r.load_factors))
+    data = [r.interface(0, s) for s in steps]
+    law = r.model.interfaces[0].law
+    path = folder / "bond.npz"
+    np.savez_compressed(
+        path,
+        arclength=data[0]["arclength"],
+        imposed_displacement=out.imposed,
+        gap=np.array([d["gap"] for d in data]),
+        traction=np.array([d["traction"] for d in data]),
+        bond_factor=np.array([law.bond_factor(d["gap"].T, d.get("history")) for d in data]),
+    )
+    files["bond"] = path
+    path = folder / "layers.npz"
+    np.savez_compressed(
+        path,
+        imposed_displacement=out.imposed,
+        **{f"{b.name}_positions": np.array([r.positions(b, s) for s in steps])
+           for b in (out.lower, out.upper)},
+        **{f"{b.name}_quaternions": np.array([r.quaternions(b, s) for s in steps])
+           for b in (out.lower, out.upper)},
+    )
+    files["layers"] = path
+    if plot:
+        try:
+            files["plot"] = _plot_png(out, folder / "curve.png")
+        except ImportError as err:  # pragma: no cover - matplotlib missing
+            log.warning("no plot (matplotlib is an optional extra): %s", err)
+    if vtk:
+        try:
+            from .vtk import write_vtu
+        except ImportError as err:  # pragma: no cover - optional
+            log.warning("no VTK output: %s", err)
+        else:
+            files["vtk"] = Path(write_vtu(r, folder / "vtk", prefix="shear"))
+    return files
+
+
+def _plot_png(out: ShearTestResult, path: Path) -> Path:
+    """Force against the displacement of the grip and of both overlap ends."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(out.imposed, out.force, "k-", label="imposed (grip)")
+    ax.plot(out.lower_end, out.force, "C0--", label="lower beam, overlap end")
+    ax.plot(out.upper_start, out.force, "C1:", label="upper beam, overlap end")
+    ax.set_xlabel("displacement")
+    ax.set_ylabel("force")
+    ax.set_title("Adhesive shear test")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -343,17 +343,20 @@ class CompiledInterface:
         _, Jl = interior_point_load(kin, force, None, tangent=True)
         Q = -grouping.sum(Jl[:, :18, :18])
         PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, force))
-        Bs = J[uel, 18:24, 12:18]
-        mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
         r, q = state.positions, state.quaternions
         ea, eb = comp.ea[uel], comp.eb[uel]
         geo = ElementGeometry(comp.geometry.length[uel], comp.geometry.curvature[uel],
                               comp.geometry.chord_offset[uel])
         zC = np.zeros((3, 3))
-        _, JG = element_equations(
-            geo, zC, zC, r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-            state.strains[:, uel].T, state.curvatures[:, uel].T, mu[:, :3], mu[:, 3:],
-        )
+        args = (r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+                state.strains[:, uel].T, state.curvatures[:, uel].T)
+        if J is None:  # the compiled kernel gives no element tangent: closure rows here
+            z3 = np.zeros((uel.size, 3))
+            Bs = element_equations(geo, zC, zC, *args, z3, z3)[1][:, 18:24, 12:18]
+        else:
+            Bs = J[uel, 18:24, 12:18]
+        mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
+        _, JG = element_equations(geo, zC, zC, *args, mu[:, :3], mu[:, 3:])
         Q -= JG[:, :18, :18]
         X1u = X[uel, 0:6, :12]
         W = np.concatenate([np.broadcast_to(np.eye(12), (uel.size, 12, 12)), -X1u], axis=1)
@@ -370,8 +373,9 @@ class CompiledInterface:
         state : State
         X : ndarray, shape (nelems, 12, 13)
             Condensation output of all elements (see ``condense``).
-        J : ndarray, shape (nelems, 24, 24)
-            Element tangents (their closure rows give ``B_s``).
+        J : ndarray, shape (nelems, 24, 24), or None
+            Element tangents (their closure rows give ``B_s``); computed on
+            the interface elements when not given.
 
         Returns
         -------

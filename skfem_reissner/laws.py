@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from scipy.special import expit
 
 __all__ = ["Law", "Linear", "TanhAdhesive", "TanhDamage", "Unilateral"]
 
@@ -101,8 +102,9 @@ class Linear:
 
 def _tanh_factor(d: np.ndarray, d0: float, w: float) -> tuple[np.ndarray, np.ndarray]:
     """``s(d) = 1/2 [1 - tanh((d - d0) / w)]`` and ``s'(d)``."""
-    th = np.tanh((d - d0) / w)
-    return 0.5 * (1.0 - th), -0.5 * (1.0 - th * th) / w
+    # 1/2 [1 - tanh(x)] = expit(-2x): no cancellation far past the break
+    s = expit(-2.0 * (d - d0) / w)
+    return s, -2.0 * s * (1.0 - s) / w
 
 
 def _unit_and_norm(gap: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -225,8 +227,10 @@ class TanhDamage:
         TanhAdhesive.__post_init__(self)  # same validation
 
     def _dmax(self, d, history):
+        # at d == d_hist (the state a step starts from) the secant branch is
+        # taken: unloading from there is stable, loading switches over at once
         h = np.zeros_like(d) if history is None else np.asarray(history)
-        return np.maximum(h, d), d >= h
+        return np.maximum(h, d), d > h
 
     def bond_factor(self, gap: np.ndarray, history=None) -> np.ndarray:
         """Stiffness factor ``s(d_max)``."""

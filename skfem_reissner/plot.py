@@ -88,7 +88,7 @@ def rendering_available(timeout: float = 60.0) -> tuple[bool, str]:
         _prepare_environment()
         try:
             proc = subprocess.run(
-                [sys.executable, "-c", _PROBE], capture_output=True, text=True,
+                [sys.executable, "-c", _PROBE], check=False, capture_output=True, text=True,
                 timeout=timeout, env=dict(os.environ),
             )
             if proc.returncode == 0:
@@ -160,7 +160,6 @@ def plot_step(
     kwargs: dict[str, Any] = {
         "scalars": "displacement",
         "clim": (0.0, umax if umax > 0.0 else 1.0),
-        "scalar_bar_args": {"title": "|displacement|"},
     }
     if not solid:
         kwargs["line_width"] = 4

@@ -179,6 +179,28 @@ class Result:
     limit_points: list[int] = field(default_factory=list)
     interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
 
+    def strain_energy(self, step: int = -1) -> float:
+        """Stored energy of the beams and of the interfaces with a potential.
+
+        ``sum L/2 (Gamma . C_N Gamma + kappa . C_M kappa)`` over the
+        elements plus ``sum w E(Delta)`` over the interface points whose law
+        has an ``energy`` method (for the others the interface energy is not
+        defined and a ValueError is raised).
+        """
+        s = self.states[step]
+        comp = self._compiled
+        L = comp.geometry.length
+        e = 0.5 * L * (np.einsum("in,nij,jn->n", s.strains, comp.C_N, s.strains)
+                       + np.einsum("in,nij,jn->n", s.curvatures, comp.C_M, s.curvatures))
+        total = float(e.sum())
+        for i, itf in enumerate(comp.interfaces):
+            energy = getattr(itf.law, "energy", None)
+            if energy is None:
+                raise ValueError(f"the law of interface {i} has no energy")
+            data = self.interface_data[step][i]
+            total += float(np.sum(itf.weight * energy(data["gap"].T, data.get("history"))))
+        return total
+
     def interface(self, index: int = 0, step: int = -1) -> dict[str, np.ndarray]:
         """Points, gaps and tractions of an interface at a step.
 
@@ -459,12 +481,10 @@ class _Compiled:
         if kernel == "numba":
             if not fast_kernels.available:
                 raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-            if self.dl_elem.size or self.interfaces:
-                raise ValueError(
-                    "kernel='numba' does not support distributed loads or interfaces"
-                )
+            if self.dl_elem.size:
+                raise ValueError("kernel='numba' does not support distributed loads")
             return True
-        return fast_kernels.available and self.dl_elem.size == 0 and not self.interfaces
+        return fast_kernels.available and self.dl_elem.size == 0
 
     def element_system(self, state: State, lam: float, kernel: str = "auto"):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
@@ -697,7 +717,10 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
     dprev = None
     fast = comp.use_fast_kernel(settings.kernel)
     for it in range(settings.max_iterations + 1):
-        lin = _linearize(comp, state, lam, fast, settings.kernel)
+        try:
+            lin = _linearize(comp, state, lam, fast, settings.kernel)
+        except np.linalg.LinAlgError as err:
+            return state, it, False, None, history, f"singular element equations ({err})", None
         scaled, at_floor, targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
         history.append(float(scaled))
         if not np.isfinite(scaled):
@@ -890,11 +913,12 @@ class _ModelPath:
         self.comp = comp
         self.settings = settings
         self.rates = comp.target_rates()
+        self.fast = comp.use_fast_kernel(settings.kernel)
 
     def converged(self, state, lam, it, dprev):
         """(linearization, converged, message) at a state."""
         comp, settings = self.comp, self.settings
-        lin = _linearize(comp, state, lam, False)
+        lin = _linearize(comp, state, lam, self.fast, settings.kernel)
         lin.targets = comp.targets(lam, state)
         if it == 0:
             return lin, False, ""
@@ -948,7 +972,7 @@ def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
     for it in range(max_iterations + 1):
         try:
             lin, ok, why = problem.converged(state, lam, it, dprev)
-        except SingularMatrixError as err:
+        except (SingularMatrixError, np.linalg.LinAlgError) as err:
             return state, lam, it, False, None, f"singular tangent ({err})", Du
         if ok is None:
             return state, lam, it, False, None, why, Du
@@ -1011,6 +1035,9 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         landed = False
         if ok and Du is not None and np.linalg.norm(problem.norm_part(Du)) > 3.0 * ds:
             ok, why = False, "the corrector left the arc (step longer than 3 ds)"
+        if ok and Du is not None and direction is not None and (
+                np.dot(problem.norm_part(Du), direction) < 0.0):
+            ok, why = False, "the step turned back along the path"
         if ok and lam_new > arc.max_load_factor and dlam_prev is not None and (
                 lam_new - lam > 2.0 * abs(dlam_prev)):
             ok, why = False, "overshot the final load factor"

@@ -156,6 +156,19 @@ def _stations(result: Result, beam: Beam, step: int, xi: np.ndarray):
     return p, R
 
 
+def _rotation_vector(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors of quaternions (3, n), angle in [0, 2 pi].
+
+    Where the angle is exactly 2 pi (``q = -1``, the axis undefined) the
+    shortest branch (the zero vector) is used.
+    """
+    phi = rot.to_rotation_vector(q)
+    bad = ~np.all(np.isfinite(phi), axis=0)
+    if np.any(bad):
+        phi[:, bad] = rot.to_rotation_vector(q[:, bad], shortest=True)
+    return phi
+
+
 def _safe_name(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("_") or "beam"
 
@@ -193,10 +206,12 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1) -> meshio.Mesh:
     meshio.Mesh
         Points: the node positions; cells: one ``"line"`` per element.
         Point data (global components): ``displacement``;
-        ``rotation_vector`` of the node quaternion (the rotation of the
-        global basis onto the frame, shortest branch, angle in [0, pi]);
-        ``rotation_from_initial``, the rotation vector of ``q q0*`` from the
-        initial frame (shortest branch); ``quaternion`` (scalar first);
+        ``rotation_vector`` of the node quaternion ``q`` (the rotation of the
+        global basis onto the frame; angle ``2 atan2(|q_v|, q_w)`` in
+        ``[0, 2 pi]``, so it follows the sign of the stored quaternion and is
+        continuous along a load path up to a full turn);
+        ``rotation_from_initial``, the same for ``q q0*``, the rotation from
+        the initial frame; ``quaternion`` (scalar first);
         ``G1``, ``G2``, ``G3`` the frame vectors. Cell data: the arrays of
         :meth:`Result.element_results` (``strain_material``,
         ``curvature_material``, ``force_mid_material``,
@@ -225,9 +240,8 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1) -> meshio.Mesh:
     R = rot.to_matrix(q)  # (3, 3, n): column i is G_i
     point_data = {
         "displacement": result.displacements(beam, step).T,
-        "rotation_vector": rot.to_rotation_vector(q, shortest=True).T,
-        "rotation_from_initial": rot.to_rotation_vector(
-            rot.multiply(q, rot.conjugate(q0)), shortest=True).T,
+        "rotation_vector": _rotation_vector(q).T,
+        "rotation_from_initial": _rotation_vector(rot.multiply(q, rot.conjugate(q0))).T,
         "quaternion": q.T,
         "G1": R[:, 0].T,
         "G2": R[:, 1].T,
@@ -495,6 +509,7 @@ def write_vtu(
     segments: int = 4,
     circle_points: int = 16,
     ribbon: bool = True,
+    time: str = "auto",
 ) -> Path:
     """Write the steps of a result as ``.vtu`` files and ``.pvd`` series.
 
@@ -514,6 +529,12 @@ def write_vtu(
     the whole series. A run that stopped early (``result.converged`` False)
     writes every stored step all the same.
 
+    ParaView orders a series by time, so the load factors serve as times only
+    if they increase from step to step; after unloading or along a path
+    past a limit point they do not, and by default (``time="auto"``) the
+    step index is used instead (the files keep the step in their names; the
+    load factor of step ``s`` is ``result.load_factors[s]``).
+
     Parameters
     ----------
     result : Result
@@ -530,11 +551,21 @@ def write_vtu(
         Passed to :func:`solid_mesh`.
     ribbon : bool
         Passed to :func:`interface_mesh`.
+    time : {"auto", "load_factor", "step"}
+        Time of each step in the ``.pvd`` files: the load factor, the step
+        index, or the load factor if the written steps have increasing load
+        factors and else the step index.
 
     Returns
     -------
     Path
         ``folder``.
+
+    Raises
+    ------
+    ValueError
+        For ``time="load_factor"`` if the load factors of the written steps
+        do not increase.
 
     Examples
     --------
@@ -557,7 +588,19 @@ def write_vtu(
         chosen = list(range(nstored))
     else:
         chosen = sorted({_step_index(result, s) for s in steps})
-    lf = result.load_factors
+    lf = np.asarray(result.load_factors, dtype=float)
+    increasing = bool(np.all(np.diff(lf[chosen]) > 0))
+    if time == "step" or (time == "auto" and not increasing):
+        times = np.arange(nstored, dtype=float)
+    elif time in ("auto", "load_factor"):
+        if not increasing:
+            raise ValueError(
+                "the load factors of the written steps do not increase, so ParaView "
+                "cannot order the series by them; use time='step' or 'auto'"
+            )
+        times = lf
+    else:
+        raise ValueError(f"time must be 'auto', 'load_factor' or 'step', got {time!r}")
     beams = result.model.beams
     names = _layer_names(beams)
     nitf = len(result.model.interfaces) if interfaces else 0
@@ -570,15 +613,15 @@ def write_vtu(
         for part, (beam, name) in enumerate(zip(beams, names)):
             f = f"{prefix}_{name}_{s:04d}.vtu"
             meshio.write(folder / f, centerline_mesh(result, beam, s))
-            series["centerline"].append((lf[s], part, f))
+            series["centerline"].append((times[s], part, f))
             if solid:
                 f = f"{prefix}_{name}_solid_{s:04d}.vtu"
                 meshio.write(folder / f, solid_mesh(result, beam, s, segments, circle_points))
-                series["solid"].append((lf[s], part, f))
+                series["solid"].append((times[s], part, f))
         for i in range(nitf):
             f = f"{prefix}_interface{i}_{s:04d}.vtu"
             meshio.write(folder / f, interface_mesh(result, i, s, ribbon=ribbon))
-            series[f"interface{i}"].append((lf[s], 0, f))
+            series[f"interface{i}"].append((times[s], 0, f))
     for kind, entries in series.items():
         _write_pvd(folder / f"{prefix}_{kind}.pvd", entries)
     return folder

@@ -1,5 +1,7 @@
 """Foundations and bonded layers (VERIFICATION.md: Hetenyi, Newmark)."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -75,7 +77,7 @@ def _two_layer(n, K, q=1e-6, L=1.0, n_bottom=None, region=None, frame="global",
 @pytest.mark.parametrize("K", [1e2, 1e3, 1e4, 1e5, 1e6])
 def test_two_layer_slip_newmark(K):
     n = 64
-    model, top, bot, props = _two_layer(n, K)
+    model, _top, bot, props = _two_layer(n, K)
     result = sr.solve(model)
     assert result.converged and result.iterations[-1] <= 3
     w = -result.displacements(bot)[2, n // 2]
@@ -86,12 +88,12 @@ def test_two_layer_slip_newmark(K):
 
 def test_two_layer_slip_limits():
     n = 64
-    model, top, bot, (EA1, EA2, EI1, EI2, r) = _two_layer(n, 0.0, hold_top=True)
+    model, _top, bot, (EA1, EA2, EI1, EI2, r) = _two_layer(n, 0.0, hold_top=True)
     result = sr.solve(model)
     assert result.converged
     w0 = -result.displacements(bot)[2, n // 2]
     assert w0 == pytest.approx(5e-6 / (384 * (EI1 + EI2)), rel=1e-3)
-    model, top, bot, _ = _two_layer(n, 1e10)
+    model, _top, bot, _ = _two_layer(n, 1e10)
     winf = -sr.solve(model).displacements(bot)[2, n // 2]
     EIinf = EI1 + EI2 + r**2 / (1 / EA1 + 1 / EA2)
     assert winf == pytest.approx(5e-6 / (384 * EIinf), rel=1e-3)
@@ -131,10 +133,10 @@ def test_inner_delamination_and_coordinate_box_region():
     results = []
     for region in (Region(intervals=((0.0, 0.4), (0.6, 1.0))),
                    Region(box=((-1, -1, -1), (0.4, 1, 1))),):
-        model, top, bot, _ = _two_layer(40, 1e4, region=region)
+        model, _top, bot, _ = _two_layer(40, 1e4, region=region)
         results.append(sr.solve(model).displacements(bot)[2])
     w_inner = results[0]
-    model, top, bot, _ = _two_layer(40, 1e4)
+    model, _top, bot, _ = _two_layer(40, 1e4)
     w_bonded = sr.solve(model).displacements(bot)[2]
     assert np.all(np.abs(w_inner) >= np.abs(w_bonded) - 1e-15)
     assert np.abs(w_inner).max() > np.abs(w_bonded).max() * (1 + 1e-4)
@@ -145,7 +147,7 @@ def test_inner_delamination_and_coordinate_box_region():
 
 def test_non_matching_meshes_converge_to_matching():
     K = 1e4
-    model, top, bot, props = _two_layer(64, K)
+    model, top, bot, _props = _two_layer(64, K)
     ref = -sr.solve(model).displacements(bot)[2, 32]
     errs = []
     meshes = [16, 32, 64]
@@ -166,7 +168,7 @@ def test_three_layer_stack_full_composite_action():
     model = sr.Model(layers)
     for b in layers:
         model.clamp(b, "start")
-    for upper, lower in zip(layers[:-1], layers[1:]):
+    for upper, lower in itertools.pairwise(layers):
         model.interface(upper, lower, Linear(1e11), offset_a=[0, 0, -h / 2],
                         offset_b=[0, 0, h / 2])
     model.force(layers[1], "end", [0.0, 0.0, -P])
@@ -233,14 +235,14 @@ def _bonded_rollup(q_rigid=None):
 
 
 def test_bonded_rollup_stays_bonded_and_is_objective():
-    model, top, bot, _ = _bonded_rollup()
+    model, top, _bot, _ = _bonded_rollup()
     r0 = sr.solve(model, steps=2)
     assert r0.converged
     tip = r0.displacements(top)[:, -1]
     assert np.linalg.norm(tip) > 0.5  # rolled up to a half circle
     gap = r0.interface(0)["gap"]
     assert np.abs(gap).max() < 1e-4 * np.linalg.norm(tip)
-    model1, top1, bot1, q = _bonded_rollup(np.array([0.5, 1.0, -0.7]))
+    model1, top1, _bot1, q = _bonded_rollup(np.array([0.5, 1.0, -0.7]))
     r1 = sr.solve(model1, steps=2)
     assert np.abs(r1.positions(top1) - rot.rotate(q[:, None], r0.positions(top))).max() < 1e-9
     assert np.abs(r1.interface(0)["gap"] - gap).max() < 1e-9 * np.linalg.norm(tip)

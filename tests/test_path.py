@@ -66,7 +66,7 @@ def test_arc_length_follows_closed_form_snap_back(constraint):
 
     arc = ArcLengthSettings(initial_increment=0.02, constraint=constraint, max_steps=2000,
                             max_arc_length=2.0)
-    state, lam, limits, ok, msg = follow_path(truss, np.zeros(1), arc, 25, record)
+    _state, lam, limits, ok, msg = follow_path(truss, np.zeros(1), arc, 25, record)
     assert ok, msg
     v, lam = np.array(points).T
     # every point lies on the closed-form path U(v) = v + P(v)/k_s

@@ -2,6 +2,7 @@
 
 __version__ = "0.1.0"
 
+from . import laws
 from .dofs import BEAM_DOFNAMES, ElementLineBeamP1, beam_basis, dof_index
 from .frames import frame_matrices, frames_from_matrices, node_frames, node_tangents
 from .mapping import MappingLine3D, line_basis
@@ -51,6 +52,7 @@ __all__ = [
     "frame_matrices",
     "frames_from_matrices",
     "helix_mesh",
+    "laws",
     "line_basis",
     "line_mesh",
     "load_mesh",

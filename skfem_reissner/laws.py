@@ -78,7 +78,7 @@ class Linear:
     k: tuple[float, float, float] | float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k", tuple(_stiffness(self.k)))
+        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k)))
 
     def traction(self, gap: np.ndarray, history: np.ndarray | None = None):
         """Traction ``diag(k) gap`` and its constant derivative."""
@@ -151,7 +151,7 @@ class TanhAdhesive:
     w: float = 0.1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k", tuple(_stiffness(self.k)))
+        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k)))
         if not (np.isfinite(self.d0) and self.d0 > 0):
             raise ValueError(f"d0 must be positive, got {self.d0}")
         if not (np.isfinite(self.w) and self.w > 0):

@@ -173,8 +173,8 @@ def run_shear_test(p: ShearTest | None = None) -> ShearTestResult:
 
     Examples
     --------
-    >>> out = run_shear_test(ShearTest(nelems=10, max_arc_length=4.0))
-    >>> out.result.converged, abs(out.force[-1]) < 1e-6 * out.peak[0]
+    >>> out = run_shear_test(ShearTest(nelems=24))
+    >>> out.result.converged, bool(abs(out.force[-1]) < 1e-6 * out.peak[0])
     (True, True)
     """
     p = p or ShearTest()

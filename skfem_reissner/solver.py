@@ -253,9 +253,12 @@ class Result:
             ``strain_material`` (Gamma), ``curvature_material`` (kappa),
             ``force_b_global`` / ``moment_b_global`` (at end b),
             ``force_a_global`` / ``moment_a_global`` (at end a, acting on the
-            element's end-a section as the b-end resultants do), and the
+            element's end-a section as the b-end resultants do), the
             mid-element resultants ``force_mid_material``,
-            ``moment_mid_material`` in the material basis.
+            ``moment_mid_material`` in the material basis, and the strains
+            at mid-element in the global basis ``strain_mid_global``,
+            ``curvature_mid_global`` (the material strains rotated by the
+            mid-element rotation).
         """
         s = self._state(step)
         es = self.model.element_slice(beam)
@@ -287,6 +290,8 @@ class Result:
             "moment_b_global": M.copy(),
             "force_a_global": N.copy(),
             "moment_a_global": Ma,
+            "strain_mid_global": np.einsum("nij,jn->in", Rm, s.strains[:, es]),
+            "curvature_mid_global": np.einsum("nij,jn->in", Rm, kappa),
             "force_mid_material": np.einsum("nji,jn->in", Rm, N),
             "moment_mid_material": np.einsum("nji,jn->in", Rm, Mmid),
         }

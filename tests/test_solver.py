@@ -62,6 +62,10 @@ def test_half_circle_rollup_exact_on_any_mesh(nelems):
     s = np.linspace(0, L, nelems + 1)
     exact = np.array([rho * np.sin(s / rho), rho * (1 - np.cos(s / rho)), 0 * s])
     assert np.abs(result.positions(beam) - exact).max() < 1e-12
+    # curvature about the binormal: the same in the material and global basis
+    er = result.element_results(beam)
+    for key in ("curvature_material", "curvature_mid_global"):
+        assert np.allclose(er[key], [[0.0], [0.0], [np.pi / L]], atol=1e-10), key
 
 
 @pytest.mark.parametrize("alpha", sorted(MATTIASSON))

@@ -15,11 +15,12 @@ import numpy as np
 from skfem import MeshLine1
 
 from .beam_kernels import ElementGeometry, element_geometry
+from .dofs import BEAM_DOFNAMES
 from .section import Section
 
 __all__ = ["DOF_NAMES", "Beam", "Model"]
 
-DOF_NAMES = ("r^1", "r^2", "r^3", "theta^1", "theta^2", "theta^3")
+DOF_NAMES = BEAM_DOFNAMES
 
 Where = str | int
 

@@ -26,6 +26,16 @@ the closure Jacobian), and the element multipliers absorb the rest:
 ``lambda = lambda' + B_s^{-T} P_s^T f``. This is the same set of equations
 as the stationarity of the whole Lagrangian (same solutions, same energy),
 with a consistent tangent, and the condensed system keeps 6 unknowns per node.
+
+Evaluation
+----------
+Both sides are evaluated in one pass: the points of A and B are stacked
+(forces ``f`` and ``-f``) and the elements of both layers form one set, so
+each Newton iteration makes one kinematics call, one per-element pass for
+``mu`` and ``G(mu)`` (``B_s`` is formed directly; no element tangent is
+needed) and one per-pair pass. The per-point loops are compiled with numba
+when :mod:`~skfem_reissner.fast_kernels` is available, with a numpy version
+otherwise (same results to round-off).
 """
 
 from __future__ import annotations
@@ -34,15 +44,27 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
+from . import fast_kernels
+from . import rotations as rot
 from .beam_kernels import (
     _E1,
     ElementGeometry,
-    element_equations,
+    _mT,
+    _tr,
     interior_point_kinematics,
-    interior_point_load,
     skew_b,
+)
+from .fast_kernels import (
+    _COEF,
+    _JIT,
+    _XS,
+    _coefficients,
+    _tangent_derivative,
+    _tangent_second_derivative,
+    njit,
 )
 
 __all__ = ["InterfaceSpec", "Region"]
@@ -208,6 +230,247 @@ def _closest_points(beam, offset, targets, cutoff):
     return found, e, xi, p
 
 
+def _point_load_tangent(kin: dict[str, np.ndarray], force: np.ndarray) -> np.ndarray:
+    """Tangent of dead point forces at interior points, nodal and strain block.
+
+    The leading (m, 18, 18) block (unknowns ``r_a, theta_a, r_b, theta_b,
+    Gamma, kappa``) of the tangent of
+    :func:`~skfem_reissner.beam_kernels.interior_point_load` without moments;
+    the multiplier rows and columns are zero.
+    """
+    m = force.shape[0]
+    x = kin["x"]
+    xm = x[:, None, None]
+    x2 = xm * xm
+    Ra, Dx, ps, phix, a, RTx = (kin[k] for k in ("Ra", "Dx", "ps", "phix", "a", "RaT_x"))
+    yf = np.einsum("nji,nj->ni", Ra, force)
+    nu = np.cross(ps, force)
+    ynu = np.einsum("nji,nj->ni", Ra, nu)
+    Sf = skew_b(force)
+    RTxT = _tr(RTx)  # T_x^T R_a^T
+    mphi = -phix.T
+    Dm_f = _mT(rot.tangent_map_derivative(mphi, yf.T))
+    Dm_nu = _mT(rot.tangent_map_derivative(mphi, ynu.T))
+    H = _mT(rot.tangent_map_second_derivative(phix.T, a.T, yf.T))
+    RTxT_Sf = RTxT @ Sf
+    dnu_ta = Sf @ skew_b(ps)
+    Jt = np.zeros((m, 18, 18))
+    # theta_a row: [f] d(p - r_a)
+    Jt[:, 3:6, 3:18] = Sf @ kin["Jp"][:, :, 3:18]
+    # Gamma row
+    Jt[:, 12:15, 15:18] = x2 * Dm_f
+    Jt[:, 12:15, 3:6] = -xm * RTxT_Sf
+    # kappa row
+    Jt[:, 15:18, 15:18] = -(xm * x2 * H) + x2 * Dm_nu - x2 * (RTxT @ dnu_ta @ RTx)
+    Jt[:, 15:18, 12:15] = x2 * _tr(Dm_f)
+    Jt[:, 15:18, 3:6] = -(x2 * (_tr(Dx) @ Ra.transpose(0, 2, 1) @ Sf)
+                          + xm * (RTxT @ (skew_b(nu) + dnu_ta)))
+    return Jt
+
+
+# -- compiled per-point work (numpy fallback when numba is missing) ----------
+@njit(**_JIT)
+def _pair_kernel(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, slot,
+                 npairs):  # pragma: no cover
+    """Force stiffness, residual and constants of every point pair.
+
+    Per pair: ``Pt = P_x - P_s X1`` for each side, ``Pc = [PtA, -PtB]``,
+    ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and
+    ``const = -Pc^T (D dd + Cth cth)`` (the frame terms only when ``local``),
+    summed over the points of each element pair (point ``n`` into ``slot[n]``).
+    """
+    nc = 24 if two_sided else 12
+    pair = np.zeros((npairs, nc, nc))
+    res = np.zeros((npairs, nc))
+    const = np.zeros((npairs, nc))
+    Pc = np.zeros((3, nc))
+    DP = np.zeros((3, nc))
+    dd = np.zeros(3)
+    rhs = np.zeros(3)
+    nside = 2 if two_sided else 1
+    for n in range(m):
+        for i in range(3):
+            dd[i] = 0.0
+        for side in range(nside):
+            k = n + side * m
+            e = elems[k]
+            sg = 1.0 if side == 0 else -1.0
+            for i in range(3):
+                c = 0.0
+                for s in range(6):
+                    c -= Jp[k, i, 12 + s] * X[e, s, 12]
+                dd[i] -= sg * c
+                for j in range(12):
+                    v = Jp[k, i, j]
+                    for s in range(6):
+                        v -= Jp[k, i, 12 + s] * X[e, s, j]
+                    Pc[i, side * 12 + j] = sg * v
+        for i in range(3):
+            rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
+            for j in range(nc):
+                DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] + D[n, i, 2] * Pc[2, j]
+        if local:
+            e = elems[n]
+            for i in range(3):
+                # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
+                for j in range(12):
+                    acc = 0.0
+                    for r in range(3):
+                        st = 0.0
+                        for s in range(3):
+                            st -= RxT[n, r, s] * X[e, 3 + s, j]
+                        if j == 3 + r:
+                            st += 1.0
+                        acc += Cth[n, i, r] * st
+                    DP[i, j] -= acc
+                acc = 0.0
+                for r in range(3):
+                    ct = 0.0
+                    for s in range(3):
+                        ct -= RxT[n, r, s] * X[e, 3 + s, 12]
+                    acc += Cth[n, i, r] * ct
+                rhs[i] += acc
+        q = slot[n]
+        for a in range(nc):
+            p0, p1, p2 = Pc[0, a], Pc[1, a], Pc[2, a]
+            res[q, a] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
+            const[q, a] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
+            for b in range(nc):
+                pair[q, a, b] += p0 * DP[0, b] + p1 * DP[1, b] + p2 * DP[2, b]
+    return pair, res, const
+
+
+@njit(**_JIT)
+def _project_kernel(Q, X, uel):  # pragma: no cover
+    """``Kg = -W^T Q W`` and ``const = W^T Q[:, 12:18] X0`` with ``W = [I; -X1]``."""
+    k = uel.size
+    Kg = np.zeros((k, 12, 12))
+    cel = np.zeros((k, 12))
+    QW = np.zeros((18, 12))
+    v = np.zeros(18)
+    for n in range(k):
+        e = uel[n]
+        for i in range(18):
+            acc = 0.0
+            for s in range(6):
+                acc += Q[n, i, 12 + s] * X[e, s, 12]
+            v[i] = acc
+            for j in range(12):
+                acc = Q[n, i, j]
+                for s in range(6):
+                    acc -= Q[n, i, 12 + s] * X[e, s, j]
+                QW[i, j] = acc
+        for i in range(12):
+            acc = v[i]
+            for s in range(6):
+                acc -= X[e, s, i] * v[12 + s]
+            cel[n, i] = acc
+            for j in range(12):
+                acc = -QW[i, j]
+                for s in range(6):
+                    acc += X[e, s, i] * QW[12 + s, j]
+                Kg[n, i, j] = acc
+    return Kg, cel
+
+
+def _project(Q, X, uel):
+    """Numpy version of :func:`_project_kernel`."""
+    Xu = X[uel, 0:6, :]
+    X1u, X0u = Xu[:, :, :12], Xu[:, :, 12]
+    X1uT = np.swapaxes(X1u, 1, 2)
+    QW = Q[:, :, :12] - Q[:, :, 12:18] @ X1u
+    v = np.einsum("nij,nj->ni", Q[:, :, 12:18], X0u)
+    return (X1uT @ QW[:, 12:18] - QW[:, :12],
+            v[:, :12] - np.einsum("nij,nj->ni", X1uT, v[:, 12:18]))
+
+
+@njit(**_JIT)
+def _load_tangent_kernel(x, phix, a, Ra, Dx, ps, RTx, Jp, force, slot, k, coef, xs):  # pragma: no cover
+    """Sum by element of :func:`_point_load_tangent` (point ``n`` adds to ``slot[n]``)."""
+    out = np.zeros((k, 18, 18))
+    Sf = np.zeros((3, 3))
+    Sp = np.zeros((3, 3))
+    A = np.zeros((3, 3))  # T_x^T R_a^T [f]
+    B = np.zeros((3, 3))  # [f] [ps]
+    C = np.zeros((3, 3))  # T_x^T R_a^T ([nu] + [f][ps])
+    E = np.zeros((3, 3))  # Dx^T R_a^T [f]
+    Nn = np.zeros((3, 3))  # [nu] + [f][ps]
+    for n in range(x.size):
+        e = slot[n]
+        xn = x[n]
+        x2 = xn * xn
+        f0, f1, f2 = force[n, 0], force[n, 1], force[n, 2]
+        p0, p1, p2 = ps[n, 0], ps[n, 1], ps[n, 2]
+        Sf[0, 1], Sf[0, 2], Sf[1, 0], Sf[1, 2], Sf[2, 0], Sf[2, 1] = -f2, f1, f2, -f0, -f1, f0
+        Sp[0, 1], Sp[0, 2], Sp[1, 0], Sp[1, 2], Sp[2, 0], Sp[2, 1] = -p2, p1, p2, -p0, -p1, p0
+        nu = (p1 * f2 - p2 * f1, p2 * f0 - p0 * f2, p0 * f1 - p1 * f0)
+        yf = (Ra[n, 0, 0] * f0 + Ra[n, 1, 0] * f1 + Ra[n, 2, 0] * f2,
+              Ra[n, 0, 1] * f0 + Ra[n, 1, 1] * f1 + Ra[n, 2, 1] * f2,
+              Ra[n, 0, 2] * f0 + Ra[n, 1, 2] * f1 + Ra[n, 2, 2] * f2)
+        ynu = (Ra[n, 0, 0] * nu[0] + Ra[n, 1, 0] * nu[1] + Ra[n, 2, 0] * nu[2],
+               Ra[n, 0, 1] * nu[0] + Ra[n, 1, 1] * nu[1] + Ra[n, 2, 1] * nu[2],
+               Ra[n, 0, 2] * nu[0] + Ra[n, 1, 2] * nu[1] + Ra[n, 2, 2] * nu[2])
+        phi = (phix[n, 0], phix[n, 1], phix[n, 2])
+        mphi = (-phi[0], -phi[1], -phi[2])
+        av = (a[n, 0], a[n, 1], a[n, 2])
+        th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+        _s, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
+        Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
+        Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
+        H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
+        for i in range(3):
+            for j in range(3):
+                sa = 0.0
+                sb = 0.0
+                se = 0.0
+                for r in range(3):
+                    # (T_x^T R_a^T)[i, r] = RTx[r, i], (Dx^T R_a^T)[i, r] = Dx[:, i] . Ra[r, :]
+                    re = Dx[n, 0, i] * Ra[n, r, 0] + Dx[n, 1, i] * Ra[n, r, 1] \
+                        + Dx[n, 2, i] * Ra[n, r, 2]
+                    sb += Sf[i, r] * Sp[r, j]
+                    sa += RTx[n, r, i] * Sf[r, j]
+                    se += re * Sf[r, j]
+                A[i, j] = sa
+                B[i, j] = sb
+                E[i, j] = se
+        for i in range(3):
+            for j in range(3):
+                Nn[i, j] = B[i, j]
+        Nn[0, 1] -= nu[2]
+        Nn[0, 2] += nu[1]
+        Nn[1, 0] += nu[2]
+        Nn[1, 2] -= nu[0]
+        Nn[2, 0] -= nu[1]
+        Nn[2, 1] += nu[0]
+        for i in range(3):
+            for j in range(3):
+                sc = 0.0
+                for r in range(3):
+                    sc += RTx[n, r, i] * Nn[r, j]
+                C[i, j] = sc
+        o = out[e]
+        # theta_a row: [f] Jp[:, 3:18]
+        for i in range(3):
+            for j in range(3, 18):
+                o[3 + i, j] += Sf[i, 0] * Jp[n, 0, j] + Sf[i, 1] * Jp[n, 1, j] \
+                    + Sf[i, 2] * Jp[n, 2, j]
+        for i in range(3):
+            for j in range(3):
+                # T_x^T R_a^T [f][ps] R_a T_x
+                sk = 0.0
+                for r in range(3):
+                    br = 0.0
+                    for s in range(3):
+                        br += B[r, s] * RTx[n, s, j]
+                    sk += RTx[n, r, i] * br
+                o[12 + i, 15 + j] += x2 * Dmf[3 * i + j]
+                o[12 + i, 3 + j] -= xn * A[i, j]
+                o[15 + i, 15 + j] += -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
+                o[15 + i, 12 + j] += x2 * Dmf[3 * j + i]
+                o[15 + i, 3 + j] -= x2 * E[i, j] + xn * C[i, j]
+    return out
+
+
 class _Grouping:
     """Sum per-point arrays by element (the grouping is fixed)."""
 
@@ -217,10 +480,24 @@ class _Grouping:
         sorted_e = elems[self.order]
         self.starts = np.flatnonzero(np.r_[True, sorted_e[1:] != sorted_e[:-1]])
         self.unique = sorted_e[self.starts]
+        counts = np.diff(np.r_[self.starts, elems.size])
+        # equal counts (the usual case: all quadrature points of each element)
+        # sum as a reshape; otherwise by a sparse sum matrix
+        self._count = int(counts[0]) if np.all(counts == counts[0]) else 0
+        if self._count:
+            self._matrix = None
+        else:
+            rows = np.repeat(np.arange(self.unique.size), counts)
+            self._matrix = csr_matrix((np.ones(elems.size), (rows, self.order)),
+                                      shape=(self.unique.size, elems.size))
 
     def sum(self, values: np.ndarray) -> np.ndarray:
         """Sum of ``values`` (m, ...) over the points of each unique element."""
-        return np.add.reduceat(values[self.order], self.starts, axis=0)
+        shape = values.shape[1:]
+        if self._count:
+            return values[self.order].reshape(self.unique.size, self._count, *shape).sum(axis=1)
+        return np.asarray(self._matrix @ values.reshape(values.shape[0], -1)).reshape(
+            self.unique.size, *shape)
 
 
 class CompiledInterface:
@@ -283,16 +560,35 @@ class CompiledInterface:
         if self.local:
             self.gap0_local = np.einsum("nji,nj->ni", self.R0_a, self.gap0)
         self.history = self.law.initial_history(self.npoints)
-        self.group_a = _Grouping(self.elem_a)
-        self.group_b = None if self.foundation else _Grouping(self.elem_b)
+        if self.foundation:
+            self._elems, self._xi, self._offsets = self.elem_a, self.xi_a, self.offset_a
+        else:
+            self._elems = np.concatenate([self.elem_a, self.elem_b])
+            self._xi = np.concatenate([self.xi_a, self.xi_b])
+            self._offsets = np.concatenate([self.offset_a, self.offset_b])
+        # elements of A and B are disjoint (two different beams)
+        self.group = _Grouping(self._elems)
+        ug = self.group.unique
+        self._slot = np.searchsorted(ug, self._elems)
+        g = comp.geometry
+        self._geo = ElementGeometry(g.length[ug], g.curvature[ug], g.chord_offset[ug])
         # dof groups: per element of A (and B) for the geometric part, per
-        # point pair for the force stiffness
+        # element pair (the points of an element of A paired with the same
+        # element of B, summed) for the force stiffness
         ed = comp.edofs
         self.elem_dofs_a = ed[self.elem_a]
         if not self.foundation:
-            self.pair_dofs = np.concatenate([ed[self.elem_a], ed[self.elem_b]], axis=1)
+            key = self.elem_a * comp.model.nelems + self.elem_b
         else:
-            self.pair_dofs = ed[self.elem_a]
+            key = self.elem_a
+        self._pairing = _Grouping(key)
+        self._pairing.slot = np.searchsorted(self._pairing.unique, key)
+        first = self._pairing.order[self._pairing.starts]
+        if not self.foundation:
+            self.pair_dofs = np.concatenate([ed[self.elem_a[first]], ed[self.elem_b[first]]],
+                                            axis=1)
+        else:
+            self.pair_dofs = ed[self.elem_a[first]]
 
     # -- kinematics --------------------------------------------------------
     def _kin(self, comp, state, elems, xi, offset):
@@ -303,19 +599,31 @@ class CompiledInterface:
             state.strains[:, elems].T, state.curvatures[:, elems].T,
         )
 
-    def gaps(self, comp, state):
-        """Points, gaps (in the law's basis) and the kinematics of both sides."""
-        kA = self._kin(comp, state, self.elem_a, self.xi_a, self.offset_a)
+    def _kin_all(self, comp, state):
+        """Kinematics of the points of both sides in one pass (A first, then B)."""
+        kin = self._kin(comp, state, self._elems, self._xi, self._offsets)
         if self.foundation:
-            kB = None
+            return kin, kin, None
+        m = self.npoints
+        kA = {k: v[:m] for k, v in kin.items()}
+        kB = {k: v[m:] for k, v in kin.items()}
+        return kin, kA, kB
+
+    def _gaps(self, comp, state):
+        kin, kA, kB = self._kin_all(comp, state)
+        if self.foundation:
             d = self.p0_a - kA["p"]
         else:
-            kB = self._kin(comp, state, self.elem_b, self.xi_b, self.offset_b)
             d = kB["p"] - kA["p"]
         if self.local:
             gap = np.einsum("nji,nj->ni", kA["Rx"], d) - self.gap0_local
         else:
             gap = d - self.gap0
+        return gap, d, kin, kA, kB
+
+    def gaps(self, comp, state):
+        """Points, gaps (in the law's basis) and the kinematics of both sides."""
+        gap, d, _, kA, kB = self._gaps(comp, state)
         return gap, d, kA, kB
 
     def tractions(self, comp, state):
@@ -325,44 +633,83 @@ class CompiledInterface:
         return gap, t
 
     # -- residual and tangent ------------------------------------------------
-    def _side(self, comp, state, kin, grouping, force, X, J):
-        """Nodal residual and geometric tangent of forces at the points of one side.
+    def _end_force_terms(self, comp, state, PsTf, J):
+        """End-force corrections and their geometric tangent on the interface elements.
 
-        Returns P_tilde (m,3,12), the residual (m,12), the elements, their
-        geometric tangent (k,12,12) and right-hand-side constants (k,12),
-        the end-force corrections mu (k,6), and X0s, Ps per point.
+        ``mu = B_s^{-T} P_s^T f`` (k, 6) and ``G(mu)`` (k, 18, 18): the
+        derivative of the element's nodal and constitutive rows at end forces
+        ``mu`` and zero section stiffness, i.e. the leading block of
+        :func:`~skfem_reissner.beam_kernels.element_equations` with
+        ``C_N = C_M = 0`` (linear in ``mu``). ``B_s`` (closure rows, strain
+        columns) is read from ``J`` when given, else formed here: it is block
+        triangular, ``[[-L R_a T, -L^2 R_a D], [0, -P Q_k]]``.
         """
-        elems = grouping.elems
-        X1s = X[elems, 0:6, :12]
-        X0s = X[elems, 0:6, 12]
-        Jp = kin["Jp"]
-        Px, Ps = Jp[:, :, :12], Jp[:, :, 12:18]
-        Pt = Px - Ps @ X1s
-        res = -np.einsum("nik,ni->nk", Pt, force)
-        uel = grouping.unique
-        _, Jl = interior_point_load(kin, force, None, tangent=True)
-        Q = -grouping.sum(Jl[:, :18, :18])
-        PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, force))
-        r, q = state.positions, state.quaternions
-        ea, eb = comp.ea[uel], comp.eb[uel]
-        geo = ElementGeometry(comp.geometry.length[uel], comp.geometry.curvature[uel],
-                              comp.geometry.chord_offset[uel])
-        zC = np.zeros((3, 3))
-        args = (r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-                state.strains[:, uel].T, state.curvatures[:, uel].T)
-        if J is None:  # the compiled kernel gives no element tangent: closure rows here
-            z3 = np.zeros((uel.size, 3))
-            Bs = element_equations(geo, zC, zC, *args, z3, z3)[1][:, 18:24, 12:18]
-        else:
+        uel = self.group.unique
+        geom = self._geo
+        L = geom.length
+        k = uel.size
+        Lc = L[:, None]
+        Lm = L[:, None, None]
+        phi = Lc * (state.curvatures[:, uel].T + geom.curvature)
+        a = _E1 + geom.chord_offset + state.strains[:, uel].T
+        qa = state.quaternions[:, comp.ea[uel]]
+        qb = state.quaternions[:, comp.eb[uel]]
+        Ra = _mT(rot.to_matrix(qa))
+        T = _mT(rot.tangent_map(phi.T))
+        RaT_ = Ra @ T
+        p = rot.multiply(qa, rot.from_rotation_vector(phi.T))
+        eq = rot.multiply(qb, rot.conjugate(p))
+        eq = np.where(eq[0] < 0.0, -eq, eq)
+        we = eq[0]
+        ve = eq[1:].T
+        P = we[:, None, None] * np.eye(3) - skew_b(ve)
+        Re = _mT(rot.to_matrix(eq))
+        D = _mT(rot.tangent_map_derivative(phi.T, a.T))
+        RaD = Ra @ D
+        Qk = Lm * (Re @ RaT_)
+        if J is not None:
             Bs = J[uel, 18:24, 12:18]
+        else:
+            Bs = np.zeros((k, 6, 6))
+            Bs[:, :3, :3] = -Lm * RaT_
+            Bs[:, :3, 3:] = -Lm * Lm * RaD
+            Bs[:, 3:, 3:] = -(P @ Qk)
         mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
-        _, JG = element_equations(geo, zC, zC, *args, mu[:, :3], mu[:, 3:])
-        Q -= JG[:, :18, :18]
-        X1u = X[uel, 0:6, :12]
-        W = np.concatenate([np.broadcast_to(np.eye(12), (uel.size, 12, 12)), -X1u], axis=1)
-        Kg = -np.swapaxes(W, 1, 2) @ Q @ W
-        const = np.einsum("nki,nkj,nj->ni", W, Q[:, :, 12:18], X[uel, 0:6, 12])
-        return Pt, res, uel, Kg, const, mu, X0s, Ps
+        force, moment = mu[:, :3], mu[:, 3:]
+        w = np.einsum("nij,nj->ni", RaT_, a)
+        RaT = _tr(Ra)
+        ReT = _tr(Re)
+        ybar = np.einsum("nij,nj->ni", RaT, force)
+        u = we[:, None] * moment + np.cross(ve, moment)
+        z = np.einsum("nij,nj->ni", ReT, u)
+        mbar = np.einsum("nij,nj->ni", RaT, z)
+        SN = skew_b(force)
+        Z = -0.5 * (moment[:, :, None] * ve[:, None, :] + skew_b(moment) @ P)
+        Y = ReT @ (skew_b(u) + Z)
+        Dm_y = _mT(rot.tangent_map_derivative(-phi.T, ybar.T))
+        Dm_m = _mT(rot.tangent_map_derivative(-phi.T, mbar.T))
+        H = _mT(rot.tangent_map_second_derivative(phi.T, a.T, ybar.T))
+        TtRaT = _tr(RaT_)
+        TtRaTY = TtRaT @ Y
+        DtRaT = _tr(RaD)
+        G = np.zeros((k, 18, 18))
+        ta, tb = slice(3, 6), slice(9, 12)
+        sG, sk = slice(12, 15), slice(15, 18)
+        G[:, tb, tb] = Z
+        G[:, tb, ta] = -Z @ Re
+        G[:, tb, sk] = -Z @ Qk
+        G[:, ta, ta] = -Lm * (SN @ skew_b(w)) + Y @ Re
+        G[:, ta, sk] = Lm * Lm * (SN @ RaD) + Y @ Qk
+        G[:, ta, sG] = Lm * (SN @ RaT_)
+        G[:, ta, tb] = -Y
+        G[:, sG, sk] = Lm * Lm * Dm_y
+        G[:, sG, ta] = -Lm * (TtRaT @ SN)
+        G[:, sk, sk] = -Lm**3 * H + Lm * Lm * Dm_m + Lm * (TtRaTY @ Qk)
+        G[:, sk, sG] = Lm * Lm * _tr(Dm_y)
+        G[:, sk, ta] = (-Lm * Lm * (DtRaT @ SN)
+                        - Lm * (TtRaT @ skew_b(z) - TtRaTY @ Re))
+        G[:, sk, tb] = -Lm * TtRaTY
+        return mu, G
 
     def contribute(self, comp, state, X, J):
         """Residual, tangents and right-hand-side constants of the interface.
@@ -374,21 +721,21 @@ class CompiledInterface:
         X : ndarray, shape (nelems, 12, 13)
             Condensation output of all elements (see ``condense``).
         J : ndarray, shape (nelems, 24, 24), or None
-            Element tangents (their closure rows give ``B_s``); computed on
-            the interface elements when not given.
+            Element tangents (their closure rows give ``B_s``); when not
+            given, ``B_s`` is formed from the state.
 
         Returns
         -------
         dict
-            ``res`` (npoints, 12 or 24) nodal residual on ``pair_dofs``;
-            ``pair`` (npoints, 24, 24) or (npoints, 12, 12) force stiffness on
-            ``pair_dofs``; ``pair_const`` (npoints, 12 or 24) residual
+            ``res`` (npairs, 12 or 24) nodal residual on ``pair_dofs`` (one
+            row per element pair); ``pair`` (npairs, 24, 24) or (npairs, 12,
+            12) force stiffness on ``pair_dofs``; ``pair_const`` (npairs, 12 or 24) residual
             constants of the linear step; ``geo`` and ``const_elem``: lists of
             (element indices, (k, 12, 12) tangents / (k, 12) constants) on the
             element dofs; ``mu``: list of (element indices, (k, 6)) end-force
             corrections ``lambda = lambda' + mu``.
         """
-        gap, d, kA, kB = self.gaps(comp, state)
+        gap, d, kin, kA, _ = self._gaps(comp, state)
         t_law, dt_law = self.law.traction(gap, self.history)
         w = self.weight[:, None]
         if self.local:
@@ -399,54 +746,72 @@ class CompiledInterface:
             t, Kt = t_law, dt_law
         fA = w * t
         D = self.weight[:, None, None] * Kt
-        PtA, resA, uA, KgA, cA, muA, X0sA, PsA = self._side(comp, state, kA, self.group_a, fA, X, J)
-        out: dict[str, Any] = {"geo": [(uA, KgA)], "const_elem": [(uA, cA)], "mu": [(uA, muA)]}
-        cpA = -np.einsum("nij,nj->ni", PsA, X0sA)  # constant part of dpA
-        PtAT = np.swapaxes(PtA, 1, 2)
-        if self.foundation:
-            # Delta = p0 - pA: r_A = -PtA^T w t, d r_A = PtA^T D dpA
-            K = PtAT @ D @ PtA
-            const = np.einsum("nki,nkj,nj->ni", PtA, D, cpA)
-            res = resA
+        m = self.npoints
+        # both sides at once: points of A, then of B (force -fA)
+        f = fA if self.foundation else np.concatenate([fA, -fA])
+        elems = self._elems
+        Jp = kin["Jp"]
+        Ps = Jp[:, :, 12:18]
+        # per element: Q = d(P^T f) - G(mu), Kg = -W^T Q W, W = [I; -X1]
+        grouping = self.group
+        uel = grouping.unique
+        if fast_kernels.available:
+            c = np.ascontiguousarray
+            Q = -_load_tangent_kernel(
+                kin["x"], c(kin["phix"]), c(kin["a"]), c(kin["Ra"]), c(kin["Dx"]), c(kin["ps"]),
+                c(kin["RaT_x"]), c(kin["Jp"]), c(f), self._slot, uel.size, _COEF, _XS)
         else:
-            fB = -fA
-            PtB, resB, uB, KgB, cB, muB, X0sB, PsB = self._side(
-                comp, state, kB, self.group_b, fB, X, J)
-            out["geo"].append((uB, KgB))
-            out["const_elem"].append((uB, cB))
-            out["mu"].append((uB, muB))
-            cpB = -np.einsum("nij,nj->ni", PsB, X0sB)
-            PtBT = np.swapaxes(PtB, 1, 2)
-            # r_A = -PtA^T w t, r_B = +PtB^T w t, dDelta = dpB - dpA
-            K = np.zeros((self.npoints, 24, 24))
-            K[:, :12, :12] = PtAT @ D @ PtA
-            K[:, :12, 12:] = -PtAT @ D @ PtB
-            K[:, 12:, :12] = -np.swapaxes(PtB, 1, 2) @ D @ PtA
-            K[:, 12:, 12:] = PtBT @ D @ PtB
-            dd = cpB - cpA
-            const = np.concatenate([-np.einsum("nki,nkj,nj->ni", PtA, D, dd),
-                                    np.einsum("nki,nkj,nj->ni", PtB, D, dd)], axis=1)
-            res = np.concatenate([resA, resB], axis=1)
+            Q = -grouping.sum(_point_load_tangent(kin, f))
+        PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, f))
+        mu, G = self._end_force_terms(comp, state, PsTf, J)
+        Q -= G
         if self.local:
             # rotation of the frame of A: d(w t) = D dd + Cth dtheta_A
-            x = kA["x"]
-            m = self.npoints
-            S = np.zeros((m, 3, 24))
-            S[:, :, 3:6] = np.eye(3)
-            S[:, :, 15:18] = x[:, None, None] * kA["RaT_x"]
-            Ss = S[:, :, 12:18]
-            St = S[:, :, :12] - Ss @ X[self.elem_a, 0:6, :12]
-            cth = -np.einsum("nij,nj->ni", Ss, X0sA)
+            RxT = kA["x"][:, None, None] * kA["RaT_x"]
             Cth = D @ skew_b(d) - w[:, :, None] * skew_b(t)
-            K[:, :12, :12] -= PtAT @ Cth @ St
-            const[:, :12] -= np.einsum("nki,nkj,nj->ni", PtA, Cth, cth)
-            if not self.foundation:
-                K[:, 12:, :12] += PtBT @ Cth @ St
-                const[:, 12:] += np.einsum("nki,nkj,nj->ni", PtB, Cth, cth)
-        out["pair"] = K
-        out["res"] = res
-        out["pair_const"] = const
-        return out
+        if fast_kernels.available:
+            X = np.ascontiguousarray(X, dtype=float)
+            Kg, cel = _project_kernel(np.ascontiguousarray(Q), X, uel)
+            if self.local:
+                RxT, Cth = np.ascontiguousarray(RxT), np.ascontiguousarray(Cth)
+            else:
+                RxT = Cth = np.zeros((1, 3, 3))
+            pair, res, const = _pair_kernel(
+                np.ascontiguousarray(Jp), X, elems, m, not self.foundation,
+                np.ascontiguousarray(D), np.ascontiguousarray(fA), self.local, RxT, Cth,
+                self._pairing.slot, self._pairing.unique.size)
+        else:
+            Kg, cel = _project(Q, X, uel)
+            pair, res, const = self._pairs(Jp, X, m, D, fA, RxT if self.local else None,
+                                           Cth if self.local else None)
+        return {"geo": [(uel, Kg)], "const_elem": [(uel, cel)], "mu": [(uel, mu)],
+                "pair": pair, "res": res, "pair_const": const}
+
+    def _pairs(self, Jp, X, m, D, fA, RxT, Cth):
+        """Numpy version of :func:`_pair_kernel`."""
+        Xp = X[self._elems, 0:6, :]
+        Ps = Jp[:, :, 12:18]
+        Pt = Jp[:, :, :12] - Ps @ Xp[:, :, :12]  # total derivative dp/dx
+        cp = -np.einsum("nij,nj->ni", Ps, Xp[:, :, 12])  # constant part of dp
+        # Pc = [PtA, -PtB]: Delta varies by -Pc dx + dd
+        if self.foundation:
+            Pc = Pt
+            dd = -cp
+        else:
+            Pc = np.concatenate([Pt[:m], -Pt[m:]], axis=2)
+            dd = cp[m:] - cp[:m]
+        DP = D @ Pc
+        rhs = np.einsum("nij,nj->ni", D, dd)
+        if RxT is not None:
+            St = -RxT @ X[self.elem_a, 3:6, :12]
+            St[:, :, 3:6] += np.eye(3)
+            cth = -np.einsum("nij,nj->ni", RxT, X[self.elem_a, 3:6, 12])
+            DP[:, :, :12] -= Cth @ St
+            rhs += np.einsum("nij,nj->ni", Cth, cth)
+        PcT = np.swapaxes(Pc, 1, 2)
+        s = self._pairing.sum
+        return (s(PcT @ DP), s(-np.einsum("nki,nk->ni", Pc, fA)),
+                s(-np.einsum("nki,nk->ni", Pc, rhs)))
 
     def update_history(self, comp, state) -> None:
         """Commit law history at a converged state."""

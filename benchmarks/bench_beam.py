@@ -185,8 +185,16 @@ def machine():
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(unset)"),
         "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE", "(unset)"),
         "openblas_core": blas or "unknown",
+        "loadavg_start": _loadavg(),
     }
     return info
+
+
+def _loadavg():
+    try:
+        return [round(x, 2) for x in os.getloadavg()]
+    except OSError:  # pragma: no cover - not on every platform
+        return None
 
 
 def us(seconds, n):
@@ -223,6 +231,23 @@ def speedups(rows):
     return "\n".join(lines)
 
 
+def targets(rows):
+    """The issue's targets at 1e4 and 1e5 elements, per case and kernel."""
+    head = ("| case | elements | kernel | Newton iteration <= 5 µs/element | "
+            "kernel + assembly <= solve |")
+    lines = [head, "|---|---|---|---|---|"]
+    for r in rows:
+        n = r["nelems"]
+        if n < 10000:
+            continue
+        total = us(r["newton_total_s"], n)
+        ratio = (r["kernel_s"] + r["assembly_s"]) / r["solve_s"]
+        lines.append(f"| {r['case']} | {n:g} | {r['kernel']} | "
+                     f"{'met' if total <= 5.0 else 'not met'} ({total:.2f}) | "
+                     f"{'met' if ratio <= 1.0 else 'not met'} ({ratio:.2f}) |")
+    return "\n".join(lines)
+
+
 def write_markdown(path, info, rows):
     text = f"""# Performance
 
@@ -256,6 +281,17 @@ Columns:
 
 Each part is the median of several runs on the converged state, in one
 process; the Newton columns are medians of one to three complete solves.
+Load average (1, 5, 15 min) at the start {info['loadavg_start']} and the end
+{info.get('loadavg_end')} of the run: on a 2-core machine anything above ~0.1
+means another process shared the cores, which slows the two-thread numba
+kernel most (the numbers are then upper bounds).
+
+The *Newton iteration* column minus kernel, assembly and solve is the rest
+of the iteration in `solver.py`: residual scales and convergence checks,
+right-hand side, recovery of the element increments, state update, and the
+allocation of the large per-iteration arrays (element matrices and band
+storage, page faults at 1e5 elements). The in-loop kernel and assembly times
+are therefore somewhat higher than the isolated medians above.
 
 {table(rows)}
 
@@ -264,8 +300,9 @@ Speed-up of the compiled kernel over numpy (same iterations, same tip):
 {speedups(rows)}
 
 Targets (per Newton iteration at 1e4 and 1e5 elements): at most 5 µs per
-element in total, and kernel + assembly no slower than the linear solve
-(ratio column at most 1).
+element in total, and kernel + assembly no slower than the linear solve:
+
+{targets(rows)}
 """
     path.write_text(text)
 
@@ -297,6 +334,9 @@ def main(argv=None):
     print(table(rows))
     print()
     print(speedups(rows))
+    print()
+    print(targets(rows))
+    info["loadavg_end"] = _loadavg()
     if not args.no_write:
         out = ROOT / "benchmarks" / "results"
         out.mkdir(parents=True, exist_ok=True)

@@ -31,6 +31,12 @@ A X_u)``, using only 3 x 3 products. An element whose closure map loses rank
 solved with a dense 12 x 12 LU with partial pivoting of the regularised
 ``J_yy`` instead.
 
+``det J_yy = det(C)^2``, so the block path fails exactly where the dense
+solve does: at ``T`` singular (handled as above) or at a closure mismatch of
+a half turn (``w_e = 0``, ``P`` singular), far outside Newton's range. Near
+those states both solves lose digits in proportion to the condition number
+and agree only to that accuracy.
+
 ``available`` is False when numba cannot be imported; the module still
 imports, but :func:`element_system` then raises :class:`RuntimeError`.
 """
@@ -64,23 +70,27 @@ except ImportError:  # pragma: no cover - depends on the environment
 # coefficient tables (shared with rotations.py)
 # ---------------------------------------------------------------------------
 
+# The tables are passed to the compiled functions as arguments (not read as
+# globals, which numba would freeze into its on-disk cache), so a change of
+# the series in rotations.py always takes effect.
 _NAMES = ("sinc", "half_sinc", "alpha", "beta", "a1", "b1", "a2", "b2", "gamma")
-_NCOEF = max(len(_SERIES[n][0]) for n in _NAMES)
-_COEF = np.zeros((len(_NAMES), _NCOEF))
-_DEG = np.zeros(len(_NAMES), dtype=np.int64)
-_XS = np.zeros(len(_NAMES))
-for _i, _n in enumerate(_NAMES):
-    _c, _x = _SERIES[_n]
-    _COEF[_i, : len(_c)] = _c
-    _DEG[_i] = len(_c)
-    _XS[_i] = _x
-_XMIN = float(_XS.min())
-del _i, _n, _c, _x
 
-# indices into the coefficient vector
+
+def _tables():
+    """Taylor coefficients (rows zero-padded at the top degree) and switches."""
+    ncoef = max(len(_SERIES[n][0]) for n in _NAMES)
+    coef = np.zeros((len(_NAMES), ncoef))
+    xs = np.zeros(len(_NAMES) + 1)
+    for i, name in enumerate(_NAMES):
+        c, x = _SERIES[name]
+        coef[i, : len(c)] = c
+        xs[i] = x
+    xs[-1] = xs[:-1].min()
+    return coef, xs
 
 
 _JIT = {"cache": True, "fastmath": False, "nogil": True}
+_ZERO33 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
 # ---------------------------------------------------------------------------
@@ -89,17 +99,17 @@ _JIT = {"cache": True, "fastmath": False, "nogil": True}
 
 
 @njit(**_JIT)
-def _coefficients(x):
+def _coefficients(x, C, XS):
     """The nine even coefficient functions of ``x = theta**2``.
 
     The Taylor series (Horner, zero-padded to a common length, which leaves
     the result unchanged) below each function's switch point, the closed
     form of rotations.py above it. Returns ``(sinc, half_sinc, alpha, beta,
-    a1, b1, a2, b2, gamma)``.
+    a1, b1, a2, b2, gamma)``. ``C`` (9, m) and ``XS`` (10,: the nine switch
+    points and their minimum) come from :func:`_tables`.
     """
-    C = _COEF
     r0 = r1 = r2 = r3 = r4 = r5 = r6 = r7 = r8 = 0.0
-    for k in range(_NCOEF - 1, -1, -1):
+    for k in range(C.shape[1] - 1, -1, -1):
         r0 = r0 * x + C[0, k]
         r1 = r1 * x + C[1, k]
         r2 = r2 * x + C[2, k]
@@ -109,13 +119,12 @@ def _coefficients(x):
         r6 = r6 * x + C[6, k]
         r7 = r7 * x + C[7, k]
         r8 = r8 * x + C[8, k]
-    if x >= _XMIN:
+    if x >= XS[9]:
         t = np.sqrt(x)
         h = np.sin(0.5 * t)
         hc = np.cos(0.5 * t)
         s = 2.0 * h * hc
         c = (hc - h) * (hc + h)
-        XS = _XS
         if x >= XS[0]:
             r0 = s / t
         if x >= XS[1]:
@@ -253,15 +262,16 @@ def _madd(A, B):
 
 
 @njit(**_JIT)
+def _msub(A, B):
+    return (A[0] - B[0], A[1] - B[1], A[2] - B[2], A[3] - B[3], A[4] - B[4], A[5] - B[5],
+            A[6] - B[6], A[7] - B[7], A[8] - B[8])
+
+
+@njit(**_JIT)
 def _msc(s, A):
     """``s * A``."""
     return (s * A[0], s * A[1], s * A[2], s * A[3], s * A[4], s * A[5], s * A[6], s * A[7],
             s * A[8])
-
-
-@njit(**_JIT)
-def _col(A, j):
-    return (A[j], A[3 + j], A[6 + j])
 
 
 @njit(**_JIT)
@@ -372,24 +382,35 @@ def _get_col(A, r0, j):
 
 
 @njit(**_JIT)
-def _put_x(X, j, XG, Xk, XN, XM):
-    for i in range(3):
-        X[i, j] = XG[i]
-        X[3 + i, j] = Xk[i]
-        X[6 + i, j] = XN[i]
-        X[9 + i, j] = XM[i]
+def _get(A, r0, c0):
+    """The 3x3 block ``A[r0:r0+3, c0:c0+3]`` as a tuple."""
+    return (A[r0, c0], A[r0, c0 + 1], A[r0, c0 + 2],
+            A[r0 + 1, c0], A[r0 + 1, c0 + 1], A[r0 + 1, c0 + 2],
+            A[r0 + 2, c0], A[r0 + 2, c0 + 1], A[r0 + 2, c0 + 2])
 
 
 @njit(**_JIT)
-def _put_k(K, j, kra, kta, krb, ktb):
-    for i in range(3):
-        K[i, j] = kra[i]
-        K[3 + i, j] = kta[i]
-        K[6 + i, j] = krb[i]
-        K[9 + i, j] = ktb[i]
+def _put_x(X, c0, XG, Xk, XN, XM):
+    """Column block ``c0`` of ``X`` from its four 3x3 row blocks."""
+    _put(X, 0, c0, XG)
+    _put(X, 3, c0, Xk)
+    _put(X, 6, c0, XN)
+    _put(X, 9, c0, XM)
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
+def _solve_block(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
+    """Three columns of ``J_yy^{-1} R`` by block substitution (see module doc)."""
+    Xk = _mm(E2, RM)
+    XG = _mm(E1, _msub(RN, _mm(C12, Xk)))
+    WG = _msub(_msub(RG, _mm(AGG, XG)), _mm(AGK, Xk))
+    Wk = _msub(_msub(Rk, _mm(AKG, XG)), _mm(AKK, Xk))
+    XN = _mm(_tr(E1), WG)
+    XM = _mm(_tr(E2), _msub(Wk, _mm(_tr(C12), XN)))
+    return XG, Xk, XN, XM
+
+
+@njit(inline="always", **_JIT)
 def _solve_col(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
     """One column of ``J_yy^{-1} R`` by block substitution (see module doc)."""
     Xk = _mv(E2, RM)
@@ -402,28 +423,8 @@ def _solve_col(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
 
 
 @njit(**_JIT)
-def _condensed_col(X, j, bra, bta, brb, btb, J):
-    """Column j of ``b - J_xy X``, rows ``[r_a, theta_a, r_b, theta_b]``.
-
-    ``J_xy`` has the rows ``[0, 0, -I, 0]`` (r_a), ``[0, 0, I, 0]`` (r_b),
-    ``[JtaG, Jtak, JtaN, JtaM]`` (theta_a) and ``[0, Jtbk, 0, JtbM]`` (theta_b).
-    """
-    JtaG, Jtak, JtaN, JtaM, Jtbk, JtbM = J
-    XG = _get_col(X, 0, j)
-    Xk = _get_col(X, 3, j)
-    XN = _get_col(X, 6, j)
-    XM = _get_col(X, 9, j)
-    kra = _vadd(bra, XN)
-    krb = _vsub(brb, XN)
-    s = _vadd(_vadd(_mv(JtaG, XG), _mv(Jtak, Xk)), _vadd(_mv(JtaN, XN), _mv(JtaM, XM)))
-    kta = _vsub(bta, s)
-    ktb = _vsub(btb, _vadd(_mv(Jtbk, Xk), _mv(JtbM, XM)))
-    return kra, kta, krb, ktb
-
-
-@njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
-             M_all, locked, compliance, g_out, K_out, f_out, X_out, Rs, Jyy):
+             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, Rs, Jyy):
     L = L_all[e]
     L2 = L * L
     CN = (CN_all[e, 0, 0], CN_all[e, 0, 1], CN_all[e, 0, 2], CN_all[e, 1, 0], CN_all[e, 1, 1],
@@ -440,7 +441,7 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     phi = (L * (kap[0] + K0[e, 0]), L * (kap[1] + K0[e, 1]), L * (kap[2] + K0[e, 2]))
     a = ((1.0 + cho[e, 0]) + G[0], (0.0 + cho[e, 1]) + G[1], (0.0 + cho[e, 2]) + G[2])
     x = _dot(phi, phi)
-    sinc, hs, alpha, beta, a1, b1, a2, b2, gam = _coefficients(x)
+    sinc, hs, alpha, beta, a1, b1, a2, b2, gam = _coefficients(x, coef, xs)
 
     Ra = _to_matrix(qa)
     T = _spin(sinc, alpha, beta, phi)
@@ -523,7 +524,6 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     Ktata = _madd(_msc(-L, _mm(SN, Sw)), _mm(Y, Re))
     Ktatb = _msc(-1.0, Y)
     Ktbta = _msc(-1.0, _mm(Z, Re))
-    zero = (0.0, 0.0, 0.0)
 
     X = X_out[e]
     if locked[e]:
@@ -572,67 +572,90 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         # C11^-1 = (-L Ra T)^-1;  C22^-1 = (-L P Re Ra T)^-1 = C11^-1 Re^-1 P^-1
         E1 = _msc(-1.0 / L, _mm(Tinv, Rai))
         E2 = _mm(E1, _mm(Rei, Pi))
-        for c in range(3):
-            # column r_b (column r_a is its negative)
-            RN = (1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0, 1.0 if c == 2 else 0.0)
-            XG, Xk, XN, XM = _solve_col(zero, zero, RN, zero, E1, E2, C12, AGG, AGK, AKG,
-                                        AKK)
-            _put_x(X, 6 + c, XG, Xk, XN, XM)
-            _put_x(X, c, _vneg(XG), _vneg(Xk), _vneg(XN), _vneg(XM))
-            # column theta_a
-            XG, Xk, XN, XM = _solve_col(_col(RG_ta, c), _col(Rk_ta, c), _col(RN_ta, c),
-                                        _col(RM_ta, c), E1, E2, C12, AGG, AGK, AKG, AKK)
-            _put_x(X, 3 + c, XG, Xk, XN, XM)
-            # column theta_b
-            XG, Xk, XN, XM = _solve_col(zero, _col(Rk_tb, c), zero, _col(P, c), E1, E2, C12,
-                                        AGG, AGK, AKG, AKK)
-            _put_x(X, 9 + c, XG, Xk, XN, XM)
+        # columns r_b (R_N = I, the other blocks zero); columns r_a are minus these
+        XN = _msc(-1.0, _mm(_tr(E1), _mm(AGG, E1)))
+        XM = _mm(_tr(E2), _msub(_msc(-1.0, _mm(AKG, E1)), _mm(_tr(C12), XN)))
+        _put_x(X, 6, E1, _ZERO33, XN, XM)
+        _put_x(X, 0, _msc(-1.0, E1), _ZERO33, _msc(-1.0, XN), _msc(-1.0, XM))
+        # columns theta_a
+        XG, Xk, XN, XM = _solve_block(RG_ta, Rk_ta, RN_ta, RM_ta, E1, E2, C12, AGG, AGK, AKG,
+                                      AKK)
+        _put_x(X, 3, XG, Xk, XN, XM)
+        # columns theta_b (R_G = R_N = 0)
+        Xk = _mm(E2, P)
+        XG = _msc(-1.0, _mm(E1, _mm(C12, Xk)))
+        WG = _msc(-1.0, _madd(_mm(AGG, XG), _mm(AGK, Xk)))
+        Wk = _msub(_msub(Rk_tb, _mm(AKG, XG)), _mm(AKK, Xk))
+        XN = _mm(_tr(E1), WG)
+        XM = _mm(_tr(E2), _msub(Wk, _mm(_tr(C12), XN)))
+        _put_x(X, 9, XG, Xk, XN, XM)
+        # residual column
         XG, Xk, XN, XM = _solve_col(gG, gk, gN, gM, E1, E2, C12, AGG, AGK, AKG, AKK)
-        _put_x(X, 12, XG, Xk, XN, XM)
+        _put_col(X, 0, 12, XG)
+        _put_col(X, 3, 12, Xk)
+        _put_col(X, 6, 12, XN)
+        _put_col(X, 9, 12, XM)
 
     # ---- condensed nodal matrix K = J_xx - J_xy X and f = g_x - J_xy X_g
+    # J_xy has the rows [0, 0, -I, 0] (r_a), [0, 0, I, 0] (r_b),
+    # [JtaG, Jtak, JtaN, JtaM] (theta_a) and [0, Jtbk, 0, JtbM] (theta_b);
+    # J_xx is zero but for the theta-theta blocks.
     K = K_out[e]
     f = f_out[e]
-    J = (JtaG, Jtak, JtaN, JtaM, Jtbk, JtbM)
-    for c in range(3):
-        # columns r_a, r_b: J_xx is zero there and X_ra = -X_rb
-        kra, kta, krb, ktb = _condensed_col(X, 6 + c, zero, zero, zero, zero, J)
-        _put_k(K, 6 + c, kra, kta, krb, ktb)
-        _put_k(K, c, _vneg(kra), _vneg(kta), _vneg(krb), _vneg(ktb))
-        kra, kta, krb, ktb = _condensed_col(X, 3 + c, zero, _col(Ktata, c), zero,
-                                            _col(Ktbta, c), J)
-        _put_k(K, 3 + c, kra, kta, krb, ktb)
-        kra, kta, krb, ktb = _condensed_col(X, 9 + c, zero, _col(Ktatb, c), zero,
-                                            _col(Z, c), J)
-        _put_k(K, 9 + c, kra, kta, krb, ktb)
-    kra, kta, krb, ktb = _condensed_col(X, 12, (g[0], g[1], g[2]), (g[3], g[4], g[5]),
-                                        (g[6], g[7], g[8]), (g[9], g[10], g[11]), J)
+    for c0 in (3, 6, 9):
+        XG, Xk, XN, XM = _get(X, 0, c0), _get(X, 3, c0), _get(X, 6, c0), _get(X, 9, c0)
+        if c0 == 3:
+            bta, btb = Ktata, Ktbta
+        elif c0 == 9:
+            bta, btb = Ktatb, Z
+        else:
+            bta, btb = _ZERO33, _ZERO33
+        kta = _msub(bta, _madd(_madd(_mm(JtaG, XG), _mm(Jtak, Xk)),
+                               _madd(_mm(JtaN, XN), _mm(JtaM, XM))))
+        ktb = _msub(btb, _madd(_mm(Jtbk, Xk), _mm(JtbM, XM)))
+        _put(K, 0, c0, XN)
+        _put(K, 3, c0, kta)
+        _put(K, 6, c0, _msc(-1.0, XN))
+        _put(K, 9, c0, ktb)
+        if c0 == 6:  # columns r_a: J_xx is zero there and X_ra = -X_rb
+            _put(K, 0, 0, _msc(-1.0, XN))
+            _put(K, 3, 0, _msc(-1.0, kta))
+            _put(K, 6, 0, XN)
+            _put(K, 9, 0, _msc(-1.0, ktb))
+    XG, Xk = _get_col(X, 0, 12), _get_col(X, 3, 12)
+    XN, XM = _get_col(X, 6, 12), _get_col(X, 9, 12)
+    kta = _vsub((g[3], g[4], g[5]), _vadd(_vadd(_mv(JtaG, XG), _mv(Jtak, Xk)),
+                                          _vadd(_mv(JtaN, XN), _mv(JtaM, XM))))
+    ktb = _vsub((g[9], g[10], g[11]), _vadd(_mv(Jtbk, Xk), _mv(JtbM, XM)))
     for i in range(3):
-        f[i] = kra[i]
+        f[i] = g[i] + XN[i]
         f[3 + i] = kta[i]
-        f[6 + i] = krb[i]
+        f[6 + i] = g[6 + i] - XN[i]
         f[9 + i] = ktb[i]
 
 
 @njit(**_JIT)
 def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                  g, K, f, X, start, stop):
+                  g, K, f, X, coef, xs, start, stop):
     Rs = np.empty((12, 13))
     Jyy = np.empty((12, 12))
     for e in range(start, stop):
         _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                 g, K, f, X, Rs, Jyy)
+                 g, K, f, X, coef, xs, Rs, Jyy)
 
 
 @njit(parallel=True, **_JIT)
 def _element_loop_parallel(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                           compliance, g, K, f, X, nchunks):
+                           compliance, g, K, f, X, coef, xs, nchunks):
     n = L.shape[0]
     for c in prange(nchunks):
         start = (n * c) // nchunks
         stop = (n * (c + 1)) // nchunks
         _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                      compliance, g, K, f, X, start, stop)
+                      compliance, g, K, f, X, coef, xs, start, stop)
+
+
+_COEF, _XS = _tables()
 
 
 def _as(a, shape):
@@ -707,7 +730,7 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     if parallel is None:
         parallel = n >= 2000 and nthreads > 1
     if parallel and n > 0:
-        _element_loop_parallel(*args, locked, compliance, g, K, f, X, nthreads)
+        _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, nthreads)
     else:
-        _element_loop(*args, locked, compliance, g, K, f, X, 0, n)
+        _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, 0, n)
     return g, K, f, X

@@ -49,6 +49,7 @@ def _random_state(rng, n, curvature_scale):
         bad = (t > 4.0) & (np.abs(t - 2 * np.pi * np.round(t / (2 * np.pi))) < 1.0)
         if not bad.any():
             break
+        K0[bad] = rng.normal(size=(bad.sum(), 3))
         kappa[bad] = curvature_scale * rng.normal(size=(bad.sum(), 3))
     geometry = ElementGeometry(L, K0, 0.05 * rng.normal(size=(n, 3)))
     state = {
@@ -98,7 +99,7 @@ def _assert_agree(ref, new, tol=1e-12):
 @pytest.mark.parametrize("curvature_scale", [0.0, 1e-3, 1.0, 4.0])
 def test_matches_numpy_on_random_states(curvature_scale):
     rng = np.random.default_rng(7)
-    n = 200
+    n = 1000
     geometry, state = _random_state(rng, n, curvature_scale)
     C_N, C_M = _spd(rng, n), _spd(rng, n)
     if curvature_scale == 4.0:
@@ -140,6 +141,9 @@ def test_matches_numpy_at_the_series_switches():
     K0 = 0.5 * phi / geometry.length[:, None]
     geometry = ElementGeometry(geometry.length, K0, geometry.chord_offset)
     state["curvature"] = phi / geometry.length[:, None] - K0
+    # a closure mismatch of about 0.5 rad
+    p = rot.multiply(state["q_a"].T, rot.from_rotation_vector(phi.T))
+    state["q_b"] = rot.multiply(rot.from_rotation_vector(0.3 * rng.normal(size=(3, n))), p).T
     C_N, C_M = _spd(rng, n), _spd(rng, n)
     _assert_agree(_reference(geometry, C_N, C_M, state), _fast(geometry, C_N, C_M, state))
 

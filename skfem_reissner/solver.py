@@ -656,8 +656,6 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     mscale = max(mscale, fscale * comp.size)
     # round-off floor of the residual: eps times the largest stiffness
     # times the model size (penalty-like stiffness sets it)
-    kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
-    floor = 1e4 * np.finfo(float).eps * kmax * comp.size
     Rf = R.reshape(-1, 6)
     fr = free.reshape(-1, 6)
     rf = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0)
@@ -675,7 +673,11 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     scaled = max(rf / (settings.force_tol * fscale), rm / (settings.moment_tol * mscale),
                  rcf / (settings.force_tol * fscale), rcm / (settings.moment_tol * mscale),
                  kin)
-    at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size and kin <= 1.0
+    at_floor = False
+    if scaled > 1.0 and kin <= 1.0:  # only then the floor can decide (and it costs a pass)
+        kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
+        floor = 1e4 * np.finfo(float).eps * kmax * comp.size
+        at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size
     return scaled, at_floor, targets, tgt_ok
 
 
@@ -820,17 +822,13 @@ def solve(
     t0 = time.perf_counter()
     comp = _Compiled(model)
     state = comp.initial
-    g, J = comp.equations(state, 0.0)
-    K0, _, X0 = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
-                         comp.compliance)
-    R0 = comp.nodal_residual(g, comp.load_vector(0.0, state))
     msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)
-    _, _, mu0 = comp.interface_terms(state, X0, J, K0, R0)
+    lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel), settings.kernel)
     result = Result(model)
     result._compiled = comp
-    _store(result, comp, state, 0.0, 0, R0, [], mu0)
+    _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
     lam = 0.0
     dlam = min(1.0 / steps, settings.max_step)
     attempts = 0

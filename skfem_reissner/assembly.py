@@ -88,8 +88,15 @@ class Assembler:
         if self.banded:
             k = self.half_bandwidth
             self._ldab = 3 * k + 1
-            self._slots = (2 * k + rows - cols) * nf + cols
+            # slots of the Fortran-ordered band storage (ldab, nf), so that the
+            # summed values go to LAPACK without a transposing copy
+            self._slots = cols * self._ldab + (2 * k + rows - cols)
             self._nslots = self._ldab * nf
+            # the same for every entry (constrained ones go to a dump slot at
+            # the end), so a single group is summed without a masked copy
+            full = np.full(keep.size, self._nslots, dtype=np.int64)
+            full[keep] = self._slots
+            self._slots_all = full
         else:
             key = rows * nf + cols
             ukey, slots = np.unique(key, return_inverse=True)
@@ -176,10 +183,14 @@ class Assembler:
             degenerate direction whose residual vanishes (a symmetric
             bifurcation state) does no harm to the step.
         """
-        vals = self._values(element_matrices)
         if self.banded:
             k = self.half_bandwidth
-            ab = np.bincount(self._slots, vals, self._nslots).reshape(self._ldab, self.nfree)
+            if isinstance(element_matrices, np.ndarray):
+                flat = element_matrices.reshape(-1)
+            else:
+                flat = np.concatenate([m.reshape(-1) for m in element_matrices])
+            summed = np.bincount(self._slots_all, flat, self._nslots + 1)
+            ab = summed[: self._nslots].reshape(self.nfree, self._ldab).T
             _, _, x, info = lapack.dgbsv(
                 k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
             )
@@ -190,7 +201,7 @@ class Assembler:
             if not np.all(np.isfinite(x)):
                 raise SingularMatrixError("non-finite solution")
             return x
-        data = np.bincount(self._slots, vals, self._nslots)
+        data = np.bincount(self._slots, self._values(element_matrices), self._nslots)
         A = sp.csc_matrix(
             sp.csr_matrix((data, self._indices, self._indptr), shape=(self.nfree,) * 2)
         )

@@ -320,6 +320,9 @@ class _Compiled:
             [np.broadcast_to(b.section.C_M, (b.nelems, 3, 3)) for b in beams]
         )
         Lg = self.geometry.length
+        # magnitudes for the residual scales (a bound of |C x|, cheap per iteration)
+        self.C_N_norm = float(np.abs(self.C_N).max()) * 3.0
+        self.C_M_norm = float(np.abs(self.C_M).max()) * 3.0
         self.compliance = 1e-8 * Lg[:, None] / np.stack(
             [np.linalg.norm(self.C_N, axis=(1, 2)), np.linalg.norm(self.C_M, axis=(1, 2))],
             axis=1,
@@ -643,13 +646,13 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     fscale = max(
         np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
         np.abs(state.forces).max(initial=0.0),
-        np.abs(np.einsum("nij,jn->in", comp.C_N, state.strains)).max(initial=0.0),
+        comp.C_N_norm * np.abs(state.strains).max(initial=0.0),
         abs(lam) * comp.dl_force_scale,
     )
     mscale = max(
         np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
         np.abs(state.moments).max(initial=0.0),
-        np.abs(np.einsum("nij,jn->in", comp.C_M, state.curvatures)).max(initial=0.0),
+        comp.C_M_norm * np.abs(state.curvatures).max(initial=0.0),
         abs(lam) * comp.dl_moment_scale,
     )
     fscale = max(fscale, mscale / comp.size, 1e-300)
@@ -675,7 +678,9 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
                  kin)
     at_floor = False
     if scaled > 1.0 and kin <= 1.0:  # only then the floor can decide (and it costs a pass)
-        kmax = max(float(np.abs(mat).max(initial=0.0)) for _, mat in groups)
+        # the stiffness scale from the diagonals (a full scan costs a pass)
+        kmax = max(float(np.abs(np.diagonal(mat, axis1=1, axis2=2)).max(initial=0.0))
+                   for _, mat in groups)
         floor = 1e4 * np.finfo(float).eps * kmax * comp.size
         at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size
     return scaled, at_floor, targets, tgt_ok

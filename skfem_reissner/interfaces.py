@@ -114,11 +114,11 @@ class Region:
             return region
         if isinstance(region, str):
             return cls(tags=(region,))
+        if all(isinstance(r, str) for r in region):
+            return cls(tags=tuple(region))
         arr = np.asarray(region, dtype=object)
         if arr.ndim == 1 and arr.size == 2 and not isinstance(region[0], (tuple, list)):
             return cls(intervals=((region[0], region[1]),))
-        if all(isinstance(r, str) for r in region):
-            return cls(tags=tuple(region))
         return cls(intervals=tuple(tuple(r) for r in region))
 
     def contains(self, beam, elements: np.ndarray, arclength: np.ndarray,

@@ -1,6 +1,6 @@
-"""Command line: ``skfem-reissner demo`` runs the shear test and writes its output.
-
-``python -m skfem_reissner demo [folder]`` does the same.
+"""Command line: ``skfem-reissner demo`` runs the shear test and writes its output;
+``skfem-reissner run scene.toml`` checks, solves and writes a scene
+(:mod:`skfem_reissner.scene`). ``python -m skfem_reissner ...`` does the same.
 """
 
 from __future__ import annotations
@@ -49,6 +49,22 @@ def _demo(args: argparse.Namespace) -> int:
     return 0 if r.converged else 1
 
 
+def _run(args: argparse.Namespace) -> int:
+    from .scene import SceneError, run_scene
+
+    try:
+        result, files = run_scene(args.scene)
+    except SceneError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(f"{args.scene}: {len(result.load_factors) - 1} steps, "
+          f"{sum(result.iterations)} Newton iterations, {result.timings['total']:.1f} s; "
+          f"{result.message}")
+    for name, path in files.items():
+        print(f"  {name:10s} {path}")
+    return 0 if result.converged else 1
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of ``skfem-reissner``.
 
@@ -64,6 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
                       help="override a ShearTest parameter (repeatable), e.g. nelems=200")
     demo.add_argument("--no-vtk", action="store_true", help="skip the VTK files")
     demo.add_argument("-v", "--verbose", action="store_true", help="log the solver steps")
+    run = sub.add_parser("run", help="check, solve and write a TOML scene")
+    run.add_argument("scene", type=Path)
+    run.add_argument("-v", "--verbose", action="store_true", help="log the solver steps")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if getattr(args, "verbose", False) else logging.WARNING)
-    return _demo(args)
+    return _demo(args) if args.command == "demo" else _run(args)

@@ -15,6 +15,19 @@ from pathlib import Path
 __all__ = ["main"]
 
 
+def _progress_bar(stream=sys.stderr):
+    """A one-line progress display (only on a terminal)."""
+    if not stream.isatty():
+        return None
+
+    def show(step: int, load_factor: float, iterations: int) -> None:
+        stream.write(f"\r  step {step:5d}  load factor {load_factor:+.5f}  "
+                     f"({iterations} iterations)   ")
+        stream.flush()
+
+    return show
+
+
 def _demo(args: argparse.Namespace) -> int:
     from .shear_test import ShearTest, run_shear_test, write_shear_test
 
@@ -36,7 +49,9 @@ def _demo(args: argparse.Namespace) -> int:
     except ValueError as err:
         print(f"bad parameter: {err}", file=sys.stderr)
         return 2
-    out = run_shear_test(params)
+    out = run_shear_test(params, progress=_progress_bar())
+    if sys.stderr.isatty():
+        sys.stderr.write("\n")
     files = write_shear_test(out, args.folder, vtk=not args.no_vtk)
     r = out.result
     peak, at = out.peak
@@ -53,7 +68,7 @@ def _run(args: argparse.Namespace) -> int:
     from .scene import SceneError, run_scene
 
     try:
-        result, files = run_scene(args.scene)
+        result, files = run_scene(args.scene, progress=_progress_bar())
     except SceneError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

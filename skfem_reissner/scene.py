@@ -417,10 +417,11 @@ def load_scene(path: str | Path) -> Scene:
     return Scene(path, model, beams, solver, output)
 
 
-def run_scene(path: str | Path, progress: bool = True) -> tuple[Any, dict[str, Path]]:
+def run_scene(path: str | Path, progress=None) -> tuple[Any, dict[str, Path]]:
     """Load, solve and write a scene; returns the result and the files written.
 
     A run that stops part-way still writes every converged step.
+    ``progress(step, load_factor, iterations)`` is called after each step.
     """
     from .solver import solve, solve_path
 
@@ -430,7 +431,8 @@ def run_scene(path: str | Path, progress: bool = True) -> tuple[Any, dict[str, P
     method = rd.string(s, "method", "solver", {"newton", "arc-length"}, "newton")
     opts = {k: s[k] for k in ("max_iterations",) if k in s}
     if method == "newton":
-        result = solve(scene.model, steps=rd.integer(s, "steps", "solver", 1), **opts)
+        result = solve(scene.model, steps=rd.integer(s, "steps", "solver", 1),
+                       progress=progress, **opts)
     else:
         for k in ("initial_increment", "max_arc_length", "max_load_factor"):
             if k in s:
@@ -441,7 +443,7 @@ def run_scene(path: str | Path, progress: bool = True) -> tuple[Any, dict[str, P
         if "constraint" in s:
             opts["constraint"] = rd.string(s, "constraint", "solver",
                                            {"cylindrical", "normal-plane"})
-        result = solve_path(scene.model, **opts)
+        result = solve_path(scene.model, progress=progress, **opts)
     folder = scene.path.parent / scene.output.get("folder", f"out/{scene.path.stem}")
     folder.mkdir(parents=True, exist_ok=True)
     files = {"steps": _write_steps(result, scene, folder / "steps.csv")}

@@ -168,7 +168,7 @@ def _curves(result: Result, lower: Beam, upper: Beam, pull: float):
     return result.load_factors * pull, force, grip, lower_end, upper_start
 
 
-def run_shear_test(p: ShearTest | None = None) -> ShearTestResult:
+def run_shear_test(p: ShearTest | None = None, progress=None) -> ShearTestResult:
     """Run the shear test along the whole path (rise, peak, break, return).
 
     Examples
@@ -180,7 +180,8 @@ def run_shear_test(p: ShearTest | None = None) -> ShearTestResult:
     p = p or ShearTest()
     model, lower, upper = build_shear_test(p)
     result = solve_path(model, initial_increment=p.initial_increment,
-                        max_arc_length=p.max_arc_length, max_steps=p.max_steps)
+                        max_arc_length=p.max_arc_length, max_steps=p.max_steps,
+                        progress=progress)
     if not result.converged:
         log.warning("shear test stopped early: %s", result.message)
     return ShearTestResult(p, result, lower, upper, *_curves(result, lower, upper, p.pull))

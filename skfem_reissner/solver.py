@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -177,6 +178,7 @@ class Result:
     timings: dict[str, float] = field(default_factory=dict)
     force_corrections: list[np.ndarray | None] = field(default_factory=list)
     limit_points: list[int] = field(default_factory=list)
+    progress: Any = field(default=None, repr=False)
     interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
 
     def strain_energy(self, step: int = -1) -> float:
@@ -757,7 +759,7 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
 
 
 def _store(result, comp, state, lam, its, R, hist, mu) -> None:
-    """Append a converged step to a result."""
+    """Append a converged step to a result (and report it to ``result.progress``)."""
     result.states.append(state)
     result.load_factors_list.append(lam)
     result.iterations.append(its)
@@ -765,6 +767,8 @@ def _store(result, comp, state, lam, its, R, hist, mu) -> None:
     result.residual_history.append(hist)
     result.force_corrections.append(mu)
     result.interface_data.append([itf.data(comp, state) for itf in comp.interfaces])
+    if result.progress is not None:
+        result.progress(len(result.states) - 1, lam, its)
 
 
 def solve(
@@ -774,6 +778,7 @@ def solve(
     settings: NewtonSettings | None = None,
     max_steps: int = 1000,
     load_factors=None,
+    progress=None,
     **overrides,
 ) -> Result:
     """Solve a model with Newton-Raphson and adaptive load control.
@@ -795,6 +800,9 @@ def solve(
     load_factors : sequence of float, optional
         Load factors to visit in turn (default ``[1]``), e.g. ``[0.5, 0, 1]``
         for loading, unloading and reloading; the step size carries over.
+    progress : callable, optional
+        Called as ``progress(step, load_factor, iterations)`` after every
+        converged step (a progress bar, logging).
 
     Returns
     -------
@@ -831,7 +839,7 @@ def solve(
     if msg:
         raise MechanismError(msg)
     lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel), settings.kernel)
-    result = Result(model)
+    result = Result(model, progress=progress)
     result._compiled = comp
     _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
     lam = 0.0
@@ -1088,6 +1096,7 @@ def solve_path(
     *,
     settings: NewtonSettings | None = None,
     arc: ArcLengthSettings | None = None,
+    progress=None,
     **overrides,
 ) -> Result:
     """Follow the equilibrium path with arc-length continuation.
@@ -1108,6 +1117,8 @@ def solve_path(
     arc : ArcLengthSettings, optional
         Path-following controls; keyword ``overrides`` replace fields of
         either settings object.
+    progress : callable, optional
+        ``progress(step, load_factor, iterations)`` after every converged point.
 
     Returns
     -------
@@ -1146,7 +1157,7 @@ def solve_path(
         raise MechanismError(msg)
     state = comp.initial
     lin0 = _linearize(comp, state, 0.0, False)
-    result = Result(model)
+    result = Result(model, progress=progress)
     result._compiled = comp
     _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
 

@@ -125,3 +125,14 @@ def test_solve_path_rejects_bad_input():
         sr.solve_path(model, constraint="sphere")
     with pytest.raises(TypeError, match="unknown settings"):
         sr.solve_path(model, arclength=1.0)
+
+
+def test_progress_is_reported_for_every_step():
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sr.Section(1e9, 1e9, 1e9, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, -3.0, 0.0])
+    seen = []
+    result = sr.solve(model, steps=3, progress=lambda *a: seen.append(a))
+    assert [s[0] for s in seen] == list(range(len(result.load_factors)))
+    assert seen[-1][1] == 1.0

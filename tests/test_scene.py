@@ -135,3 +135,29 @@ def test_scene_errors_for_missing_file_and_mechanism(tmp_path):
     path.write_text(text)
     with pytest.raises(SceneError, match="supports: .*rigid-body modes"):
         load_scene(path)
+
+
+def test_mesh_driven_shear_scene_equals_generated_geometry(tmp_path):
+    import runpy
+    import shutil
+
+    for name in ("shear_test.toml", "shear_test_mesh.toml"):
+        text = (EXAMPLES / name).read_text()
+        (tmp_path / name).write_text(text.replace('folder = "../out/', 'folder = "out/'))
+    shutil.copytree(EXAMPLES / "meshes", tmp_path / "meshes")
+    # the committed .msh files are what the writer script produces
+    writer = runpy.run_path(str(EXAMPLES / "meshes" / "write_shear_meshes.py"))
+    (tmp_path / "fresh").mkdir()
+    for new, old in zip(writer["write"](tmp_path / "fresh"),
+                        (tmp_path / "meshes" / "shear_lower.msh",
+                         tmp_path / "meshes" / "shear_upper.msh")):
+        a, b = sr.load_mesh(new), sr.load_mesh(old)
+        assert np.array_equal(a.p, b.p) and set(a.subdomains) == set(b.subdomains)
+    out = {}
+    for name in ("shear_test.toml", "shear_test_mesh.toml"):
+        result, files = run_scene(tmp_path / name)
+        assert result.converged
+        rows = list(csv.DictReader(files["steps"].open()))
+        out[name] = np.array([float(r["lower@0:F1"]) for r in rows])
+    a, b = out.values()
+    assert a.shape == b.shape and np.abs(a - b).max() < 1e-8 * np.abs(a).max()

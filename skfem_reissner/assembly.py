@@ -144,23 +144,6 @@ class Assembler:
         flat = np.concatenate([k.reshape(-1) for k in element_matrices])
         return flat[self._keep]
 
-    def matrix(self, element_matrices: np.ndarray) -> sp.csr_matrix:
-        """Assemble the free-dof matrix as CSR (diagnostics, not the hot path).
-
-        Parameters
-        ----------
-        element_matrices : ndarray, shape (nelems, m, m), or a list of such
-            One array per dof group given at construction.
-
-        Returns
-        -------
-        scipy.sparse.csr_matrix, shape (nfree, nfree)
-        """
-        vals = self._values(element_matrices)
-        return sp.csr_matrix(
-            (vals, (self._rows, self._cols)), shape=(self.nfree, self.nfree)
-        )
-
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
         """Assemble the free-dof matrix and solve ``K x = rhs``.
 

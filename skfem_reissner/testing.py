@@ -101,7 +101,8 @@ def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
     The unknowns are all nodal increments ``[dr, dtheta]`` (rotations
     updated multiplicatively, as in the solver) and all element unknowns; the
     residual is the assembled nodal residual (internal minus external forces)
-    followed by the element equations.
+    followed by the element equations. Interfaces act through the condensed
+    system and are checked by :func:`check_reduced_tangent`.
 
     Parameters
     ----------

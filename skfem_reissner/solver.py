@@ -935,10 +935,10 @@ class _ModelPath:
         """(linearization, converged, message) at a state."""
         comp, settings = self.comp, self.settings
         lin = _linearize(comp, state, lam, self.fast, settings.kernel)
-        lin.targets = comp.targets(lam, state)
         if it == 0:
+            lin.targets = comp.targets(lam, state)
             return lin, False, ""
-        scaled, at_floor, _, tgt_ok = _residual_check(comp, state, lam, lin, settings)
+        scaled, at_floor, lin.targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
         lin.scaled = scaled
         if not np.isfinite(scaled):
             return lin, None, "non-finite residual"

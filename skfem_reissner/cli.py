@@ -85,7 +85,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     Examples
     --------
-    >>> main(["demo", "--help"])  # doctest: +SKIP
+    An unknown parameter is refused before anything runs (exit status 2):
+
+    >>> main(["demo", "--set", "size=3"])
+    2
     """
     parser = argparse.ArgumentParser(prog="skfem-reissner", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)

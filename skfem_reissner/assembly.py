@@ -70,10 +70,37 @@ class Assembler:
         index = -np.ones(ndofs, dtype=np.int64)
         index[self.free_dofs] = np.arange(self.nfree)
         self.free_index = index
+        locs = [index[d] for d in groups]
+        nf = self.nfree
+        # half-bandwidth from each element's extreme free dofs (no pair arrays)
+        hb = 0
+        for loc in locs:
+            if loc.size:
+                big = np.where(loc >= 0, loc, -1).max(axis=1)
+                small = np.where(loc >= 0, loc, np.iinfo(np.int64).max).min(axis=1)
+                ok = big >= 0
+                if np.any(ok):
+                    hb = max(hb, int(np.max(big[ok] - small[ok])))
+        self.half_bandwidth = hb
+        self.banded = self.half_bandwidth <= max_bandwidth
+        if self.banded:
+            k = self.half_bandwidth
+            self._ldab = 3 * k + 1
+            self._nslots = self._ldab * nf
+            # slot of every entry (row i, column j) in the Fortran-ordered band
+            # storage (ldab, nf), so the sums go to LAPACK without a copy;
+            # entries of constrained dofs go to a dump slot at the end
+            parts = []
+            for loc in locs:
+                r = loc[:, :, None]
+                c = loc[:, None, :]
+                slot = c * self._ldab + (2 * k + r - c)
+                parts.append(np.where((r >= 0) & (c >= 0), slot, self._nslots).ravel())
+            self._slots_all = parts[0] if len(parts) == 1 else np.concatenate(parts)
+            return
         rows, cols = [], []
-        for d in groups:
-            m = d.shape[1]
-            loc = index[d]
+        for loc in locs:
+            m = loc.shape[1]
             rows.append(np.repeat(loc, m, axis=1).ravel())
             cols.append(np.tile(loc, (1, m)).ravel())
         rows = np.concatenate(rows)
@@ -81,31 +108,14 @@ class Assembler:
         keep = (rows >= 0) & (cols >= 0)
         self._keep = keep
         rows, cols = rows[keep], cols[keep]
-        self._rows, self._cols = rows, cols
-        nf = self.nfree
-        self.half_bandwidth = int(np.max(np.abs(rows - cols))) if rows.size else 0
-        self.banded = self.half_bandwidth <= max_bandwidth
-        if self.banded:
-            k = self.half_bandwidth
-            self._ldab = 3 * k + 1
-            # slots of the Fortran-ordered band storage (ldab, nf), so that the
-            # summed values go to LAPACK without a transposing copy
-            self._slots = cols * self._ldab + (2 * k + rows - cols)
-            self._nslots = self._ldab * nf
-            # the same for every entry (constrained ones go to a dump slot at
-            # the end), so a single group is summed without a masked copy
-            full = np.full(keep.size, self._nslots, dtype=np.int64)
-            full[keep] = self._slots
-            self._slots_all = full
-        else:
-            key = rows * nf + cols
-            ukey, slots = np.unique(key, return_inverse=True)
-            self._slots = slots
-            self._nslots = ukey.size
-            urow, ucol = np.divmod(ukey, nf)
-            counts = np.bincount(urow, minlength=nf)
-            self._indptr = np.concatenate([[0], np.cumsum(counts)])
-            self._indices = ucol
+        # general sparse (CSR) storage for SuperLU
+        ukey, slots = np.unique(rows * nf + cols, return_inverse=True)
+        self._slots = slots
+        self._nslots = ukey.size
+        urow, ucol = np.divmod(ukey, nf)
+        counts = np.bincount(urow, minlength=nf)
+        self._indptr = np.concatenate([[0], np.cumsum(counts)])
+        self._indices = ucol
 
     @staticmethod
     def _ordering(groups, ndofs: int, free: np.ndarray) -> np.ndarray:

@@ -79,8 +79,7 @@ def _median_time(fn, repeats):
 
 def _band(asm, K):
     """Assembly as Assembler.solve does it: element values into band storage."""
-    vals = asm._values(K)
-    return np.bincount(asm._slots, vals, asm._nslots).reshape(asm._ldab, asm.nfree)
+    return asm.band(K)
 
 
 class _NewtonTimer:
@@ -127,9 +126,9 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
         t_asm = _median_time(lambda: _band(asm, K), part_repeats)
         ab = _band(asm, K)
         t_solve = _median_time(
-            lambda: lapack.dgbsv(k, k, ab.copy(), rhs, overwrite_ab=True), part_repeats
+            lambda: lapack.dgbsv(k, k, ab.copy(order="F"), rhs, overwrite_ab=True), part_repeats
         )
-        t_copy = _median_time(lambda: ab.copy(), part_repeats)
+        t_copy = _median_time(lambda: ab.copy(order="F"), part_repeats)
         t_solve = max(t_solve - t_copy, 0.0)
     else:  # pragma: no cover - chains are banded
         t_asm = float("nan")

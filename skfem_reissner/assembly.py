@@ -154,6 +154,24 @@ class Assembler:
         flat = np.concatenate([k.reshape(-1) for k in element_matrices])
         return flat[self._keep]
 
+    def band(self, element_matrices: np.ndarray | list[np.ndarray]) -> np.ndarray:
+        """The free-dof matrix in LAPACK band storage (banded assemblers only).
+
+        Returns
+        -------
+        ndarray, shape (3 k + 1, nfree), Fortran-ordered
+            Entry (i, j) at ``[2 k + i - j, j]``, k the half-bandwidth (the
+            first k rows are the LU's fill-in space).
+        """
+        if not self.banded:
+            raise ValueError("this assembler uses general sparse storage")
+        if isinstance(element_matrices, np.ndarray):
+            flat = element_matrices.reshape(-1)
+        else:
+            flat = np.concatenate([m.reshape(-1) for m in element_matrices])
+        summed = np.bincount(self._slots_all, flat, self._nslots + 1)
+        return summed[: self._nslots].reshape(self.nfree, self._ldab).T
+
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
         """Assemble the free-dof matrix and solve ``K x = rhs``.
 
@@ -178,12 +196,7 @@ class Assembler:
         """
         if self.banded:
             k = self.half_bandwidth
-            if isinstance(element_matrices, np.ndarray):
-                flat = element_matrices.reshape(-1)
-            else:
-                flat = np.concatenate([m.reshape(-1) for m in element_matrices])
-            summed = np.bincount(self._slots_all, flat, self._nslots + 1)
-            ab = summed[: self._nslots].reshape(self.nfree, self._ldab).T
+            ab = self.band(element_matrices)
             _, _, x, info = lapack.dgbsv(
                 k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
             )

@@ -44,10 +44,15 @@ The 24 local unknowns are ordered ``x = [r_a, theta_a, r_b, theta_b]`` (nodal,
 condenses ``y`` statically (:func:`condense`), leaving a 12 x 12 nodal
 element matrix.
 
-.. note:: The abstract keeps the translational strain constant in the global
-   basis. This element keeps it constant in the material basis, which makes
-   the strain energy independent of the rotations and the element objective
-   by construction; the global-basis variant is not implemented.
+.. note:: Two bases for the constant translational strain
+   (``ElementGeometry.global_strain`` per element, ``Beam(strain_basis=...)``):
+   the **material** basis above (default: the strain energy does not depend
+   on the rotations, and the compiled kernel and the interfaces use it), and
+   the **global** basis of the abstract, ``r'(x) = gamma + R(x) (E1 + c)``,
+   closure ``C_r = r_b - r_a - L gamma - L R_a T(phi) (E1 + c)``, with the
+   energy ``L/2 gamma . R_m C_N R_m^T gamma`` at the mid-element rotation
+   ``R_m = R_a exp(phi/2)``. Both are objective and exact for constant
+   curvature.
 """
 
 from __future__ import annotations
@@ -116,11 +121,24 @@ class ElementGeometry:
     chord_offset : ndarray, shape (n, 3)
         The constant ``c`` (material basis) with ``r0_b - r0_a =
         L R0_a T(L K0) (E1 + c)``; zero for arcs with tangent frames.
+    global_strain : ndarray of bool, shape (n,), optional
+        Elements whose translational strain is constant in the *global*
+        basis (the abstract's choice: ``r' = gamma + R(x) (E1 + c)``, energy
+        with the mid-element rotation); default: material basis
+        (``r' = R(x) (E1 + c + Gamma)``).
     """
 
     length: np.ndarray
     curvature: np.ndarray
     chord_offset: np.ndarray
+    global_strain: np.ndarray | None = None
+
+    def strain_is_global(self, elements: np.ndarray | None = None) -> np.ndarray:
+        """Per element (or for ``elements``): translational strain in the global basis."""
+        n = self.length.size if elements is None else np.asarray(elements).size
+        if self.global_strain is None:
+            return np.zeros(n, dtype=bool)
+        return self.global_strain if elements is None else self.global_strain[elements]
 
 
 def element_geometry(
@@ -214,7 +232,10 @@ def element_equations(
     Lm = L[:, None, None]
     e = _E1 + geometry.chord_offset
     phi = Lc * (curvature + geometry.curvature)
-    a = e + strain
+    gl = geometry.strain_is_global()
+    anyg = bool(np.any(gl))
+    mat = (~gl)[:, None]
+    a = e + np.where(mat, strain, 0.0)
 
     Ra = _mT(rot.to_matrix(q_a.T))
     T = _mT(rot.tangent_map(phi.T))
@@ -245,6 +266,16 @@ def element_equations(
     )
     g[:, 18:21] = r_b - r_a - Lc * w
     g[:, 21:24] = 2.0 * ve
+    if anyg:
+        # global-basis strain: energy L/2 gamma . R_m C_N R_m^T gamma with the
+        # mid-element rotation R_m = R_a exp(phi/2), closure - L gamma
+        ix = np.flatnonzero(gl)
+        gm = _global_strain_terms(L[ix], phi[ix], Ra[ix], strain[ix],
+                                  np.broadcast_to(C_N, (n, 3, 3))[ix], tangent)
+        g[ix, 12:15] = Lc[ix] * (gm["Nm"] - force[ix])
+        g[ix, 3:6] += Lc[ix] * gm["v"]
+        g[ix, 15:18] += Lc[ix] * _mtv(gm["Smk"], gm["v"])
+        g[ix, 18:21] -= Lc[ix] * strain[ix]
     if not tangent:
         return g, None
 
@@ -309,7 +340,56 @@ def element_equations(
     J[:, sM, tb] = P
     J[:, sM, ta] = -P @ Re
     J[:, sM, sk] = -P @ Qk
+    if anyg:
+        Li = Lm[ix]
+        I3g = np.broadcast_to(_I3, (ix.size, 3, 3))
+        A, B1, Smk = gm["A"], gm["B1"], gm["Smk"]
+        SmkT = _tr(Smk)
+        GA = -skew_b(strain[ix]) @ A
+        J[ix, sG, sG] = Li * gm["Km"]
+        J[ix, sG, sk] = Li * (A @ Smk)
+        J[ix, sG, sN] = -Li * I3g
+        J[ix, sG, ta] = Li * A
+        J[ix, sk, sG] = Li * (SmkT @ B1)
+        J[ix, ta, sG] = Li * B1
+        J[ix, sN, sG] = -Li * I3g
+        J[ix, ta, ta] += Li * GA
+        J[ix, ta, sk] += Li * (GA @ Smk)
+        J[ix, sk, ta] += Li * (gm["dSv_ta"] + SmkT @ GA)
+        J[ix, sk, sk] += Li * (gm["dSv_k"] + SmkT @ GA @ Smk)
     return g, J
+
+
+def _global_strain_terms(L, phi, Ra, gamma, C_N, tangent):
+    """Energy terms of the global-basis strain variant (per element, batch first).
+
+    With ``R_m = R_a exp(phi/2)``, ``K_m = R_m C_N R_m^T``, ``N_m = K_m gamma``,
+    ``v = N_m x gamma`` and the spin of the mid-section
+    ``dtheta_m = dtheta_a + Smk dkappa``, ``Smk = L/2 R_a T(phi/2)``: the
+    energy gradient is ``L N_m`` (gamma), ``L v`` (theta_a), ``L Smk^T v``
+    (kappa); the blocks below are its derivatives.
+    """
+    half = 0.5 * phi
+    Lh = (0.5 * L)[:, None, None]
+    Rm = Ra @ _mT(rot.exp_matrix(half.T))
+    Km = Rm @ C_N @ _tr(Rm)
+    Nm = _mv(Km, gamma)
+    v = np.cross(Nm, gamma)
+    Th = _mT(rot.tangent_map(half.T))
+    Smk = Lh * (Ra @ Th)
+    out = {"Nm": Nm, "v": v, "Smk": Smk}
+    if not tangent:
+        return out
+    Sg = skew_b(gamma)
+    SN = skew_b(Nm)
+    out["Km"] = Km
+    out["A"] = Km @ Sg - SN  # dN_m / dtheta_m
+    out["B1"] = -Sg @ Km + SN  # d v / d gamma
+    yv = _mtv(Ra, v)
+    ThT = _tr(Th)
+    out["dSv_ta"] = Lh * (ThT @ _tr(Ra) @ skew_b(v))
+    out["dSv_k"] = -Lh * Lh * _mT(rot.tangent_map_derivative(-half.T, yv.T))
+    return out
 
 
 def condense(
@@ -409,24 +489,28 @@ def interior_point_kinematics(
     xm = x[:, None, None]
     Omega = curvature + geometry.curvature[elements]
     phix = xc * Omega
-    a = _E1 + geometry.chord_offset[elements] + strain
+    gl = geometry.strain_is_global(elements)
+    a = _E1 + geometry.chord_offset[elements] + np.where(gl[:, None], 0.0, strain)
     Ra = _mT(rot.to_matrix(q_a.T))
     Tx = _mT(rot.tangent_map(phix.T))
     Dx = _mT(rot.tangent_map_derivative(phix.T, a.T))
     Rx = Ra @ _mT(rot.exp_matrix(phix.T))
     ps = _mv(Rx, offset)
     wx = np.einsum("nij,njk,nk->ni", Ra, Tx, a)
-    p = r_a + xc * wx + ps
+    glc = gl[:, None]
+    # global-basis strain: r(x) = r_a + x gamma + x R_a T(x Omega) (E1 + c)
+    p = r_a + xc * wx + ps + np.where(glc, xc * strain, 0.0)
     RaT_x = Ra @ Tx
     Sps = skew_b(ps)
     Jp = np.zeros((m, 3, 24))
     Jp[:, :, 0:3] = np.eye(3)
-    Jp[:, :, 3:6] = -skew_b(xc * wx + ps)
-    Jp[:, :, 12:15] = xm * RaT_x
+    arm = xc * wx + ps  # the part of p - r_a that turns with theta_a
+    Jp[:, :, 3:6] = -skew_b(arm)
+    Jp[:, :, 12:15] = np.where(gl[:, None, None], xm * np.eye(3), xm * RaT_x)
     Jp[:, :, 15:18] = xm * xm * (Ra @ Dx) - xm * (Sps @ RaT_x)
     return {
         "p": p, "Jp": Jp, "x": x, "phix": phix, "a": a, "Ra": Ra, "Tx": Tx,
-        "Dx": Dx, "ps": ps, "RaT_x": RaT_x, "arm": xc * wx + ps, "Rx": Rx,
+        "Dx": Dx, "ps": ps, "RaT_x": RaT_x, "arm": arm, "Rx": Rx, "global": gl,
     }
 
 
@@ -469,7 +553,8 @@ def interior_point_load(
     g = np.zeros((m, 24))
     g[:, 0:3] = -force
     g[:, 3:6] = -(np.cross(kin["arm"], force) + mu)
-    g[:, 12:15] = -xc * _mtv(Tx, yf)
+    glob = kin["global"][:, None]
+    g[:, 12:15] = np.where(glob, -xc * force, -xc * _mtv(Tx, yf))
     g[:, 15:18] = -(xc * xc * _mtv(Dx, yf) + xc * _mtv(Tx, ynu))
     if not tangent:
         return g, None
@@ -485,14 +570,17 @@ def interior_point_load(
     # theta_a row: -d[(p - r_a) x f] = [f] d(p - r_a)
     J[:, 3:6, :] = Sf @ Jp
     J[:, 3:6, 0:3] = 0.0
-    # Gamma row
-    J[:, 12:15, 15:18] = xm * xm * Dm_f
-    J[:, 12:15, 3:6] = -xm * (TxT @ RaT @ Sf)
+    # the arm does not depend on a global-basis strain
+    J[:, 3:6, 12:15] = np.where(kin["global"][:, None, None], 0.0, J[:, 3:6, 12:15])
+    # Gamma row (zero at fixed force for the global-basis strain)
+    mat3 = ~kin["global"][:, None, None]
+    J[:, 12:15, 15:18] = np.where(mat3, xm * xm * Dm_f, 0.0)
+    J[:, 12:15, 3:6] = np.where(mat3, -xm * (TxT @ RaT @ Sf), 0.0)
     # kappa row
     dnu_ta = Sf @ Sps
     dnu_k = xm * (dnu_ta @ kin["RaT_x"])
     J[:, 15:18, 15:18] = -(xm**3 * H) + xm * xm * Dm_nu - xm * (TxT @ RaT @ dnu_k)
-    J[:, 15:18, 12:15] = xm * xm * _tr(Dm_f)
+    J[:, 15:18, 12:15] = np.where(mat3, xm * xm * _tr(Dm_f), 0.0)
     J[:, 15:18, 3:6] = -(
         xm * xm * (_tr(Dx) @ RaT @ Sf)
         + xm * (TxT @ RaT @ skew_b(nu))

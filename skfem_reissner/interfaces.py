@@ -505,6 +505,11 @@ class CompiledInterface:
 
     def __init__(self, spec: InterfaceSpec, comp) -> None:
         model = comp.model
+        for b in (spec.beam_a, spec.beam_b):
+            if b is not None and np.any(b.geometry.strain_is_global()):
+                raise NotImplementedError(
+                    "interfaces are available for beams with material-basis strains "
+                    "(strain_basis='material') only")
         self.spec = spec
         self.law = spec.law
         beam_a = spec.beam_a

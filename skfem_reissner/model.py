@@ -9,7 +9,7 @@ beams of a model are stacked one after another in the global numbering.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from skfem import MeshLine1
@@ -45,6 +45,13 @@ class Beam:
         given.
     name : str, optional
         Label used in messages and output files.
+    strain_basis : {"material", "global"}
+        Basis in which the translational strain is constant on each element:
+        ``"material"`` (default; ``r' = R(x) (E1 + c + Gamma)``, energy
+        independent of the rotations) or ``"global"`` (the abstract's
+        choice; ``r' = gamma + R(x) (E1 + c)``, energy with the
+        mid-element rotation). Both are objective and exact for constant
+        curvature; interfaces and the compiled kernel need ``"material"``.
 
     Notes
     -----
@@ -69,6 +76,7 @@ class Beam:
         reference: np.ndarray | None = None,
         twist: float | np.ndarray | None = None,
         name: str | None = None,
+        strain_basis: str = "material",
     ) -> None:
         from .frames import node_frames
         from .meshes import validate_line_mesh
@@ -93,9 +101,15 @@ class Beam:
         self.frames = frames / norms
         t = mesh.t
         p = mesh.p
-        self.geometry: ElementGeometry = element_geometry(
+        if strain_basis not in ("material", "global"):
+            raise ValueError(
+                f"strain_basis must be 'material' or 'global', got {strain_basis!r}")
+        self.strain_basis = strain_basis
+        geometry = element_geometry(
             p[:, t[0]].T, p[:, t[1]].T, self.frames[:, t[0]].T, self.frames[:, t[1]].T
         )
+        self.geometry: ElementGeometry = replace(
+            geometry, global_strain=np.full(t.shape[1], strain_basis == "global"))
 
     @property
     def nnodes(self) -> int:

@@ -285,14 +285,18 @@ class Result:
         Rm = kin["Ra"] @ np.moveaxis(rot.exp_matrix(kin["phix"].T), -1, 0)
         Mmid = M + np.cross((r[:, t[1]].T - kin["p"]), N.T).T
         Ma = M + np.cross((r[:, t[1]] - r[:, t[0]]).T, N.T).T
+        gl = geom.strain_is_global()
+        strain = s.strains[:, es]
+        strain_material = np.where(gl, np.einsum("nji,jn->in", Rm, strain), strain)
+        strain_global = np.where(gl, strain, np.einsum("nij,jn->in", Rm, strain))
         return {
-            "strain_material": s.strains[:, es].copy(),
+            "strain_material": strain_material,
             "curvature_material": kappa.copy(),
             "force_b_global": N.copy(),
             "moment_b_global": M.copy(),
             "force_a_global": N.copy(),
             "moment_a_global": Ma,
-            "strain_mid_global": np.einsum("nij,jn->in", Rm, s.strains[:, es]),
+            "strain_mid_global": strain_global,
             "curvature_mid_global": np.einsum("nij,jn->in", Rm, kappa),
             "force_mid_material": np.einsum("nji,jn->in", Rm, N),
             "moment_mid_material": np.einsum("nji,jn->in", Rm, Mmid),
@@ -314,6 +318,7 @@ class _Compiled:
             np.concatenate([b.geometry.length for b in beams]),
             np.concatenate([b.geometry.curvature for b in beams]),
             np.concatenate([b.geometry.chord_offset for b in beams]),
+            np.concatenate([b.geometry.strain_is_global() for b in beams]),
         )
         self.C_N = np.concatenate(
             [np.broadcast_to(b.section.C_N, (b.nelems, 3, 3)) for b in beams]
@@ -491,10 +496,12 @@ class _Compiled:
         if kernel == "numba":
             if not fast_kernels.available:
                 raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-            if self.dl_elem.size:
-                raise ValueError("kernel='numba' does not support distributed loads")
+            if self.dl_elem.size or np.any(self.geometry.global_strain):
+                raise ValueError("kernel='numba' does not support distributed loads "
+                                 "or global-basis strains")
             return True
-        return fast_kernels.available and self.dl_elem.size == 0
+        return (fast_kernels.available and self.dl_elem.size == 0
+                and not np.any(self.geometry.global_strain))
 
     def element_system(self, state: State, lam: float, kernel: str = "auto"):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.

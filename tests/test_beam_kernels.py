@@ -20,12 +20,13 @@ def _spd(rng, n):
     return A @ A.transpose(0, 2, 1) + 3.0 * np.eye(3)
 
 
-def _random_state(rng, n, curvature_scale):
+def _random_state(rng, n, curvature_scale, global_strain=None):
     def quat(scale):
         return rot.from_rotation_vector(scale * rng.normal(size=(3, n))).T
 
     geometry = ElementGeometry(
-        rng.uniform(0.5, 2.0, n), rng.normal(size=(n, 3)), 0.05 * rng.normal(size=(n, 3))
+        rng.uniform(0.5, 2.0, n), rng.normal(size=(n, 3)), 0.05 * rng.normal(size=(n, 3)),
+        global_strain,
     )
     state = {
         "r_a": rng.normal(size=(n, 3)), "q_a": quat(2.0), "r_b": rng.normal(size=(n, 3)),
@@ -36,21 +37,26 @@ def _random_state(rng, n, curvature_scale):
     return geometry, state
 
 
+@pytest.mark.parametrize("mixed_bases", [False, True])
 @pytest.mark.parametrize("curvature_scale", [0.0, 1.0, 5.0])
-def test_element_tangent_matches_finite_differences(curvature_scale):
+def test_element_tangent_matches_finite_differences(curvature_scale, mixed_bases):
     # random curved and twisted, non-equilibrium states, element winding up to
     # several radians; central differences with h = 1e-6 are accurate to
-    # ~1e-9 relative here, so 1e-6 leaves a wide margin
+    # ~1e-9 relative here, so 1e-6 leaves a wide margin. mixed_bases: half
+    # the elements keep their translational strain in the global basis
     rng = np.random.default_rng(1)
-    geometry, state = _random_state(rng, 8, curvature_scale)
+    mask = np.arange(8) % 2 == 0 if mixed_bases else None
+    geometry, state = _random_state(rng, 8, curvature_scale, mask)
     err = check_element_tangent(geometry, _spd(rng, 8), _spd(rng, 8), state)
     assert err < 1e-6
 
 
-def test_interior_point_kinematics_and_load_tangent():
+@pytest.mark.parametrize("mixed_bases", [False, True])
+def test_interior_point_kinematics_and_load_tangent(mixed_bases):
     rng = np.random.default_rng(2)
     n, m = 5, 9
-    geometry, state = _random_state(rng, n, 2.0)
+    mask = np.array([True, False, True, True, False]) if mixed_bases else None
+    geometry, state = _random_state(rng, n, 2.0, mask)
     el = rng.integers(0, n, m)
     xi = rng.uniform(0.0, 1.0, m)
     off = rng.normal(size=(m, 3))

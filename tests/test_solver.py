@@ -22,9 +22,13 @@ BEND_SECTION = {"EA": 1e7, "GA2": 5e6, "GA3": 5e6, "GJ": 5e6 / 6, "EI2": 1e7 / 1
                 "EI3": 1e7 / 12}
 
 
-def _cantilever(nelems, length=1.0, section=None):
+BASES = ["material", "global"]  # basis in which the translational strain is constant
+
+
+def _cantilever(nelems, length=1.0, section=None, basis="material"):
     section = section or sr.Section(1e9, 1e9, 1e9, 1.0, 1.0, 1.0)
-    beam = sr.Beam(sr.line_mesh([0, 0, 0], [length, 0, 0], nelems), section)
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [length, 0, 0], nelems), section,
+                   strain_basis=basis)
     model = sr.Model([beam])
     model.clamp(beam, "start")
     return beam, model
@@ -34,11 +38,12 @@ def _rate(h, err):
     return np.polyfit(np.log(h), np.log(err), 1)[0]
 
 
+@pytest.mark.parametrize("basis", BASES)
 @pytest.mark.parametrize("nelems", [1, 16])
 @pytest.mark.parametrize("turns", [1, 2])
-def test_rollup_full_turns_in_one_step(nelems, turns):
+def test_rollup_full_turns_in_one_step(nelems, turns, basis):
     L, EI = 2.0, 3.0
-    beam, model = _cantilever(nelems, L, sr.Section(1e4, 1e4, 1e4, 1.0, EI, EI))
+    beam, model = _cantilever(nelems, L, sr.Section(1e4, 1e4, 1e4, 1.0, EI, EI), basis)
     model.moment(beam, "end", [0.0, 0.0, 2 * np.pi * turns * EI / L])
     result = sr.solve(model, steps=1)
     assert result.converged and len(result.load_factors) == 2
@@ -52,10 +57,11 @@ def test_rollup_full_turns_in_one_step(nelems, turns):
     assert np.sum(kappa[2] * beam.geometry.length) == pytest.approx(2 * np.pi * turns, 1e-12)
 
 
+@pytest.mark.parametrize("basis", BASES)
 @pytest.mark.parametrize("nelems", [1, 3, 10])
-def test_half_circle_rollup_exact_on_any_mesh(nelems):
+def test_half_circle_rollup_exact_on_any_mesh(nelems, basis):
     L, EI = 1.0, 2.0
-    beam, model = _cantilever(nelems, L, sr.Section(1e5, 1e5, 1e5, 1.0, EI, EI))
+    beam, model = _cantilever(nelems, L, sr.Section(1e5, 1e5, 1e5, 1.0, EI, EI), basis)
     model.moment(beam, "end", [0.0, 0.0, np.pi * EI / L])
     result = sr.solve(model, steps=1)
     rho = L / np.pi
@@ -68,12 +74,13 @@ def test_half_circle_rollup_exact_on_any_mesh(nelems):
         assert np.allclose(er[key], [[0.0], [0.0], [np.pi / L]], atol=1e-10), key
 
 
+@pytest.mark.parametrize("basis", BASES)
 @pytest.mark.parametrize("alpha", sorted(MATTIASSON))
-def test_mattiasson_elastica_converges_at_second_order(alpha):
+def test_mattiasson_elastica_converges_at_second_order(alpha, basis):
     meshes = [8, 16, 32, 64]
     errs = []
     for n in meshes:
-        beam, model = _cantilever(n)
+        beam, model = _cantilever(n, basis=basis)
         model.force(beam, "end", [0.0, -float(alpha), 0.0])
         result = sr.solve(model, steps=1)
         assert result.converged
@@ -86,13 +93,14 @@ def test_mattiasson_elastica_converges_at_second_order(alpha):
     assert errs[-1] < 1e-4
 
 
-def test_bend_45_degrees_against_converged_and_literature():
+@pytest.mark.parametrize("basis", BASES)
+def test_bend_45_degrees_against_converged_and_literature(basis):
     errs = {P: [] for P in BEND}
     meshes = [8, 16, 32, 64]
     iterations = None
     for n in meshes:
         beam = sr.Beam(sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=n),
-                       sr.Section(**BEND_SECTION))
+                       sr.Section(**BEND_SECTION), strain_basis=basis)
         model = sr.Model([beam])
         model.clamp(beam, "start")
         model.force(beam, "end", [0.0, 0.0, 600.0])
@@ -115,9 +123,10 @@ def test_bend_45_degrees_against_converged_and_literature():
     assert len(iterations) - 1 == 4 and max(iterations) <= 5
 
 
-def test_newton_converges_quadratically_on_the_bend():
+@pytest.mark.parametrize("basis", BASES)
+def test_newton_converges_quadratically_on_the_bend(basis):
     beam = sr.Beam(sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=16),
-                   sr.Section(**BEND_SECTION))
+                   sr.Section(**BEND_SECTION), strain_basis=basis)
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.force(beam, "end", [0.0, 0.0, 600.0])
@@ -125,13 +134,15 @@ def test_newton_converges_quadratically_on_the_bend():
     hist = np.array(result.residual_history[-1]) * 1e-14  # scaled residual
     # in the last iterations above the round-off floor: e_{k+1} ~ C e_k^2
     tail = hist[(hist > 1e-13) & (hist < 1e-2)]
-    assert tail.size >= 2
-    orders = np.log(tail[1:]) / np.log(tail[:-1])
-    assert orders.max() > 1.8
+    assert tail.size >= 3
+    # quadratic: e_{k+1} <= C e_k^2 with one moderate C over the whole tail
+    # (linear convergence would make e_{k+1} / e_k^2 grow like 1 / e_k)
+    assert np.max(tail[1:] / tail[:-1] ** 2) < 100.0
 
 
+@pytest.mark.parametrize("basis", BASES)
 @pytest.mark.parametrize("direction", [1, 2])
-def test_small_load_cantilever_equals_timoshenko(direction):
+def test_small_load_cantilever_equals_timoshenko(direction, basis):
     # linear range (w/L ~ 1e-8, so geometric non-linearity is ~1e-16)
     L, EI, GA = 2.0, 3.0, 50.0
     sec = sr.Section(1e3, GA, GA, 1.0, EI, EI)
@@ -140,14 +151,14 @@ def test_small_load_cantilever_equals_timoshenko(direction):
     load = np.zeros(3)
     load[direction] = P
     for n in (16, 64):
-        beam, model = _cantilever(n, L, sec)
+        beam, model = _cantilever(n, L, sec, basis)
         model.force(beam, "end", load)
         w = sr.solve(model).positions(beam)[direction, -1]
         # constant curvature per element: the only discretisation error is the
         # bending term -P L h^2 / (12 EI), exact in shear
         h = L / n
         assert w == pytest.approx(exact - P * L * h**2 / (12 * EI), rel=1e-9)
-    beam, model = _cantilever(8192, L, sec)
+    beam, model = _cantilever(8192, L, sec, basis)
     model.force(beam, "end", load)
     w = sr.solve(model).positions(beam)[direction, -1]
     assert w == pytest.approx(exact, rel=1e-8)
@@ -189,13 +200,13 @@ def test_pretwisted_cantilever(direction, reference):
     assert tip == pytest.approx(reference, rel=3e-3)
 
 
-def _bend_model(rotation_vector=None):
+def _bend_model(rotation_vector=None, basis="material"):
     q = rot.from_rotation_vector(np.zeros(3) if rotation_vector is None else rotation_vector)
     mesh = sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=8)
     frames = sr.node_frames(mesh)
     mesh = type(mesh)(rot.rotate(q[:, None], mesh.p), mesh.t)
     frames = rot.multiply(q[:, None], frames)
-    beam = sr.Beam(mesh, sr.Section(**BEND_SECTION), frames=frames)
+    beam = sr.Beam(mesh, sr.Section(**BEND_SECTION), frames=frames, strain_basis=basis)
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.force(beam, "end", rot.rotate(q, np.array([0.0, 0.0, 600.0])))
@@ -203,9 +214,10 @@ def _bend_model(rotation_vector=None):
     return beam, model, q
 
 
-def test_objectivity_under_superposed_rotation():
-    beam0, model0, _ = _bend_model()
-    beam1, model1, q = _bend_model(np.array([0.4, -1.3, 2.2]))
+@pytest.mark.parametrize("basis", BASES)
+def test_objectivity_under_superposed_rotation(basis):
+    beam0, model0, _ = _bend_model(basis=basis)
+    beam1, model1, q = _bend_model(np.array([0.4, -1.3, 2.2]), basis)
     r0 = sr.solve(model0, steps=4)
     r1 = sr.solve(model1, steps=4)
     pos = rot.rotate(q[:, None], r0.positions(beam0))
@@ -217,9 +229,10 @@ def test_objectivity_under_superposed_rotation():
         assert np.abs(e1[key] - e0[key]).max() < 1e-7 * scale, key
 
 
-def test_rigid_motion_gives_zero_strain_and_force():
+@pytest.mark.parametrize("basis", BASES)
+def test_rigid_motion_gives_zero_strain_and_force(basis):
     beam = sr.Beam(sr.helix_mesh(radius=2.0, pitch=1.0, turns=1.0, nelems=12),
-                   sr.Section(1e3, 1e3, 1e3, 10, 10, 10))
+                   sr.Section(1e3, 1e3, 1e3, 10, 10, 10), strain_basis=basis)
     model = sr.Model([beam])
     assert rigid_motion_residual(model, [2.0, -1.0, 0.5], [1.0, 2.0, 3.0]) < 1e-9
     # and solved: a prescribed rigid rotation + translation of one end
@@ -231,9 +244,10 @@ def test_rigid_motion_gives_zero_strain_and_force():
         assert np.abs(er[key]).max() < 1e-9, key
 
 
-def test_model_tangent_with_distributed_and_follower_loads():
+@pytest.mark.parametrize("basis", BASES)
+def test_model_tangent_with_distributed_and_follower_loads(basis):
     beam = sr.Beam(sr.arc_mesh(radius=2.0, angle=1.0, nelems=3),
-                   sr.Section(50, 40, 30, 5, 4, 3))
+                   sr.Section(50, 40, 30, 5, 4, 3), strain_basis=basis)
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.force(beam, "end", [1.0, 2.0, -1.0], follower=True)
@@ -313,3 +327,19 @@ def test_bad_input():
         model.force(beam, "end", [1.0, 2.0])
     with pytest.raises(ValueError, match="unknown boundary"):
         model.force(beam, "middle", [1.0, 2.0, 3.0])
+
+
+def test_strain_bases_agree_where_they_must_and_reject_bad_input():
+    # both bases are exact for constant curvature and agree to O(h^2) otherwise
+    tips = []
+    for basis in BASES:
+        beam = sr.Beam(sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=64),
+                       sr.Section(**BEND_SECTION), strain_basis=basis)
+        model = sr.Model([beam])
+        model.clamp(beam, "start")
+        model.force(beam, "end", [0.0, 0.0, 600.0])
+        tips.append(sr.solve(model, steps=4).positions(beam)[:, -1])
+    assert np.abs(tips[0] - tips[1]).max() < 1e-4 * 100.0
+    with pytest.raises(ValueError, match="strain_basis"):
+        sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1),
+                strain_basis="local")

@@ -169,7 +169,9 @@ class Assembler:
             flat = element_matrices.reshape(-1)
         else:
             flat = np.concatenate([m.reshape(-1) for m in element_matrices])
-        summed = np.bincount(self._slots_all, flat, self._nslots + 1)
+        from .fast_kernels import scatter_add
+
+        summed = scatter_add(self._slots_all, flat, self._nslots + 1)
         return summed[: self._nslots].reshape(self.nfree, self._ldab).T
 
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:

@@ -47,7 +47,7 @@ import numpy as np
 
 from .rotations import _SERIES
 
-__all__ = ["available", "element_system"]
+__all__ = ["available", "element_system", "scatter_add"]
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -663,7 +663,7 @@ def _as(a, shape):
 
 
 def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, force, moment,
-                   locked=None, compliance=None, *, parallel=None):
+                   locked=None, compliance=None, *, parallel=None, out=None):
     """Element residual and condensed system in one compiled pass.
 
     Same as ``g, J = element_equations(geometry, C_N, C_M, r_a, q_a, r_b, q_b,
@@ -686,6 +686,9 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     parallel : bool, optional
         Use the multi-threaded loop (default: when there are at least 2000
         elements and numba has more than one thread).
+    out : tuple of 4 arrays, optional
+        ``(g, K, f, X)`` buffers of the right shapes to write into (reused
+        across Newton iterations); the arrays returned are these.
 
     Returns
     -------
@@ -722,10 +725,13 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
             raise ValueError("compliance is required for locked elements")
         compliance = np.zeros((n, 2))
     compliance = _as(compliance, (n, 2))
-    g = np.empty((n, 24))
-    K = np.empty((n, 12, 12))
-    f = np.empty((n, 12))
-    X = np.empty((n, 12, 13))
+    if out is not None and out[0].shape == (n, 24):
+        g, K, f, X = out  # reused buffers: no fresh pages on every call
+    else:
+        g = np.empty((n, 24))
+        K = np.empty((n, 12, 12))
+        f = np.empty((n, 12))
+        X = np.empty((n, 12, 13))
     nthreads = numba.get_num_threads()
     if parallel is None:
         parallel = n >= 2000 and nthreads > 1
@@ -734,3 +740,37 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     else:
         _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, 0, n)
     return g, K, f, X
+
+
+@njit(**_JIT)
+def _scatter_add(slots, values, out):  # pragma: no cover - compiled
+    for i in range(slots.shape[0]):
+        out[slots[i]] += values[i]
+
+
+def scatter_add(slots: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
+    """``numpy.bincount(slots, values, size)`` as one compiled pass.
+
+    Parameters
+    ----------
+    slots : ndarray of int64, shape (m,)
+    values : ndarray of float, shape (m,)
+    size : int
+        Length of the result (every slot below it).
+
+    Returns
+    -------
+    ndarray, shape (size,)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> scatter_add(np.array([0, 2, 0]), np.array([1.0, 2.0, 3.0]), 3).tolist()
+    [4.0, 0.0, 2.0]
+    """
+    out = np.zeros(size)
+    if available:
+        _scatter_add(slots, np.ascontiguousarray(values, dtype=float), out)
+    else:
+        out = np.bincount(slots, values, size)
+    return out

@@ -513,12 +513,16 @@ class _Compiled:
         if self.use_fast_kernel(kernel):
             r, q = state.positions, state.quaternions
             ea, eb = self.ea, self.eb
-            return fast_kernels.element_system(
+            out = fast_kernels.element_system(
                 self.geometry, self.C_N, self.C_M,
                 r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
                 state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-                locked, self.compliance,
+                locked, self.compliance, out=getattr(self, "_kernel_buffers", None),
             )
+            # the next iteration writes into the same arrays: callers use a
+            # linearisation before they ask for the next one
+            self._kernel_buffers = out
+            return out
         g, J = self.equations(state, lam)
         K, f, X = condense(g, J, locked, self.compliance)
         return g, K, f, X

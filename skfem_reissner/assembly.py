@@ -87,16 +87,28 @@ class Assembler:
             k = self.half_bandwidth
             self._ldab = 3 * k + 1
             self._nslots = self._ldab * nf
-            # slot of every entry (row i, column j) in the Fortran-ordered band
+            # free index of every dof of every group: the band slot of entry
+            # (row i, column j) is j * ldab + 2 k + i - j in the Fortran-ordered
             # storage (ldab, nf), so the sums go to LAPACK without a copy;
-            # entries of constrained dofs go to a dump slot at the end
-            parts = []
-            for loc in locs:
-                r = loc[:, :, None]
-                c = loc[:, None, :]
-                slot = c * self._ldab + (2 * k + r - c)
-                parts.append(np.where((r >= 0) & (c >= 0), slot, self._nslots).ravel())
-            self._slots_all = parts[0] if len(parts) == 1 else np.concatenate(parts)
+            # entries of constrained dofs (index -1) are skipped
+            self._locs = tuple(np.ascontiguousarray(loc) for loc in locs)
+            # the elements of all groups in the order of their first free
+            # column: one sweep along the band zeroes and sums it while the
+            # columns at hand are in cache
+            sched_g, sched_e, first, last = [], [], [], []
+            for g, loc in enumerate(locs):
+                big = np.where(loc >= 0, loc, -1).max(axis=1)
+                small = np.where(loc >= 0, loc, np.iinfo(np.int64).max).min(axis=1)
+                ok = np.flatnonzero(big >= 0)
+                sched_g.append(np.full(ok.size, g, dtype=np.int64))
+                sched_e.append(ok)
+                first.append(small[ok])
+                last.append(big[ok])
+            first = np.concatenate(first)
+            order = np.argsort(first, kind="stable")
+            self._schedule = (np.concatenate(sched_g)[order], np.concatenate(sched_e)[order],
+                              np.concatenate(last)[order])
+            self._buffer = None  # band storage reused by solve()
             return
         rows, cols = [], []
         for loc in locs:
@@ -165,13 +177,24 @@ class Assembler:
         """
         if not self.banded:
             raise ValueError("this assembler uses general sparse storage")
-        if isinstance(element_matrices, np.ndarray):
-            flat = element_matrices.reshape(-1)
-        else:
-            flat = np.concatenate([m.reshape(-1) for m in element_matrices])
-        from .fast_kernels import scatter_add
+        return self._band_into(element_matrices, np.zeros(self._nslots + 1))
 
-        summed = scatter_add(self._slots_all, flat, self._nslots + 1)
+    def _band_into(self, element_matrices, summed: np.ndarray) -> np.ndarray:
+        """Sum the matrices into ``summed`` (nslots + 1,); its content on entry is ignored."""
+        from . import fast_kernels
+
+        mats = [element_matrices] if isinstance(element_matrices, np.ndarray) \
+            else list(element_matrices)
+        if len(mats) != len(self._locs):
+            raise ValueError(f"expected {len(self._locs)} groups of element "
+                             f"matrices, got {len(mats)}")
+        for g, (loc, m) in enumerate(zip(self._locs, mats)):
+            if m.shape != (loc.shape[0], loc.shape[1], loc.shape[1]):
+                raise ValueError(f"element matrices of shape {m.shape} for a group of "
+                                 f"{loc.shape[0]} elements with {loc.shape[1]} dofs")
+            mats[g] = np.ascontiguousarray(m, dtype=float)
+        k, ldab = self.half_bandwidth, self._ldab
+        fast_kernels.band_assemble(self._schedule, self._locs, tuple(mats), k, ldab, summed)
         return summed[: self._nslots].reshape(self.nfree, self._ldab).T
 
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
@@ -198,7 +221,11 @@ class Assembler:
         """
         if self.banded:
             k = self.half_bandwidth
-            ab = self.band(element_matrices)
+            # the band storage is reused across calls (no fresh pages for
+            # every Newton iteration); dgbsv overwrites it with the factors
+            if self._buffer is None:
+                self._buffer = np.empty(self._nslots + 1)
+            ab = self._band_into(element_matrices, self._buffer)
             _, _, x, info = lapack.dgbsv(
                 k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
             )

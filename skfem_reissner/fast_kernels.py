@@ -47,7 +47,7 @@ import numpy as np
 
 from .rotations import _SERIES
 
-__all__ = ["available", "element_system", "scatter_add"]
+__all__ = ["available", "band_assemble", "element_system", "scatter_add"]
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -773,4 +773,87 @@ def scatter_add(slots: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
         _scatter_add(slots, np.ascontiguousarray(values, dtype=float), out)
     else:
         out = np.bincount(slots, values, size)
+    return out
+
+
+
+@njit(**_JIT)
+def _band_assemble(sched_g, sched_e, sched_last, locs, mats, k, ldab, nfree,
+                   out):  # pragma: no cover - compiled
+    done = 0  # columns [0, done) are zeroed (and may hold sums)
+    for t in range(sched_g.shape[0]):
+        g = sched_g[t]
+        e = sched_e[t]
+        last = sched_last[t]
+        if last >= done:
+            for s in range(done * ldab, (last + 1) * ldab):
+                out[s] = 0.0
+            done = last + 1
+        loc = locs[g]
+        mat = mats[g]
+        m = loc.shape[1]
+        for j in range(m):
+            cj = loc[e, j]
+            if cj < 0:
+                continue
+            base = cj * ldab + 2 * k - cj
+            for i in range(m):
+                ri = loc[e, i]
+                if ri >= 0:
+                    out[base + ri] += mat[e, i, j]
+    for s in range(done * ldab, nfree * ldab):
+        out[s] = 0.0
+
+
+def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tuple,
+                  mats: tuple, k: int, ldab: int, out: np.ndarray) -> np.ndarray:
+    """Zero LAPACK band storage and sum element matrices into it, in one sweep.
+
+    Entry ``(i, j)`` of element ``e`` of group ``g`` goes to the free-dof
+    row ``locs[g][e, i]`` and column ``locs[g][e, j]`` (skipped when either is
+    negative, a constrained dof), i.e. to ``out[c * ldab + 2 k + r - c]`` of
+    the flat Fortran-ordered storage ``(ldab, nfree)``, ``r, c`` the free
+    indices. The elements are visited in the order of ``schedule`` =
+    ``(group, element, last free column)`` sorted by first free column; the
+    columns are zeroed just before the first element that reaches them, so
+    the part of the band being summed stays in cache.
+
+    Parameters
+    ----------
+    schedule : tuple of three int64 arrays of the same length
+    locs : tuple of int64 arrays, shapes (n_g, m_g)
+    mats : tuple of float arrays, shapes (n_g, m_g, m_g), C-contiguous
+    k : int
+        Half-bandwidth.
+    ldab : int
+        Leading dimension of the band storage (``3 k + 1`` for ``dgbsv``).
+    out : ndarray, shape (ldab * nfree + ...,)
+        Overwritten (its first ``ldab * nfree`` entries).
+
+    Returns
+    -------
+    ndarray
+        ``out``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> loc = np.array([[0, 1]])
+    >>> sched = (np.array([0]), np.array([0]), np.array([1]))
+    >>> band = band_assemble(sched, (loc,), (np.array([[[2.0, -1.0], [-3.0, 4.0]]]),), 1, 4,
+    ...                      np.full(8, np.nan))
+    >>> band.reshape(2, 4).T.tolist()  # rows 2k + i - j: (1, 0) below, (0, 1) above
+    [[0.0, 0.0], [0.0, -1.0], [2.0, 4.0], [-3.0, 0.0]]
+    """
+    nfree = out.size // ldab
+    if not available:
+        out[: nfree * ldab] = 0.0
+        for loc, m in zip(locs, mats):
+            r = loc[:, :, None]
+            c = loc[:, None, :]
+            ok = (r >= 0) & (c >= 0)
+            out += np.bincount((c * ldab + (2 * k + r - c))[ok], m[ok], out.size)
+        return out
+    sched_g, sched_e, sched_last = schedule
+    _band_assemble(sched_g, sched_e, sched_last, locs, mats, k, ldab, nfree, out)
     return out

@@ -47,7 +47,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
-from . import fast_kernels
+from . import fast_kernels, interface_kernels
 from . import rotations as rot
 from .beam_kernels import (
     _E1,
@@ -57,19 +57,19 @@ from .beam_kernels import (
     interior_point_kinematics,
     skew_b,
 )
-from .fast_kernels import (
-    _COEF,
-    _JIT,
-    _XS,
-    _coefficients,
-    _tangent_derivative,
-    _tangent_second_derivative,
-    njit,
-)
 
 __all__ = ["InterfaceSpec", "Region"]
 
 _GAUSS = {n: np.polynomial.legendre.leggauss(n) for n in range(1, 9)}
+
+#: Evaluate the interface terms with the compiled passes of
+#: :mod:`~skfem_reissner.interface_kernels` (when numba is available); the
+#: numpy versions otherwise. Tests switch it off to compare both.
+COMPILED = True
+
+
+def _compiled() -> bool:
+    return COMPILED and fast_kernels.available
 
 
 @dataclass(frozen=True)
@@ -268,113 +268,8 @@ def _point_load_tangent(kin: dict[str, np.ndarray], force: np.ndarray) -> np.nda
     return Jt
 
 
-# -- compiled per-point work (numpy fallback when numba is missing) ----------
-@njit(**_JIT)
-def _pair_kernel(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, slot,
-                 npairs):  # pragma: no cover
-    """Force stiffness, residual and constants of every point pair.
-
-    Per pair: ``Pt = P_x - P_s X1`` for each side, ``Pc = [PtA, -PtB]``,
-    ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and
-    ``const = -Pc^T (D dd + Cth cth)`` (the frame terms only when ``local``),
-    summed over the points of each element pair (point ``n`` into ``slot[n]``).
-    """
-    nc = 24 if two_sided else 12
-    pair = np.zeros((npairs, nc, nc))
-    res = np.zeros((npairs, nc))
-    const = np.zeros((npairs, nc))
-    Pc = np.zeros((3, nc))
-    DP = np.zeros((3, nc))
-    dd = np.zeros(3)
-    rhs = np.zeros(3)
-    nside = 2 if two_sided else 1
-    for n in range(m):
-        for i in range(3):
-            dd[i] = 0.0
-        for side in range(nside):
-            k = n + side * m
-            e = elems[k]
-            sg = 1.0 if side == 0 else -1.0
-            for i in range(3):
-                c = 0.0
-                for s in range(6):
-                    c -= Jp[k, i, 12 + s] * X[e, s, 12]
-                dd[i] -= sg * c
-                for j in range(12):
-                    v = Jp[k, i, j]
-                    for s in range(6):
-                        v -= Jp[k, i, 12 + s] * X[e, s, j]
-                    Pc[i, side * 12 + j] = sg * v
-        for i in range(3):
-            rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
-            for j in range(nc):
-                DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] + D[n, i, 2] * Pc[2, j]
-        if local:
-            e = elems[n]
-            for i in range(3):
-                # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
-                for j in range(12):
-                    acc = 0.0
-                    for r in range(3):
-                        st = 0.0
-                        for s in range(3):
-                            st -= RxT[n, r, s] * X[e, 3 + s, j]
-                        if j == 3 + r:
-                            st += 1.0
-                        acc += Cth[n, i, r] * st
-                    DP[i, j] -= acc
-                acc = 0.0
-                for r in range(3):
-                    ct = 0.0
-                    for s in range(3):
-                        ct -= RxT[n, r, s] * X[e, 3 + s, 12]
-                    acc += Cth[n, i, r] * ct
-                rhs[i] += acc
-        q = slot[n]
-        for a in range(nc):
-            p0, p1, p2 = Pc[0, a], Pc[1, a], Pc[2, a]
-            res[q, a] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
-            const[q, a] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
-            for b in range(nc):
-                pair[q, a, b] += p0 * DP[0, b] + p1 * DP[1, b] + p2 * DP[2, b]
-    return pair, res, const
-
-
-@njit(**_JIT)
-def _project_kernel(Q, X, uel):  # pragma: no cover
-    """``Kg = -W^T Q W`` and ``const = W^T Q[:, 12:18] X0`` with ``W = [I; -X1]``."""
-    k = uel.size
-    Kg = np.zeros((k, 12, 12))
-    cel = np.zeros((k, 12))
-    QW = np.zeros((18, 12))
-    v = np.zeros(18)
-    for n in range(k):
-        e = uel[n]
-        for i in range(18):
-            acc = 0.0
-            for s in range(6):
-                acc += Q[n, i, 12 + s] * X[e, s, 12]
-            v[i] = acc
-            for j in range(12):
-                acc = Q[n, i, j]
-                for s in range(6):
-                    acc -= Q[n, i, 12 + s] * X[e, s, j]
-                QW[i, j] = acc
-        for i in range(12):
-            acc = v[i]
-            for s in range(6):
-                acc -= X[e, s, i] * v[12 + s]
-            cel[n, i] = acc
-            for j in range(12):
-                acc = -QW[i, j]
-                for s in range(6):
-                    acc += X[e, s, i] * QW[12 + s, j]
-                Kg[n, i, j] = acc
-    return Kg, cel
-
-
 def _project(Q, X, uel):
-    """Numpy version of :func:`_project_kernel`."""
+    """``Kg = -W^T Q W`` and ``const = W^T Q[:, 12:18] X0`` with ``W = [I; -X1]``."""
     Xu = X[uel, 0:6, :]
     X1u, X0u = Xu[:, :, :12], Xu[:, :, 12]
     X1uT = np.swapaxes(X1u, 1, 2)
@@ -382,93 +277,6 @@ def _project(Q, X, uel):
     v = np.einsum("nij,nj->ni", Q[:, :, 12:18], X0u)
     return (X1uT @ QW[:, 12:18] - QW[:, :12],
             v[:, :12] - np.einsum("nij,nj->ni", X1uT, v[:, 12:18]))
-
-
-@njit(**_JIT)
-def _load_tangent_kernel(x, phix, a, Ra, Dx, ps, RTx, Jp, force, slot, k, coef, xs):  # pragma: no cover
-    """Sum by element of :func:`_point_load_tangent` (point ``n`` adds to ``slot[n]``)."""
-    out = np.zeros((k, 18, 18))
-    Sf = np.zeros((3, 3))
-    Sp = np.zeros((3, 3))
-    A = np.zeros((3, 3))  # T_x^T R_a^T [f]
-    B = np.zeros((3, 3))  # [f] [ps]
-    C = np.zeros((3, 3))  # T_x^T R_a^T ([nu] + [f][ps])
-    E = np.zeros((3, 3))  # Dx^T R_a^T [f]
-    Nn = np.zeros((3, 3))  # [nu] + [f][ps]
-    for n in range(x.size):
-        e = slot[n]
-        xn = x[n]
-        x2 = xn * xn
-        f0, f1, f2 = force[n, 0], force[n, 1], force[n, 2]
-        p0, p1, p2 = ps[n, 0], ps[n, 1], ps[n, 2]
-        Sf[0, 1], Sf[0, 2], Sf[1, 0], Sf[1, 2], Sf[2, 0], Sf[2, 1] = -f2, f1, f2, -f0, -f1, f0
-        Sp[0, 1], Sp[0, 2], Sp[1, 0], Sp[1, 2], Sp[2, 0], Sp[2, 1] = -p2, p1, p2, -p0, -p1, p0
-        nu = (p1 * f2 - p2 * f1, p2 * f0 - p0 * f2, p0 * f1 - p1 * f0)
-        yf = (Ra[n, 0, 0] * f0 + Ra[n, 1, 0] * f1 + Ra[n, 2, 0] * f2,
-              Ra[n, 0, 1] * f0 + Ra[n, 1, 1] * f1 + Ra[n, 2, 1] * f2,
-              Ra[n, 0, 2] * f0 + Ra[n, 1, 2] * f1 + Ra[n, 2, 2] * f2)
-        ynu = (Ra[n, 0, 0] * nu[0] + Ra[n, 1, 0] * nu[1] + Ra[n, 2, 0] * nu[2],
-               Ra[n, 0, 1] * nu[0] + Ra[n, 1, 1] * nu[1] + Ra[n, 2, 1] * nu[2],
-               Ra[n, 0, 2] * nu[0] + Ra[n, 1, 2] * nu[1] + Ra[n, 2, 2] * nu[2])
-        phi = (phix[n, 0], phix[n, 1], phix[n, 2])
-        mphi = (-phi[0], -phi[1], -phi[2])
-        av = (a[n, 0], a[n, 1], a[n, 2])
-        th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
-        _s, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
-        Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
-        Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
-        H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
-        for i in range(3):
-            for j in range(3):
-                sa = 0.0
-                sb = 0.0
-                se = 0.0
-                for r in range(3):
-                    # (T_x^T R_a^T)[i, r] = RTx[r, i], (Dx^T R_a^T)[i, r] = Dx[:, i] . Ra[r, :]
-                    re = Dx[n, 0, i] * Ra[n, r, 0] + Dx[n, 1, i] * Ra[n, r, 1] \
-                        + Dx[n, 2, i] * Ra[n, r, 2]
-                    sb += Sf[i, r] * Sp[r, j]
-                    sa += RTx[n, r, i] * Sf[r, j]
-                    se += re * Sf[r, j]
-                A[i, j] = sa
-                B[i, j] = sb
-                E[i, j] = se
-        for i in range(3):
-            for j in range(3):
-                Nn[i, j] = B[i, j]
-        Nn[0, 1] -= nu[2]
-        Nn[0, 2] += nu[1]
-        Nn[1, 0] += nu[2]
-        Nn[1, 2] -= nu[0]
-        Nn[2, 0] -= nu[1]
-        Nn[2, 1] += nu[0]
-        for i in range(3):
-            for j in range(3):
-                sc = 0.0
-                for r in range(3):
-                    sc += RTx[n, r, i] * Nn[r, j]
-                C[i, j] = sc
-        o = out[e]
-        # theta_a row: [f] Jp[:, 3:18]
-        for i in range(3):
-            for j in range(3, 18):
-                o[3 + i, j] += Sf[i, 0] * Jp[n, 0, j] + Sf[i, 1] * Jp[n, 1, j] \
-                    + Sf[i, 2] * Jp[n, 2, j]
-        for i in range(3):
-            for j in range(3):
-                # T_x^T R_a^T [f][ps] R_a T_x
-                sk = 0.0
-                for r in range(3):
-                    br = 0.0
-                    for s in range(3):
-                        br += B[r, s] * RTx[n, s, j]
-                    sk += RTx[n, r, i] * br
-                o[12 + i, 15 + j] += x2 * Dmf[3 * i + j]
-                o[12 + i, 3 + j] -= xn * A[i, j]
-                o[15 + i, 15 + j] += -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
-                o[15 + i, 12 + j] += x2 * Dmf[3 * j + i]
-                o[15 + i, 3 + j] -= x2 * E[i, j] + xn * C[i, j]
-    return out
 
 
 class _Grouping:
@@ -481,6 +289,8 @@ class _Grouping:
         self.starts = np.flatnonzero(np.r_[True, sorted_e[1:] != sorted_e[:-1]])
         self.unique = sorted_e[self.starts]
         counts = np.diff(np.r_[self.starts, elems.size])
+        # the points of group k are order[ptr[k]:ptr[k + 1]]
+        self.ptr = np.r_[self.starts, elems.size].astype(np.int64)
         # equal counts (the usual case: all quadrature points of each element)
         # sum as a reshape; otherwise by a sparse sum matrix
         self._count = int(counts[0]) if np.all(counts == counts[0]) else 0
@@ -574,7 +384,6 @@ class CompiledInterface:
         # elements of A and B are disjoint (two different beams)
         self.group = _Grouping(self._elems)
         ug = self.group.unique
-        self._slot = np.searchsorted(ug, self._elems)
         g = comp.geometry
         self._geo = ElementGeometry(g.length[ug], g.curvature[ug], g.chord_offset[ug])
         # dof groups: per element of A (and B) for the geometric part, per
@@ -587,7 +396,6 @@ class CompiledInterface:
         else:
             key = self.elem_a
         self._pairing = _Grouping(key)
-        self._pairing.slot = np.searchsorted(self._pairing.unique, key)
         first = self._pairing.order[self._pairing.starts]
         if not self.foundation:
             self.pair_dofs = np.concatenate([ed[self.elem_a[first]], ed[self.elem_b[first]]],
@@ -597,6 +405,11 @@ class CompiledInterface:
 
     # -- kinematics --------------------------------------------------------
     def _kin(self, comp, state, elems, xi, offset):
+        if _compiled():
+            if not hasattr(self, "_store"):
+                self._store = {}
+            return interface_kernels.point_kinematics(
+                comp.geometry, comp.ea, state, elems, xi, offset, self._store)
         r, q = state.positions, state.quaternions
         ea = comp.ea[elems]
         return interior_point_kinematics(
@@ -755,45 +568,37 @@ class CompiledInterface:
         # both sides at once: points of A, then of B (force -fA)
         f = fA if self.foundation else np.concatenate([fA, -fA])
         elems = self._elems
-        Jp = kin["Jp"]
-        Ps = Jp[:, :, 12:18]
         # per element: Q = d(P^T f) - G(mu), Kg = -W^T Q W, W = [I; -X1]
         grouping = self.group
         uel = grouping.unique
-        if fast_kernels.available:
-            c = np.ascontiguousarray
-            Q = -_load_tangent_kernel(
-                kin["x"], c(kin["phix"]), c(kin["a"]), c(kin["Ra"]), c(kin["Dx"]), c(kin["ps"]),
-                c(kin["RaT_x"]), c(kin["Jp"]), c(f), self._slot, uel.size, _COEF, _XS)
-        else:
-            Q = -grouping.sum(_point_load_tangent(kin, f))
-        PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, f))
-        mu, G = self._end_force_terms(comp, state, PsTf, J)
-        Q -= G
         if self.local:
             # rotation of the frame of A: d(w t) = D dd + Cth dtheta_A
             RxT = kA["x"][:, None, None] * kA["RaT_x"]
             Cth = D @ skew_b(d) - w[:, :, None] * skew_b(t)
-        if fast_kernels.available:
-            X = np.ascontiguousarray(X, dtype=float)
-            Kg, cel = _project_kernel(np.ascontiguousarray(Q), X, uel)
-            if self.local:
-                RxT, Cth = np.ascontiguousarray(RxT), np.ascontiguousarray(Cth)
-            else:
-                RxT = Cth = np.zeros((1, 3, 3))
-            pair, res, const = _pair_kernel(
-                np.ascontiguousarray(Jp), X, elems, m, not self.foundation,
-                np.ascontiguousarray(D), np.ascontiguousarray(fA), self.local, RxT, Cth,
-                self._pairing.slot, self._pairing.unique.size)
         else:
+            RxT = Cth = None
+        if _compiled():
+            X = np.ascontiguousarray(X, dtype=float)
+            Kg, cel, mu = interface_kernels.element_terms(
+                kin, f, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
+                state, X, self._store)
+            pair, res, const = interface_kernels.pair_terms(
+                kin["Jp"], X, elems, m, not self.foundation, D, fA, RxT, Cth,
+                self._pairing.ptr, self._pairing.order, self._store)
+        else:
+            Jp = kin["Jp"]
+            Ps = Jp[:, :, 12:18]
+            Q = -grouping.sum(_point_load_tangent(kin, f))
+            PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, f))
+            mu, G = self._end_force_terms(comp, state, PsTf, J)
+            Q -= G
             Kg, cel = _project(Q, X, uel)
-            pair, res, const = self._pairs(Jp, X, m, D, fA, RxT if self.local else None,
-                                           Cth if self.local else None)
+            pair, res, const = self._pairs(Jp, X, m, D, fA, RxT, Cth)
         return {"geo": [(uel, Kg)], "const_elem": [(uel, cel)], "mu": [(uel, mu)],
                 "pair": pair, "res": res, "pair_const": const}
 
     def _pairs(self, Jp, X, m, D, fA, RxT, Cth):
-        """Numpy version of :func:`_pair_kernel`."""
+        """Numpy version of :func:`~skfem_reissner.interface_kernels.pair_terms`."""
         Xp = X[self._elems, 0:6, :]
         Ps = Jp[:, :, 12:18]
         Pt = Jp[:, :, :12] - Ps @ Xp[:, :, :12]  # total derivative dp/dx

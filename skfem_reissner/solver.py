@@ -311,7 +311,7 @@ class _Compiled:
         beams = model.beams
         self.edofs = model.element_dofs()
         nodes = self.edofs[:, ::6] // 6
-        self.ea, self.eb = nodes[:, 0], nodes[:, 1]
+        self.ea, self.eb = np.ascontiguousarray(nodes[:, 0]), np.ascontiguousarray(nodes[:, 1])
         from .beam_kernels import ElementGeometry
 
         self.geometry = ElementGeometry(

@@ -1,0 +1,573 @@
+"""Compiled (numba) passes of the interface terms.
+
+:class:`~skfem_reissner.interfaces.CompiledInterface` evaluates, in every
+Newton iteration,
+
+1. the kinematics of its points (position, frame and their derivative with
+   respect to the element unknowns), :func:`point_kinematics`;
+2. per element of either layer, the tangent of the point forces, the end-force
+   correction ``mu = B_s^{-T} P_s^T f`` with its geometric tangent ``G(mu)``,
+   and their projection on the nodal unknowns through the condensation,
+   :func:`element_terms`;
+3. per pair of facing elements, the force stiffness, residual and constants,
+   :func:`pair_terms`.
+
+Each pass is one compiled loop, split into chunks over the two threads, that
+writes into arrays kept between iterations. They compute exactly what the
+numpy versions in :mod:`~skfem_reissner.interfaces` compute (the tests compare
+both); the rotation helpers are those of :mod:`~skfem_reissner.fast_kernels`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .fast_kernels import (
+    _COEF,
+    _JIT,
+    _XS,
+    _coefficients,
+    _lu_solve,
+    _madd,
+    _mm,
+    _msc,
+    _msub,
+    _mtv,
+    _mv,
+    _qmul,
+    _skew,
+    _spin,
+    _tangent_derivative,
+    _tangent_second_derivative,
+    _to_matrix,
+    _tr,
+    available,
+    njit,
+    prange,
+)
+
+__all__ = ["element_terms", "pair_terms", "point_kinematics"]
+
+if available:  # pragma: no cover - depends on the environment
+    import numba
+
+    def _threads() -> int:
+        return numba.get_num_threads()
+else:  # pragma: no cover
+
+    def _threads() -> int:
+        return 1
+
+
+def _chunks(n: int) -> int:
+    """Number of chunks for a loop of ``n`` items (one when small)."""
+    return _threads() if n >= 2000 else 1
+
+
+def _buffer(store: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
+    """An array kept in ``store`` between calls (allocated on first use)."""
+    a = store.get(name)
+    if a is None or a.shape != shape:
+        a = np.empty(shape)
+        store[name] = a
+    return a
+
+
+# ---------------------------------------------------------------------------
+# 1. point kinematics
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _put3(A, B):
+    for i in range(3):
+        for j in range(3):
+            A[i, j] = B[3 * i + j]
+
+
+@njit(parallel=True, **_JIT)
+def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatures, coef, xs,
+                     p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
+                     nchunks):  # pragma: no cover - compiled
+    m = elems.shape[0]
+    for c in prange(nchunks):
+        for n in range((m * c) // nchunks, (m * (c + 1)) // nchunks):
+            e = elems[n]
+            node = ea[e]
+            x = xi[n] * L[e]
+            phix = (x * (curvatures[0, e] + K0[e, 0]), x * (curvatures[1, e] + K0[e, 1]),
+                    x * (curvatures[2, e] + K0[e, 2]))
+            a = (1.0 + cho[e, 0] + strains[0, e], cho[e, 1] + strains[1, e],
+                 cho[e, 2] + strains[2, e])
+            th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
+            sinc, _h, alpha, beta, a1, b1, _a2, _b2, _g = _coefficients(th2, coef, xs)
+            Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
+            Tx = _spin(sinc, alpha, beta, phix)
+            Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
+            Ex = _spin(1.0 - alpha * th2, sinc, alpha, phix)
+            R = _mm(Ra, Ex)
+            s = (offsets[n, 0], offsets[n, 1], offsets[n, 2])
+            ps = _mv(R, s)
+            RTx = _mm(Ra, Tx)
+            wx = _mv(RTx, a)
+            arm = (x * wx[0] + ps[0], x * wx[1] + ps[1], x * wx[2] + ps[2])
+            for i in range(3):
+                p[n, i] = r[i, node] + arm[i]
+            x_out[n] = x
+            for i in range(3):
+                phix_out[n, i] = phix[i]
+                a_out[n, i] = a[i]
+                ps_out[n, i] = ps[i]
+            _put3(Rx[n], R)
+            _put3(Ra_out[n], Ra)
+            _put3(Dx_out[n], Dx)
+            _put3(RTx_out[n], RTx)
+            # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
+            J = Jp[n]
+            for i in range(3):
+                for j in range(18):
+                    J[i, j] = 0.0
+                J[i, i] = 1.0
+            Sarm = _skew(arm)
+            RaD = _mm(Ra, Dx)
+            Sps_RTx = _mm(_skew(ps), RTx)
+            x2 = x * x
+            for i in range(3):
+                for j in range(3):
+                    J[i, 3 + j] = -Sarm[3 * i + j]
+                    J[i, 12 + j] = x * RTx[3 * i + j]
+                    J[i, 15 + j] = x2 * RaD[3 * i + j] - x * Sps_RTx[3 * i + j]
+
+
+def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
+                     offsets: np.ndarray, store: dict | None = None) -> dict[str, np.ndarray]:
+    """Kinematics of interior points of material-basis elements, compiled.
+
+    Same keys and values as
+    :func:`~skfem_reissner.beam_kernels.interior_point_kinematics` for the
+    ones the interfaces use (``p``, ``Rx``, ``Jp``, ``x``, ``phix``, ``a``,
+    ``Ra``, ``Dx``, ``ps``, ``RaT_x``), with ``Jp`` of shape (m, 3, 18): the
+    multiplier columns, which are zero, are left out.
+
+    Parameters
+    ----------
+    geometry : ElementGeometry
+        Reference data of all elements of the model.
+    ea : ndarray of int, shape (nelems,)
+        Global node at end a of every element.
+    state : State
+        Nodal positions and quaternions, element strains and curvatures.
+    elems, xi, offsets : ndarray, shapes (m,), (m,), (m, 3)
+        Element, position along it (0 to 1) and section offset of each point.
+    store : dict, optional
+        Arrays kept between calls (the result lives in them).
+
+    Returns
+    -------
+    dict of ndarray
+    """
+    store = {} if store is None else store
+    m = elems.shape[0]
+    out = {
+        "p": _buffer(store, "p", (m, 3)), "Rx": _buffer(store, "Rx", (m, 3, 3)),
+        "Jp": _buffer(store, "Jp", (m, 3, 18)), "x": _buffer(store, "x", (m,)),
+        "phix": _buffer(store, "phix", (m, 3)), "a": _buffer(store, "a", (m, 3)),
+        "Ra": _buffer(store, "Ra", (m, 3, 3)), "Dx": _buffer(store, "Dx", (m, 3, 3)),
+        "ps": _buffer(store, "ps", (m, 3)), "RaT_x": _buffer(store, "RaT_x", (m, 3, 3)),
+    }
+    _kinematics_loop(
+        elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, ea,
+        state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
+        out["p"], out["Rx"], out["Jp"], out["x"], out["phix"], out["a"], out["Ra"],
+        out["Dx"], out["ps"], out["RaT_x"], _chunks(m))
+    return out
+
+
+# ---------------------------------------------------------------------------
+# 2. per element: force tangent, end-force correction, projection
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+                      Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
+    """Add the tangent of the dead force ``force[n]`` at point ``n`` to ``Q`` (18 x 18).
+
+    The leading block (``r_a, theta_a, r_b, theta_b, Gamma, kappa``) of the
+    tangent of :func:`~skfem_reissner.beam_kernels.interior_point_load`.
+    """
+    xn = x[n]
+    x2 = xn * xn
+    f0, f1, f2 = force[n, 0], force[n, 1], force[n, 2]
+    p0, p1, p2 = ps[n, 0], ps[n, 1], ps[n, 2]
+    Sf[0, 1], Sf[0, 2], Sf[1, 0], Sf[1, 2], Sf[2, 0], Sf[2, 1] = -f2, f1, f2, -f0, -f1, f0
+    Sp[0, 1], Sp[0, 2], Sp[1, 0], Sp[1, 2], Sp[2, 0], Sp[2, 1] = -p2, p1, p2, -p0, -p1, p0
+    Sf[0, 0] = Sf[1, 1] = Sf[2, 2] = 0.0
+    Sp[0, 0] = Sp[1, 1] = Sp[2, 2] = 0.0
+    nu = (p1 * f2 - p2 * f1, p2 * f0 - p0 * f2, p0 * f1 - p1 * f0)
+    yf = (Ra[n, 0, 0] * f0 + Ra[n, 1, 0] * f1 + Ra[n, 2, 0] * f2,
+          Ra[n, 0, 1] * f0 + Ra[n, 1, 1] * f1 + Ra[n, 2, 1] * f2,
+          Ra[n, 0, 2] * f0 + Ra[n, 1, 2] * f1 + Ra[n, 2, 2] * f2)
+    ynu = (Ra[n, 0, 0] * nu[0] + Ra[n, 1, 0] * nu[1] + Ra[n, 2, 0] * nu[2],
+           Ra[n, 0, 1] * nu[0] + Ra[n, 1, 1] * nu[1] + Ra[n, 2, 1] * nu[2],
+           Ra[n, 0, 2] * nu[0] + Ra[n, 1, 2] * nu[1] + Ra[n, 2, 2] * nu[2])
+    phi = (phix[n, 0], phix[n, 1], phix[n, 2])
+    mphi = (-phi[0], -phi[1], -phi[2])
+    av = (a[n, 0], a[n, 1], a[n, 2])
+    th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+    _s, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
+    Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
+    Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
+    H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
+    for i in range(3):
+        for j in range(3):
+            sa = 0.0
+            sb = 0.0
+            se = 0.0
+            for r in range(3):
+                re = Dx[n, 0, i] * Ra[n, r, 0] + Dx[n, 1, i] * Ra[n, r, 1] \
+                    + Dx[n, 2, i] * Ra[n, r, 2]
+                sb += Sf[i, r] * Sp[r, j]
+                sa += RTx[n, r, i] * Sf[r, j]
+                se += re * Sf[r, j]
+            A[i, j] = sa
+            B[i, j] = sb
+            E[i, j] = se
+    for i in range(3):
+        for j in range(3):
+            Nn[i, j] = B[i, j]
+    Nn[0, 1] -= nu[2]
+    Nn[0, 2] += nu[1]
+    Nn[1, 0] += nu[2]
+    Nn[1, 2] -= nu[0]
+    Nn[2, 0] -= nu[1]
+    Nn[2, 1] += nu[0]
+    for i in range(3):
+        for j in range(3):
+            sc = 0.0
+            for r in range(3):
+                sc += RTx[n, r, i] * Nn[r, j]
+            C[i, j] = sc
+    # theta_a row: [f] Jp[:, 3:18]
+    for i in range(3):
+        for j in range(3, 18):
+            Q[3 + i, j] += Sf[i, 0] * Jp[n, 0, j] + Sf[i, 1] * Jp[n, 1, j] \
+                + Sf[i, 2] * Jp[n, 2, j]
+    for i in range(3):
+        for j in range(3):
+            sk = 0.0
+            for r in range(3):
+                br = 0.0
+                for s in range(3):
+                    br += B[r, s] * RTx[n, s, j]
+                sk += RTx[n, r, i] * br
+            Q[12 + i, 15 + j] += x2 * Dmf[3 * i + j]
+            Q[12 + i, 3 + j] -= xn * A[i, j]
+            Q[15 + i, 15 + j] += -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
+            Q[15 + i, 12 + j] += x2 * Dmf[3 * j + i]
+            Q[15 + i, 3 + j] -= x2 * E[i, j] + xn * C[i, j]
+
+
+@njit(**_JIT)
+def _add3(Q, r0, c0, s, B):
+    """``Q[r0:r0+3, c0:c0+3] += s * B`` (B a 3x3 tuple)."""
+    for i in range(3):
+        for j in range(3):
+            Q[r0 + i, c0 + j] += s * B[3 * i + j]
+
+
+@njit(**_JIT)
+def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs, rhs,
+               mu, mu_out):  # pragma: no cover - compiled
+    """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``)."""
+    L = L_all[e]
+    L2 = L * L
+    na, nb = ea[e], eb[e]
+    qa = (q[0, na], q[1, na], q[2, na], q[3, na])
+    qb = (q[0, nb], q[1, nb], q[2, nb], q[3, nb])
+    phi = (L * (curvatures[0, e] + K0[e, 0]), L * (curvatures[1, e] + K0[e, 1]),
+           L * (curvatures[2, e] + K0[e, 2]))
+    a = (1.0 + cho[e, 0] + strains[0, e], cho[e, 1] + strains[1, e],
+         cho[e, 2] + strains[2, e])
+    x = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
+    sinc, hs, alpha, beta, a1, b1, a2, b2, _g = _coefficients(x, coef, xs)
+    Ra = _to_matrix(qa)
+    T = _spin(sinc, alpha, beta, phi)
+    RaT = _mm(Ra, T)
+    p = _qmul(qa, (np.cos(0.5 * np.sqrt(x)), hs * phi[0], hs * phi[1], hs * phi[2]))
+    eq = _qmul(qb, (p[0], -p[1], -p[2], -p[3]))
+    if eq[0] < 0.0:
+        eq = (-eq[0], -eq[1], -eq[2], -eq[3])
+    we = eq[0]
+    ve = (eq[1], eq[2], eq[3])
+    P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]
+    Re = _to_matrix(eq)
+    D = _tangent_derivative(phi, a, alpha, beta, a1, b1)
+    RaD = _mm(Ra, D)
+    Qk = _msc(L, _mm(Re, RaT))
+    # B_s^T mu = v with B_s = [[-L Ra T, -L^2 Ra D], [0, -P Qk]]
+    C11 = _msc(-L, RaT)
+    C12 = _msc(-L2, RaD)
+    C22 = _msc(-1.0, _mm(P, Qk))
+    for i in range(6):
+        for j in range(6):
+            Bs[i, j] = 0.0
+        rhs[i, 0] = v[i]
+    for i in range(3):
+        for j in range(3):
+            Bs[i, j] = C11[3 * j + i]
+            Bs[3 + i, j] = C12[3 * j + i]
+            Bs[3 + i, 3 + j] = C22[3 * j + i]
+    _lu_solve(Bs, rhs, mu, 6, 1)
+    for i in range(6):
+        mu_out[i] = mu[i, 0]
+    force = (mu[0, 0], mu[1, 0], mu[2, 0])
+    moment = (mu[3, 0], mu[4, 0], mu[5, 0])
+    # G(mu): derivative of the nodal and constitutive rows at end forces mu
+    w = _mv(RaT, a)
+    ybar = _mtv(Ra, force)
+    u = (we * moment[0] + ve[1] * moment[2] - ve[2] * moment[1],
+         we * moment[1] + ve[2] * moment[0] - ve[0] * moment[2],
+         we * moment[2] + ve[0] * moment[1] - ve[1] * moment[0])
+    z = _mtv(Re, u)
+    mbar = _mtv(Ra, z)
+    SN = _skew(force)
+    Mv = (moment[0] * ve[0], moment[0] * ve[1], moment[0] * ve[2],
+          moment[1] * ve[0], moment[1] * ve[1], moment[1] * ve[2],
+          moment[2] * ve[0], moment[2] * ve[1], moment[2] * ve[2])
+    Z = _msc(-0.5, _madd(Mv, _mm(_skew(moment), P)))
+    Y = _mm(_tr(Re), _madd(_skew(u), Z))
+    mphi = (-phi[0], -phi[1], -phi[2])
+    Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
+    Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
+    H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
+    TtRaT = _tr(RaT)
+    TtRaTY = _mm(TtRaT, Y)
+    ta, tb, sG, sk = 3, 9, 12, 15
+    _add3(Q, tb, tb, -1.0, Z)
+    _add3(Q, tb, ta, 1.0, _mm(Z, Re))
+    _add3(Q, tb, sk, 1.0, _mm(Z, Qk))
+    _add3(Q, ta, ta, -1.0, _madd(_msc(-L, _mm(SN, _skew(w))), _mm(Y, Re)))
+    _add3(Q, ta, sk, -1.0, _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk)))
+    _add3(Q, ta, sG, -L, _mm(SN, RaT))
+    _add3(Q, ta, tb, 1.0, Y)
+    _add3(Q, sG, sk, -L2, Dmy)
+    _add3(Q, sG, ta, L, _mm(TtRaT, SN))
+    _add3(Q, sk, sk, -1.0, _madd(_madd(_msc(-L2 * L, H), _msc(L2, Dmm)),
+                                 _msc(L, _mm(TtRaTY, Qk))))
+    _add3(Q, sk, sG, -L2, _tr(Dmy))
+    _add3(Q, sk, ta, 1.0, _madd(_msc(L2, _mm(_tr(RaD), SN)),
+                                _msc(L, _msub(_mm(TtRaT, _skew(z)), _mm(TtRaTY, Re)))))
+    _add3(Q, sk, tb, L, TtRaTY)
+
+
+@njit(parallel=True, **_JIT)
+def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0, cho, ea,
+                  eb, q, strains, curvatures, X, coef, xs, Kg, cel, mu_out,
+                  nchunks):  # pragma: no cover - compiled
+    k = uel.shape[0]
+    for c in prange(nchunks):
+        Q = np.empty((18, 18))
+        QW = np.empty((18, 12))
+        vq = np.empty(18)
+        Sf = np.empty((3, 3))
+        Sp = np.empty((3, 3))
+        A = np.empty((3, 3))
+        B = np.empty((3, 3))
+        C = np.empty((3, 3))
+        E = np.empty((3, 3))
+        Nn = np.empty((3, 3))
+        Bs = np.empty((6, 6))
+        rhs = np.empty((6, 1))
+        mu = np.empty((6, 1))
+        v = np.empty(6)
+        for kk in range((k * c) // nchunks, (k * (c + 1)) // nchunks):
+            e = uel[kk]
+            for i in range(18):
+                for j in range(18):
+                    Q[i, j] = 0.0
+            for i in range(6):
+                v[i] = 0.0
+            for t in range(ptr[kk], ptr[kk + 1]):
+                n = order[t]
+                _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+                                  Sf, Sp, A, B, C, E, Nn)
+                for j in range(6):
+                    v[j] += Jp[n, 0, 12 + j] * force[n, 0] + Jp[n, 1, 12 + j] * force[n, 1] \
+                        + Jp[n, 2, 12 + j] * force[n, 2]
+            # Q holds d(P^T f); the element's share is Q - G(mu) with a minus
+            # sign (the forces act on the element): Qe = -(dPtf) - G
+            for i in range(18):
+                for j in range(18):
+                    Q[i, j] = -Q[i, j]
+            _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
+                       rhs, mu, mu_out[kk])
+            # Kg = -W^T Q W and cel = W^T Q[:, 12:18] X0 with W = [I; -X1]
+            for i in range(18):
+                acc = 0.0
+                for s in range(6):
+                    acc += Q[i, 12 + s] * X[e, s, 12]
+                vq[i] = acc
+                for j in range(12):
+                    acc = Q[i, j]
+                    for s in range(6):
+                        acc -= Q[i, 12 + s] * X[e, s, j]
+                    QW[i, j] = acc
+            for i in range(12):
+                acc = vq[i]
+                for s in range(6):
+                    acc -= X[e, s, i] * vq[12 + s]
+                cel[kk, i] = acc
+                for j in range(12):
+                    acc = -QW[i, j]
+                    for s in range(6):
+                        acc += X[e, s, i] * QW[12 + s, j]
+                    Kg[kk, i, j] = acc
+
+
+def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,
+                  uel: np.ndarray, geometry, ea: np.ndarray, eb: np.ndarray, state,
+                  X: np.ndarray, store: dict | None = None):
+    """Geometric tangent, constants and end-force corrections per element.
+
+    Parameters
+    ----------
+    kin : dict
+        :func:`point_kinematics` of the points (both sides stacked).
+    force : ndarray, shape (m, 3)
+        Force on each point (global basis, quadrature weight included).
+    ptr, order : ndarray of int
+        The points of element ``uel[k]`` are ``order[ptr[k]:ptr[k + 1]]``.
+    uel : ndarray of int, shape (k,)
+        Elements with points (each once).
+    geometry, ea, eb, state
+        Reference data of all elements, their end nodes, the state.
+    X : ndarray, shape (nelems, 12, 13)
+        Condensation output of all elements.
+    store : dict, optional
+        Arrays kept between calls.
+
+    Returns
+    -------
+    Kg : ndarray, shape (k, 12, 12)
+    cel : ndarray, shape (k, 12)
+    mu : ndarray, shape (k, 6)
+    """
+    store = {} if store is None else store
+    k = uel.shape[0]
+    Kg = _buffer(store, "Kg", (k, 12, 12))
+    cel = _buffer(store, "cel", (k, 12))
+    mu = _buffer(store, "mu", (k, 6))
+    _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["Ra"], kin["Dx"],
+                  kin["ps"], kin["RaT_x"], kin["Jp"], np.ascontiguousarray(force),
+                  geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
+                  state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
+                  Kg, cel, mu, _chunks(k))
+    return Kg, cel, mu
+
+
+# ---------------------------------------------------------------------------
+# 3. per element pair: force stiffness, residual, constants
+# ---------------------------------------------------------------------------
+
+
+@njit(parallel=True, **_JIT)
+def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, pair, res,
+               const, nchunks):  # pragma: no cover - compiled
+    nc = 24 if two_sided else 12
+    nside = 2 if two_sided else 1
+    npairs = ptr.shape[0] - 1
+    for c in prange(nchunks):
+        Pc = np.empty((3, nc))
+        DP = np.empty((3, nc))
+        dd = np.empty(3)
+        rhs = np.empty(3)
+        for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
+            P = pair[q]
+            for i in range(nc):
+                res[q, i] = 0.0
+                const[q, i] = 0.0
+                for j in range(nc):
+                    P[i, j] = 0.0
+            for t in range(ptr[q], ptr[q + 1]):
+                n = order[t]
+                for i in range(3):
+                    dd[i] = 0.0
+                for side in range(nside):
+                    kp = n + side * m
+                    e = elems[kp]
+                    sg = 1.0 if side == 0 else -1.0
+                    for i in range(3):
+                        cc = 0.0
+                        for s in range(6):
+                            cc -= Jp[kp, i, 12 + s] * X[e, s, 12]
+                        dd[i] -= sg * cc
+                        for j in range(12):
+                            val = Jp[kp, i, j]
+                            for s in range(6):
+                                val -= Jp[kp, i, 12 + s] * X[e, s, j]
+                            Pc[i, side * 12 + j] = sg * val
+                for i in range(3):
+                    rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
+                    for j in range(nc):
+                        DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
+                            + D[n, i, 2] * Pc[2, j]
+                if local:
+                    e = elems[n]
+                    for i in range(3):
+                        # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
+                        for j in range(12):
+                            acc = 0.0
+                            for r in range(3):
+                                st = 0.0
+                                for s in range(3):
+                                    st -= RxT[n, r, s] * X[e, 3 + s, j]
+                                if j == 3 + r:
+                                    st += 1.0
+                                acc += Cth[n, i, r] * st
+                            DP[i, j] -= acc
+                        acc = 0.0
+                        for r in range(3):
+                            ct = 0.0
+                            for s in range(3):
+                                ct -= RxT[n, r, s] * X[e, 3 + s, 12]
+                            acc += Cth[n, i, r] * ct
+                        rhs[i] += acc
+                for i in range(nc):
+                    p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
+                    res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
+                    const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
+                    for j in range(nc):
+                        P[i, j] += p0 * DP[0, j] + p1 * DP[1, j] + p2 * DP[2, j]
+
+
+def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
+               D: np.ndarray, fA: np.ndarray, RxT: np.ndarray | None, Cth: np.ndarray | None,
+               ptr: np.ndarray, order: np.ndarray, store: dict | None = None):
+    """Force stiffness, residual and constants of every element pair.
+
+    Per point: ``Pt = P_x - P_s X1`` on each side, ``Pc = [PtA, -PtB]``,
+    ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const =
+    -Pc^T (D dd + Cth cth)`` (the frame terms with ``RxT`` and ``Cth``, the
+    interface frame only), summed over the points ``order[ptr[q]:ptr[q + 1]]``
+    of pair ``q``.
+
+    Returns
+    -------
+    pair : ndarray, shape (npairs, nc, nc)
+    res, const : ndarray, shape (npairs, nc)
+        ``nc`` is 24 for two layers, 12 for a foundation.
+    """
+    store = {} if store is None else store
+    npairs = ptr.shape[0] - 1
+    nc = 24 if two_sided else 12
+    pair = _buffer(store, "pair", (npairs, nc, nc))
+    res = _buffer(store, "res", (npairs, nc))
+    const = _buffer(store, "const", (npairs, nc))
+    local = RxT is not None
+    if not local:
+        RxT = Cth = np.zeros((1, 3, 3))
+    _pair_loop(Jp, X, elems, m, two_sided, np.ascontiguousarray(D), np.ascontiguousarray(fA),
+               local, np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order,
+               pair, res, const, _chunks(npairs))
+    return pair, res, const

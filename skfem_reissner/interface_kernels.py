@@ -189,12 +189,14 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 
 
 @njit(**_JIT)
-def _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
                       Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
-    """Add the tangent of the dead force ``force[n]`` at point ``n`` to ``Q`` (18 x 18).
+    """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from ``Q``.
 
-    The leading block (``r_a, theta_a, r_b, theta_b, Gamma, kappa``) of the
-    tangent of :func:`~skfem_reissner.beam_kernels.interior_point_load`.
+    ``Q`` (12 x 12) is the block of the unknowns ``theta_a, theta_b, Gamma,
+    kappa`` (compact indices 0, 3, 6, 9) of the tangent of
+    :func:`~skfem_reissner.beam_kernels.interior_point_load`: the rows and
+    columns of ``r_a`` and ``r_b`` are zero.
     """
     xn = x[n]
     x2 = xn * xn
@@ -248,11 +250,14 @@ def _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
             for r in range(3):
                 sc += RTx[n, r, i] * Nn[r, j]
             C[i, j] = sc
-    # theta_a row: [f] Jp[:, 3:18]
+    # theta_a row: [f] dp/d(theta_a, Gamma, kappa) (dp/dtheta_b is zero)
     for i in range(3):
-        for j in range(3, 18):
-            Q[3 + i, j] += Sf[i, 0] * Jp[n, 0, j] + Sf[i, 1] * Jp[n, 1, j] \
-                + Sf[i, 2] * Jp[n, 2, j]
+        for j in range(3):
+            Q[i, j] -= Sf[i, 0] * Jp[n, 0, 3 + j] + Sf[i, 1] * Jp[n, 1, 3 + j] \
+                + Sf[i, 2] * Jp[n, 2, 3 + j]
+        for j in range(6):
+            Q[i, 6 + j] -= Sf[i, 0] * Jp[n, 0, 12 + j] + Sf[i, 1] * Jp[n, 1, 12 + j] \
+                + Sf[i, 2] * Jp[n, 2, 12 + j]
     for i in range(3):
         for j in range(3):
             sk = 0.0
@@ -261,11 +266,11 @@ def _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
                 for s in range(3):
                     br += B[r, s] * RTx[n, s, j]
                 sk += RTx[n, r, i] * br
-            Q[12 + i, 15 + j] += x2 * Dmf[3 * i + j]
-            Q[12 + i, 3 + j] -= xn * A[i, j]
-            Q[15 + i, 15 + j] += -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
-            Q[15 + i, 12 + j] += x2 * Dmf[3 * j + i]
-            Q[15 + i, 3 + j] -= x2 * E[i, j] + xn * C[i, j]
+            Q[6 + i, 9 + j] -= x2 * Dmf[3 * i + j]
+            Q[6 + i, j] += xn * A[i, j]
+            Q[9 + i, 9 + j] -= -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
+            Q[9 + i, 6 + j] -= x2 * Dmf[3 * j + i]
+            Q[9 + i, j] += x2 * E[i, j] + xn * C[i, j]
 
 
 @njit(**_JIT)
@@ -279,7 +284,10 @@ def _add3(Q, r0, c0, s, B):
 @njit(**_JIT)
 def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs, rhs,
                mu, mu_out):  # pragma: no cover - compiled
-    """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``)."""
+    """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``).
+
+    ``Q`` is the compact 12 x 12 block of ``theta_a, theta_b, Gamma, kappa``.
+    """
     L = L_all[e]
     L2 = L * L
     na, nb = ea[e], eb[e]
@@ -343,7 +351,7 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
     TtRaT = _tr(RaT)
     TtRaTY = _mm(TtRaT, Y)
-    ta, tb, sG, sk = 3, 9, 12, 15
+    ta, tb, sG, sk = 0, 3, 6, 9  # compact indices of Q
     _add3(Q, tb, tb, -1.0, Z)
     _add3(Q, tb, ta, 1.0, _mm(Z, Re))
     _add3(Q, tb, sk, 1.0, _mm(Z, Qk))
@@ -363,13 +371,14 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
 
 @njit(parallel=True, **_JIT)
 def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0, cho, ea,
-                  eb, q, strains, curvatures, X, coef, xs, Kg, cel, mu_out,
+                  eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out,
                   nchunks):  # pragma: no cover - compiled
     k = uel.shape[0]
+    # compact index of Q -> nodal column (theta_a, theta_b) of X / K
     for c in prange(nchunks):
-        Q = np.empty((18, 18))
-        QW = np.empty((18, 12))
-        vq = np.empty(18)
+        Q = np.empty((12, 12))
+        QW = np.empty((12, 12))
+        vq = np.empty(12)
         Sf = np.empty((3, 3))
         Sp = np.empty((3, 3))
         A = np.empty((3, 3))
@@ -383,52 +392,61 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
         v = np.empty(6)
         for kk in range((k * c) // nchunks, (k * (c + 1)) // nchunks):
             e = uel[kk]
-            for i in range(18):
-                for j in range(18):
+            for i in range(12):
+                for j in range(12):
                     Q[i, j] = 0.0
             for i in range(6):
                 v[i] = 0.0
             for t in range(ptr[kk], ptr[kk + 1]):
                 n = order[t]
-                _add_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+                _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
                                   Sf, Sp, A, B, C, E, Nn)
                 for j in range(6):
                     v[j] += Jp[n, 0, 12 + j] * force[n, 0] + Jp[n, 1, 12 + j] * force[n, 1] \
                         + Jp[n, 2, 12 + j] * force[n, 2]
-            # Q holds d(P^T f); the element's share is Q - G(mu) with a minus
-            # sign (the forces act on the element): Qe = -(dPtf) - G
-            for i in range(18):
-                for j in range(18):
-                    Q[i, j] = -Q[i, j]
+            # Q = -d(P^T f) - G(mu): the element's share of the point forces
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
-            # Kg = -W^T Q W and cel = W^T Q[:, 12:18] X0 with W = [I; -X1]
-            for i in range(18):
+            # K += -W^T Q W and cel = W^T Q[:, strains] X0 with W = [I; -X1]
+            # (rows and columns of Q: theta_a, theta_b, then the six strains)
+            for i in range(12):
                 acc = 0.0
                 for s in range(6):
-                    acc += Q[i, 12 + s] * X[e, s, 12]
+                    acc += Q[i, 6 + s] * X[e, s, 12]
                 vq[i] = acc
                 for j in range(12):
-                    acc = Q[i, j]
+                    acc = 0.0
                     for s in range(6):
-                        acc -= Q[i, 12 + s] * X[e, s, j]
+                        acc -= Q[i, 6 + s] * X[e, s, j]
                     QW[i, j] = acc
+                for j in range(3):
+                    QW[i, 3 + j] += Q[i, j]
+                    QW[i, 9 + j] += Q[i, 3 + j]
             for i in range(12):
-                acc = vq[i]
+                # nodal row i: theta rows of Q at compact 0..2 (i = 3..5), 3..5 (i = 9..11)
+                acc = 0.0
                 for s in range(6):
-                    acc -= X[e, s, i] * vq[12 + s]
+                    acc -= X[e, s, i] * vq[6 + s]
+                if 3 <= i < 6:
+                    acc += vq[i - 3]
+                elif i >= 9:
+                    acc += vq[i - 6]
                 cel[kk, i] = acc
                 for j in range(12):
-                    acc = -QW[i, j]
+                    acc = 0.0
                     for s in range(6):
-                        acc += X[e, s, i] * QW[12 + s, j]
-                    Kg[kk, i, j] = acc
+                        acc += X[e, s, i] * QW[6 + s, j]
+                    if 3 <= i < 6:
+                        acc -= QW[i - 3, j]
+                    elif i >= 9:
+                        acc -= QW[i - 6, j]
+                    K[e, i, j] += acc
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,
                   uel: np.ndarray, geometry, ea: np.ndarray, eb: np.ndarray, state,
-                  X: np.ndarray, store: dict | None = None):
-    """Geometric tangent, constants and end-force corrections per element.
+                  X: np.ndarray, K: np.ndarray, store: dict | None = None):
+    """Geometric tangent (added to ``K``), constants and end-force corrections.
 
     Parameters
     ----------
@@ -444,26 +462,31 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
         Reference data of all elements, their end nodes, the state.
     X : ndarray, shape (nelems, 12, 13)
         Condensation output of all elements.
+    K : ndarray, shape (nelems, 12, 12), C-contiguous
+        Condensed element matrices; ``-W^T Q W`` of every element in ``uel``
+        is added in place.
     store : dict, optional
         Arrays kept between calls.
 
     Returns
     -------
-    Kg : ndarray, shape (k, 12, 12)
     cel : ndarray, shape (k, 12)
+        Right-hand-side constants on the element dofs.
     mu : ndarray, shape (k, 6)
+        End-force corrections ``lambda = lambda' + mu``.
     """
     store = {} if store is None else store
     k = uel.shape[0]
-    Kg = _buffer(store, "Kg", (k, 12, 12))
+    if not (K.flags.c_contiguous and K.dtype == np.float64):
+        raise ValueError("K must be a C-contiguous float64 array (it is updated in place)")
     cel = _buffer(store, "cel", (k, 12))
     mu = _buffer(store, "mu", (k, 6))
     _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["Ra"], kin["Dx"],
                   kin["ps"], kin["RaT_x"], kin["Jp"], np.ascontiguousarray(force),
                   geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
                   state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
-                  Kg, cel, mu, _chunks(k))
-    return Kg, cel, mu
+                  K, cel, mu, _chunks(k))
+    return cel, mu
 
 
 # ---------------------------------------------------------------------------
@@ -472,8 +495,8 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 
 
 @njit(parallel=True, **_JIT)
-def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, pair, res,
-               const, nchunks):  # pragma: no cover - compiled
+def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, symmetric,
+               pair, res, const, nchunks):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
     nside = 2 if two_sided else 1
     npairs = ptr.shape[0] - 1
@@ -537,8 +560,12 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, p
                     p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
                     res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
                     const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
-                    for j in range(nc):
+                    for j in range(i if symmetric else 0, nc):
                         P[i, j] += p0 * DP[0, j] + p1 * DP[1, j] + p2 * DP[2, j]
+            if symmetric:
+                for i in range(nc):
+                    for j in range(i):
+                        P[i, j] = P[j, i]
 
 
 def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
@@ -550,7 +577,8 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const =
     -Pc^T (D dd + Cth cth)`` (the frame terms with ``RxT`` and ``Cth``, the
     interface frame only), summed over the points ``order[ptr[q]:ptr[q + 1]]``
-    of pair ``q``.
+    of pair ``q``. With a symmetric ``D`` in the global basis only the upper
+    triangle is computed and mirrored.
 
     Returns
     -------
@@ -567,7 +595,11 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     local = RxT is not None
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
-    _pair_loop(Jp, X, elems, m, two_sided, np.ascontiguousarray(D), np.ascontiguousarray(fA),
-               local, np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order,
+    D = np.ascontiguousarray(D)
+    # Pc^T D Pc is symmetric with a symmetric law tangent in the global basis:
+    # half the products
+    symmetric = not local and bool(np.array_equal(D, np.swapaxes(D, 1, 2)))
+    _pair_loop(Jp, X, elems, m, two_sided, D, np.ascontiguousarray(fA), local,
+               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, symmetric,
                pair, res, const, _chunks(npairs))
     return pair, res, const

@@ -529,7 +529,7 @@ class CompiledInterface:
         G[:, sk, tb] = -Lm * TtRaTY
         return mu, G
 
-    def contribute(self, comp, state, X, J):
+    def contribute(self, comp, state, X, J, K=None):
         """Residual, tangents and right-hand-side constants of the interface.
 
         Parameters
@@ -541,6 +541,9 @@ class CompiledInterface:
         J : ndarray, shape (nelems, 24, 24), or None
             Element tangents (their closure rows give ``B_s``); when not
             given, ``B_s`` is formed from the state.
+        K : ndarray, shape (nelems, 12, 12), optional
+            Condensed element matrices. When given, the geometric tangent is
+            added to them in place (``geo`` is then empty).
 
         Returns
         -------
@@ -579,9 +582,11 @@ class CompiledInterface:
             RxT = Cth = None
         if _compiled():
             X = np.ascontiguousarray(X, dtype=float)
-            Kg, cel, mu = interface_kernels.element_terms(
+            Kt = np.zeros((comp.model.nelems, 12, 12)) if K is None else K
+            cel, mu = interface_kernels.element_terms(
                 kin, f, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
-                state, X, self._store)
+                state, X, Kt, self._store)
+            geo = [(uel, Kt[uel])] if K is None else []
             pair, res, const = interface_kernels.pair_terms(
                 kin["Jp"], X, elems, m, not self.foundation, D, fA, RxT, Cth,
                 self._pairing.ptr, self._pairing.order, self._store)
@@ -593,8 +598,9 @@ class CompiledInterface:
             mu, G = self._end_force_terms(comp, state, PsTf, J)
             Q -= G
             Kg, cel = _project(Q, X, uel)
+            geo = [(uel, Kg)]
             pair, res, const = self._pairs(Jp, X, m, D, fA, RxT, Cth)
-        return {"geo": [(uel, Kg)], "const_elem": [(uel, cel)], "mu": [(uel, mu)],
+        return {"geo": geo, "const_elem": [(uel, cel)], "mu": [(uel, mu)],
                 "pair": pair, "res": res, "pair_const": const}
 
     def _pairs(self, Jp, X, m, D, fA, RxT, Cth):

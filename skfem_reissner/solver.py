@@ -418,7 +418,7 @@ class _Compiled:
         const = np.zeros(nd)
         mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
         for itf in self.interfaces:
-            out = itf.contribute(self, state, X, J)
+            out = itf.contribute(self, state, X, J, K)
             R += np.bincount(itf.pair_dofs.ravel(), out["res"].ravel(), nd)
             const += np.bincount(itf.pair_dofs.ravel(), out["pair_const"].ravel(), nd)
             for el, kg in out["geo"]:

@@ -1,6 +1,7 @@
 """Assembly: banded and general sparse storage solve the same system."""
 
 import numpy as np
+import pytest
 
 from skfem_reissner.assembly import Assembler
 
@@ -30,3 +31,61 @@ def test_banded_and_sparse_solutions_match_dense():
         x = np.zeros(nd)
         x[asm.free_dofs] = asm.solve([K, E], rhs[asm.free_dofs])
         assert np.allclose(x, ref, rtol=1e-10, atol=1e-12)
+
+
+def _dense(groups, mats, nd):
+    dense = np.zeros((nd, nd))
+    for dofs, m in zip(groups, mats):
+        for e in range(dofs.shape[0]):
+            dense[np.ix_(dofs[e], dofs[e])] += m[e]
+    return dense
+
+
+def test_band_sweep_of_interleaved_groups_matches_dense():
+    """Two coupled chains (the pattern of bonded layers): elements of each
+    chain and 24-dof pairs across them, with constrained dofs, summed into
+    band storage in one sweep; stale buffer contents must not leak."""
+    rng = np.random.default_rng(1)
+    nel = 25
+    nn = nel + 1
+    nd = 12 * nn
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * nn
+    elems = np.concatenate([chain_a, chain_b])
+    pairs = np.concatenate([chain_a, chain_b], axis=1)
+    free = np.ones(nd, dtype=bool)
+    free[:6] = False
+    free[6 * nn : 6 * nn + 3] = False
+    K = rng.normal(size=(2 * nel, 12, 12))
+    P = rng.normal(size=(nel, 24, 24))
+    asm = Assembler([elems, pairs], nd, free)
+    assert asm.banded and asm.half_bandwidth == 23  # facing nodes interleaved
+    f = asm.free_dofs
+    ref = _dense([elems, pairs], [K, P], nd)[np.ix_(f, f)]
+    ab = asm.band([K, P])
+    k = asm.half_bandwidth
+    got = np.zeros_like(ref)
+    for j in range(f.size):
+        for i in range(max(0, j - k), min(f.size, j + k + 1)):
+            got[i, j] = ab[2 * k + i - j, j]
+    # the same sums up to the order of the additions
+    assert np.allclose(got, ref, rtol=0, atol=1e-14 * np.abs(ref).max())
+    assert np.array_equal(got != 0, ref != 0)
+    assert not np.any(ab[:k])  # the LU's fill-in rows start zero
+    # solve() reuses its buffer: a second solve with other matrices is exact too
+    rhs = rng.normal(size=f.size)
+    for scale in (1.0, 2.0):
+        KK = K + 30 * scale * np.eye(12)
+        PP = scale * P
+        A = _dense([elems, pairs], [KK, PP], nd)[np.ix_(f, f)]
+        x = asm.solve([KK, PP], rhs)
+        assert np.allclose(A @ x, rhs, rtol=0, atol=1e-10 * np.abs(rhs).max())
+
+
+def test_band_input_is_checked():
+    dofs = np.array([[0, 1], [1, 2]])
+    asm = Assembler(dofs, 3, np.array([False, True, True]))
+    with pytest.raises(ValueError, match="groups"):
+        asm.band([np.ones((2, 2, 2)), np.ones((2, 2, 2))])
+    with pytest.raises(ValueError, match="shape"):
+        asm.band(np.ones((3, 2, 2)))

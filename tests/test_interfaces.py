@@ -267,3 +267,70 @@ def test_linear_law_and_errors():
     m2.foundation(top, Linear(1.0), region="no-such-tag")
     with pytest.raises(ValueError, match="no-such-tag"):
         sr.solve(m2)
+
+
+def _random_full_state(model, rng):
+    s = _random_state(model, rng)
+    return type(s)(s.positions, s.quaternions, 0.01 * rng.normal(size=s.strains.shape),
+                   0.3 * rng.normal(size=s.curvatures.shape), rng.normal(size=s.forces.shape),
+                   rng.normal(size=s.moments.shape))
+
+
+def _compiled_vs_numpy_models():
+    sec_a, sec_b = sr.Section(50, 40, 30, 5, 4, 3), sr.Section(60, 30, 20, 4, 5, 3)
+    out = []
+    for frame in ("global", "interface"):  # non-matching meshes, offsets on the faces
+        b1 = sr.Beam(sr.arc_mesh(radius=2.0, angle=1.0, nelems=5), sec_a)
+        b2 = sr.Beam(sr.arc_mesh(radius=2.2, angle=1.0, nelems=3, start=(0, -0.2, 0)), sec_b)
+        model = sr.Model([b1, b2])
+        model.interface(b1, b2, Linear([3.0, 5.0, 7.0]), offset_a=[0, -0.1, 0.05],
+                        offset_b=[0, 0.1, 0.0], frame=frame, cutoff=1.0, order=3)
+        out.append(model)
+    beam = sr.Beam(sr.helix_mesh(radius=1.0, pitch=0.5, turns=0.5, nelems=4), sec_a)
+    model = sr.Model([beam])
+    model.foundation(beam, sr.laws.TanhAdhesive([4.0, 3.0, 5.0], d0=0.05, w=0.02),
+                     offset=[0.0, 0.1, -0.2])
+    out.append(model)
+    return out
+
+
+@pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
+@pytest.mark.parametrize("case", range(3))
+def test_compiled_interface_passes_match_numpy(case, monkeypatch):
+    """The numba passes (kinematics, per element, per pair) compute what the
+    numpy versions compute, to round-off, on a random deformed state with
+    random element unknowns (curvatures up to ~1 rad per element)."""
+    from skfem_reissner import interfaces
+    from skfem_reissner.beam_kernels import interior_point_kinematics
+    from skfem_reissner.interface_kernels import point_kinematics
+    from skfem_reissner.solver import _Compiled
+
+    model = _compiled_vs_numpy_models()[case]
+    rng = np.random.default_rng(11 + case)
+    comp = _Compiled(model)
+    state = _random_full_state(model, rng)
+    _, K, _, X = comp.element_system(state, 1.0, "numpy")
+    itf = comp.interfaces[0]
+    ea = comp.ea[itf._elems]
+    ref = interior_point_kinematics(comp.geometry, itf._elems, itf._xi, itf._offsets,
+                                    state.positions[:, ea].T, state.quaternions[:, ea].T,
+                                    state.strains[:, itf._elems].T,
+                                    state.curvatures[:, itf._elems].T)
+    got = point_kinematics(comp.geometry, comp.ea, state, itf._elems, itf._xi, itf._offsets)
+    for key, value in got.items():
+        r = ref[key][:, :, :18] if key == "Jp" else ref[key]
+        assert np.allclose(value, r, rtol=0, atol=1e-14 * max(1.0, np.abs(r).max())), key
+    outs = {}
+    for compiled in (True, False):
+        monkeypatch.setattr(interfaces, "COMPILED", compiled)
+        Kc = K.copy()
+        o = itf.contribute(comp, state, X, None, Kc)
+        for el, kg in o["geo"]:
+            Kc[el] += kg
+        outs[compiled] = {"K": Kc, "mu": o["mu"][0][1].copy(), "cel": o["const_elem"][0][1].copy(),
+                          "pair": o["pair"].copy(), "res": o["res"].copy(),
+                          "const": o["pair_const"].copy()}
+    assert np.abs(outs[True]["K"] - K).max() > 1e-6  # the interface changed K
+    for key, value in outs[True].items():
+        r = outs[False][key]
+        assert np.allclose(value, r, rtol=0, atol=1e-13 * np.abs(r).max()), key

@@ -75,27 +75,60 @@ def _iteration(comp, state, fast):
     return _recover(comp, state, lin, dx)[0]
 
 
+def _parts(comp, state, fast):
+    """Median times of the parts of one iteration on ``state``."""
+    from scipy.linalg import lapack
+
+    out = {"element_s": _median_time(partial(comp.element_system, state, 1.0, "auto"))}
+    lin = _linearize(comp, state, 1.0, fast)
+    mats = [m for _, m in lin.groups]
+    mats = mats if len(mats) > 1 else mats[0]
+    asm = comp.assembler
+    buf = np.empty(asm._nslots + 1)
+    out["band_s"] = _median_time(partial(asm._band_into, mats, buf))
+    ab = asm._band_into(mats, buf).copy(order="F")
+    k = asm.half_bandwidth
+    rhs = np.ones(asm.nfree)
+    work = ab.copy(order="F")
+
+    def lu():
+        work[...] = ab
+        lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
+
+    out["lu_s"] = _median_time(lu) - _median_time(partial(work.__setitem__, Ellipsis, ab))
+    out["half_bandwidth"] = k
+    if comp.interfaces:
+        itf = comp.interfaces[0]
+        _, K, _, X = comp.element_system(state, 1.0, "auto")
+        K, X = K.copy(), X.copy()
+        out["interface_kinematics_s"] = _median_time(partial(itf._gaps, comp, state))
+        out["interface_s"] = _median_time(partial(itf.contribute, comp, state, X, None, K))
+    return out
+
+
 def measure_layers(n):
+    """Free and bonded layers, timed alternately in this process."""
     out = {"nelems": n}
+    runs = {}
     for bonded in (False, True):
-        model = layers(n, bonded)
-        comp = _Compiled(model)
+        comp = _Compiled(layers(n, bonded))
         fast = comp.use_fast_kernel("auto")
         state = _iteration(comp, comp.initial, fast)
         _iteration(comp, state, fast)  # warm-up (compilation)
-        key = "bonded" if bonded else "free"
-        out[f"{key}_s"] = _median_time(partial(_iteration, comp, state, fast))
-        if bonded:
-            itf = comp.interfaces[0]
-            out["npoints"] = itf.npoints
-            if fast:
-                X = comp.element_system(state, 1.0, "auto")[3]
-                J = None
-            else:
-                g, J = comp.equations(state, 1.0)
-                X = sr.beam_kernels.condense(g, J)[2]
-            out["contribute_s"] = _median_time(partial(itf.contribute, comp, state, X, J))
+        runs[bonded] = (comp, state, fast)
+    times = {False: [], True: []}
+    for _ in range(REPEATS):  # alternate, so that both see the same machine load
+        for bonded, (comp, state, fast) in runs.items():
+            t0 = time.perf_counter()
+            _iteration(comp, state, fast)
+            times[bonded].append(time.perf_counter() - t0)
+    out["free_s"] = float(np.median(times[False]))
+    out["bonded_s"] = float(np.median(times[True]))
     out["ratio"] = out["bonded_s"] / out["free_s"]
+    for bonded, (comp, state, fast) in runs.items():
+        key = "bonded" if bonded else "free"
+        out[key] = _parts(comp, state, fast)
+    out["npoints"] = runs[True][0].interfaces[0].npoints
     return out
 
 
@@ -118,12 +151,23 @@ def main(argv=None):
     args = ap.parse_args(argv)
     sizes = [1000] if args.quick else [1000, 10000]
     rows = [measure_layers(n) for n in sizes]
-    print("| elements per layer | points | free it (ms) | bonded it (ms) | ratio | "
-          "contribute (ms) |")
-    print("|---|---|---|---|---|---|")
+    print("| elements per layer | points | free it (ms) | bonded it (ms) | ratio |")
+    print("|---|---|---|---|---|")
     for r in rows:
         print(f"| {r['nelems']} | {r['npoints']} | {1e3 * r['free_s']:.2f} | "
-              f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} | {1e3 * r['contribute_s']:.2f} |")
+              f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} |")
+    print()
+    print("| elements per layer | layers | half-bandwidth | element kernel | interface "
+          "(of which kinematics) | band assembly | banded LU |")
+    print("|---|---|---|---|---|---|---|")
+    for r in rows:
+        for key in ("free", "bonded"):
+            p = r[key]
+            itf = (f"{1e3 * p['interface_s']:.2f} ({1e3 * p['interface_kinematics_s']:.2f})"
+                   if "interface_s" in p else "-")
+            print(f"| {r['nelems']} | {key} | {p['half_bandwidth']} | "
+                  f"{1e3 * p['element_s']:.2f} | {itf} | {1e3 * p['band_s']:.2f} | "
+                  f"{1e3 * p['lu_s']:.2f} |")
     shear = None
     if not args.no_shear:
         shear = measure_shear()

@@ -107,7 +107,7 @@ class Assembler:
             first = np.concatenate(first)
             order = np.argsort(first, kind="stable")
             self._schedule = (np.concatenate(sched_g)[order], np.concatenate(sched_e)[order],
-                              np.concatenate(last)[order])
+                              first[order], np.concatenate(last)[order])
             self._buffer = None  # band storage reused by solve()
             return
         rows, cols = [], []

@@ -777,36 +777,46 @@ def scatter_add(slots: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
 
 
 
-@njit(**_JIT)
-def _band_assemble(sched_g, sched_e, sched_last, locs, mats, k, ldab, nfree,
-                   out):  # pragma: no cover - compiled
-    done = 0  # columns [0, done) are zeroed (and may hold sums)
-    for t in range(sched_g.shape[0]):
-        g = sched_g[t]
-        e = sched_e[t]
-        last = sched_last[t]
-        if last >= done:
-            for s in range(done * ldab, (last + 1) * ldab):
-                out[s] = 0.0
-            done = last + 1
-        loc = locs[g]
-        mat = mats[g]
-        m = loc.shape[1]
-        for j in range(m):
-            cj = loc[e, j]
-            if cj < 0:
-                continue
-            base = cj * ldab + 2 * k - cj
-            for i in range(m):
-                ri = loc[e, i]
-                if ri >= 0:
-                    out[base + ri] += mat[e, i, j]
-    for s in range(done * ldab, nfree * ldab):
-        out[s] = 0.0
+@njit(parallel=True, **_JIT)
+def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, k, ldab, nfree,
+                   out, nchunks):  # pragma: no cover - compiled
+    # chunk c owns the columns [c0, c1): it visits the elements that reach them
+    # (first column >= c0 - k, as no element spans more than k columns) and
+    # adds only the entries of its own columns, so the chunks never write to
+    # the same place
+    for c in prange(nchunks):
+        c0 = (nfree * c) // nchunks
+        c1 = (nfree * (c + 1)) // nchunks
+        t0 = np.searchsorted(sched_first, c0 - k)
+        t1 = np.searchsorted(sched_first, c1)
+        done = c0  # columns [c0, done) are zeroed (and may hold sums)
+        for t in range(t0, t1):
+            last = min(sched_last[t], c1 - 1)
+            if last >= done:
+                for s in range(done * ldab, (last + 1) * ldab):
+                    out[s] = 0.0
+                done = last + 1
+            g = sched_g[t]
+            e = sched_e[t]
+            loc = locs[g]
+            mat = mats[g]
+            m = loc.shape[1]
+            for j in range(m):
+                cj = loc[e, j]
+                if cj < c0 or cj >= c1:
+                    continue
+                base = cj * ldab + 2 * k - cj
+                for i in range(m):
+                    ri = loc[e, i]
+                    if ri >= 0:
+                        out[base + ri] += mat[e, i, j]
+        for s in range(done * ldab, c1 * ldab):
+            out[s] = 0.0
 
 
-def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tuple,
-                  mats: tuple, k: int, ldab: int, out: np.ndarray) -> np.ndarray:
+def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
+                  locs: tuple, mats: tuple, k: int, ldab: int, out: np.ndarray,
+                  parallel: bool | None = None) -> np.ndarray:
     """Zero LAPACK band storage and sum element matrices into it, in one sweep.
 
     Entry ``(i, j)`` of element ``e`` of group ``g`` goes to the free-dof
@@ -814,13 +824,15 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tup
     negative, a constrained dof), i.e. to ``out[c * ldab + 2 k + r - c]`` of
     the flat Fortran-ordered storage ``(ldab, nfree)``, ``r, c`` the free
     indices. The elements are visited in the order of ``schedule`` =
-    ``(group, element, last free column)`` sorted by first free column; the
-    columns are zeroed just before the first element that reaches them, so
-    the part of the band being summed stays in cache.
+    ``(group, element, first free column, last free column)`` sorted by first
+    free column (no element may span more than ``k`` columns); the columns
+    are zeroed just before the first element that reaches them, so the part
+    of the band being summed stays in cache. With ``parallel`` the columns are
+    split in one range per thread, each summed by its own thread.
 
     Parameters
     ----------
-    schedule : tuple of three int64 arrays of the same length
+    schedule : tuple of four int64 arrays of the same length
     locs : tuple of int64 arrays, shapes (n_g, m_g)
     mats : tuple of float arrays, shapes (n_g, m_g, m_g), C-contiguous
     k : int
@@ -829,6 +841,8 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tup
         Leading dimension of the band storage (``3 k + 1`` for ``dgbsv``).
     out : ndarray, shape (ldab * nfree + ...,)
         Overwritten (its first ``ldab * nfree`` entries).
+    parallel : bool, optional
+        Default: with more than one numba thread and at least 20000 columns.
 
     Returns
     -------
@@ -839,7 +853,7 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tup
     --------
     >>> import numpy as np
     >>> loc = np.array([[0, 1]])
-    >>> sched = (np.array([0]), np.array([0]), np.array([1]))
+    >>> sched = (np.array([0]), np.array([0]), np.array([0]), np.array([1]))
     >>> band = band_assemble(sched, (loc,), (np.array([[[2.0, -1.0], [-3.0, 4.0]]]),), 1, 4,
     ...                      np.full(8, np.nan))
     >>> band.reshape(2, 4).T.tolist()  # rows 2k + i - j: (1, 0) below, (0, 1) above
@@ -854,6 +868,8 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray], locs: tup
             ok = (r >= 0) & (c >= 0)
             out += np.bincount((c * ldab + (2 * k + r - c))[ok], m[ok], out.size)
         return out
-    sched_g, sched_e, sched_last = schedule
-    _band_assemble(sched_g, sched_e, sched_last, locs, mats, k, ldab, nfree, out)
+    nthreads = numba.get_num_threads()
+    if parallel is None:
+        parallel = nthreads > 1 and nfree >= 20000
+    _band_assemble(*schedule, locs, mats, k, ldab, nfree, out, nthreads if parallel else 1)
     return out

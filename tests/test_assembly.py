@@ -89,3 +89,32 @@ def test_band_input_is_checked():
         asm.band([np.ones((2, 2, 2)), np.ones((2, 2, 2))])
     with pytest.raises(ValueError, match="shape"):
         asm.band(np.ones((3, 2, 2)))
+
+
+@pytest.mark.parametrize("nchunks", [2, 3, 7])
+def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
+    """The threaded sweep (each chunk its own column range) gives the same
+    band, bit for bit, as one sweep: every entry gets the same additions in
+    the same order."""
+    from skfem_reissner import fast_kernels
+
+    if not fast_kernels.available:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(2)
+    nel = 40
+    nn = nel + 1
+    nd = 12 * nn
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * nn
+    groups = [np.concatenate([chain_a, chain_b]), np.concatenate([chain_a, chain_b], axis=1)]
+    free = np.ones(nd, dtype=bool)
+    free[:3] = False
+    asm = Assembler(groups, nd, free)
+    mats = (rng.normal(size=(2 * nel, 12, 12)), rng.normal(size=(nel, 24, 24)))
+    k, ldab = asm.half_bandwidth, asm._ldab
+    one = fast_kernels.band_assemble(asm._schedule, asm._locs, mats, k, ldab,
+                                     np.full(asm._nslots + 1, np.nan), parallel=False)
+    split = np.full(asm._nslots + 1, np.nan)
+    fast_kernels._band_assemble(*asm._schedule, asm._locs, mats, k, ldab, asm.nfree, split,
+                                nchunks)
+    assert np.array_equal(one[:-1], split[:-1])

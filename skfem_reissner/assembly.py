@@ -5,10 +5,12 @@ iterations, so the map from element-matrix entries to storage slots is built
 once (:class:`Assembler`) and every iteration only sums values into slots with
 :func:`numpy.bincount`. Two storages are kept:
 
-* LAPACK band storage for a banded LU (``dgbsv``) when the bandwidth of the
-  free dofs is small (a chain of beam elements numbered along the chain has
-  a half-bandwidth of 11), which is several times faster than a general
-  sparse LU on these problems;
+* LAPACK band storage for a banded LU with partial pivoting when the
+  bandwidth of the free dofs is small (a chain of beam elements numbered
+  along the chain has a half-bandwidth of 11), which is several times faster
+  than a general sparse LU on these problems: the compiled
+  :func:`~skfem_reissner.fast_kernels.band_lu_solve` (the algorithm of
+  LAPACK's ``dgbsv``) when numba is available, ``dgbsv`` otherwise;
 * CSR for SuperLU otherwise.
 """
 
@@ -226,9 +228,14 @@ class Assembler:
             if self._buffer is None:
                 self._buffer = np.empty(self._nslots + 1)
             ab = self._band_into(element_matrices, self._buffer)
-            _, _, x, info = lapack.dgbsv(
-                k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
-            )
+            from . import fast_kernels
+
+            if fast_kernels.available:
+                x, info = fast_kernels.band_lu_solve(ab, k, rhs_free)
+            else:
+                _, _, x, info = lapack.dgbsv(
+                    k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
+                )
             if info > 0:
                 raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
             if info < 0:  # pragma: no cover - argument error

@@ -47,7 +47,7 @@ import numpy as np
 
 from .rotations import _SERIES
 
-__all__ = ["available", "band_assemble", "element_system", "scatter_add"]
+__all__ = ["available", "band_assemble", "band_lu_solve", "element_system", "scatter_add"]
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -873,3 +873,137 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
         parallel = nthreads > 1 and nfree >= 20000
     _band_assemble(*schedule, locs, mats, k, ldab, nfree, out, nthreads if parallel else 1)
     return out
+
+
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _band_lu_substitute(k, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
+    """Forward and back substitution with the factors of :func:`_band_lu_solve`."""
+    kv = 2 * k
+    for j in range(n):
+        km = min(k, n - 1 - j)
+        p = ipiv[j]
+        if p != j:
+            t = x[p]
+            x[p] = x[j]
+            x[j] = t
+        xj = x[j]
+        cj = j * ldab + kv + 1
+        lcol = a[cj : cj + km]
+        xs = x[j + 1 : j + 1 + km]
+        for i in range(km):
+            xs[i] -= lcol[i] * xj
+    for j in range(n - 1, -1, -1):
+        cj = j * ldab + kv
+        xj = x[j] / a[cj]
+        x[j] = xj
+        i0 = max(0, j - kv)
+        ucol = a[cj + i0 - j : cj]
+        xs = x[i0:j]
+        for i in range(j - i0):
+            xs[i] -= ucol[i] * xj
+
+
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _band_lu_solve(k, a, n, ldab, b, ipiv, lv):  # pragma: no cover - compiled
+    """LU with partial pivoting of flat LAPACK band storage, then the solves.
+
+    The algorithm of LAPACK's ``dgbtf2`` (row interchanges applied to the
+    columns right of the pivot only, the multipliers of each column kept as
+    computed) and ``dgbtrs``; ``a`` is the Fortran-ordered ``(ldab, n)``
+    storage, ``kl = ku = k``, flattened; ``b`` (nrhs, n) holds one
+    right-hand side per row and is overwritten by the solutions. Returns 0,
+    or ``j + 1`` for an exactly zero pivot in column ``j``. The inner loops
+    run over slices of distinct arrays without branches, so they vectorise.
+    """
+    kv = 2 * k
+    ju = 0
+    for j in range(n):
+        km = min(k, n - 1 - j)
+        cj = j * ldab + kv
+        p = 0
+        big = abs(a[cj])
+        for i in range(1, km + 1):
+            v = abs(a[cj + i])
+            if v > big:
+                big = v
+                p = i
+        ipiv[j] = j + p
+        if big == 0.0:
+            return j + 1
+        ju = max(ju, min(j + k + p, n - 1))
+        if p != 0:
+            for c in range(j, ju + 1):
+                s0 = c * ldab + kv + j - c
+                t = a[s0 + p]
+                a[s0 + p] = a[s0]
+                a[s0] = t
+        inv = 1.0 / a[cj]
+        for i in range(km):
+            x = a[cj + 1 + i] * inv
+            a[cj + 1 + i] = x
+            lv[i] = x
+        # rank-1 update of the columns right of the pivot (a slice of each
+        # column against the multipliers copied to lv: no aliasing, so the
+        # loop vectorises)
+        for c in range(j + 1, ju + 1):
+            s0 = c * ldab + kv + j - c + 1
+            u = a[s0 - 1]
+            col = a[s0 : s0 + km]
+            for i in range(km):
+                col[i] -= lv[i] * u
+    for r in range(b.shape[0]):
+        _band_lu_substitute(k, a, n, ldab, b[r], ipiv)
+    return 0
+
+
+def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray) -> tuple[np.ndarray, int]:
+    """Solve ``A x = b`` for a band matrix in LAPACK ``dgbsv`` storage, in place.
+
+    Same storage, pivoting and results (to round-off) as
+    ``scipy.linalg.lapack.dgbsv(k, k, ab, b)``: ``ab`` is ``(3 k + 1, n)``,
+    Fortran-ordered, entry ``(i, j)`` at ``ab[2 k + i - j, j]``, the first
+    ``k`` rows zero (fill-in space). Compiled, it is faster than LAPACK's
+    unblocked band LU at these half-bandwidths (the banded LU of LAPACK only
+    blocks beyond a half-bandwidth of 32) and its triangular solves.
+
+    Parameters
+    ----------
+    ab : ndarray, shape (3 k + 1, n), Fortran-ordered
+        Overwritten by the LU factors.
+    k : int
+        Half-bandwidth (``kl = ku = k``).
+    b : ndarray, shape (n,) or (n, nrhs)
+        Right-hand sides (not modified).
+
+    Returns
+    -------
+    x : ndarray, the shape of ``b``
+    info : int
+        0, or ``j + 1`` if the pivot of column ``j`` is exactly zero (``x``
+        is then undefined).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> A = np.array([[4.0, 1.0, 0.0], [2.0, 5.0, 1.0], [0.0, 3.0, 6.0]])
+    >>> ab = np.zeros((4, 3), order="F")
+    >>> for i in range(3):
+    ...     for j in range(max(0, i - 1), min(3, i + 2)):
+    ...         ab[2 + i - j, j] = A[i, j]
+    >>> x, info = band_lu_solve(ab, 1, np.array([1.0, 2.0, 3.0]))
+    >>> info, np.allclose(A @ x, [1.0, 2.0, 3.0])
+    (0, True)
+    """
+    if not available:
+        raise RuntimeError("band_lu_solve needs numba")
+    if not ab.flags.f_contiguous or ab.dtype != np.float64 or ab.shape[0] != 3 * k + 1:
+        raise ValueError("ab must be a Fortran-ordered float64 array of 3 k + 1 rows")
+    n = ab.shape[1]
+    b = np.asarray(b, dtype=float)
+    if b.shape[0] != n or b.ndim not in (1, 2):
+        raise ValueError(f"b must have shape ({n},) or ({n}, nrhs), got {b.shape}")
+    xt = np.array(b.reshape(n, -1).T, order="C")  # one right-hand side per row
+    flat = ab.reshape(-1, order="F")  # a view (Fortran order)
+    info = _band_lu_solve(int(k), flat, n, 3 * k + 1, xt, np.empty(n, dtype=np.int64),
+                          np.empty(max(k, 1)))
+    return xt.T.reshape(b.shape), int(info)

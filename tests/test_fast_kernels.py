@@ -295,3 +295,48 @@ def test_module_imports_without_numba():
         "assert sr.solve(m).converged\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def _random_band(rng, n, k, diagonal):
+    ab = np.zeros((3 * k + 1, n), order="F")
+    ab[k:] = rng.standard_normal((2 * k + 1, n))
+    ab[2 * k] += diagonal
+    for j in range(n):  # entries outside the matrix stay zero
+        ab[: max(0, 2 * k - j), j] = 0.0
+        ab[2 * k + n - j :, j] = 0.0
+    return ab
+
+
+@needs_numba
+@pytest.mark.parametrize(("n", "k", "diagonal"), [(300, 11, 0.0), (300, 23, 0.5), (7, 3, 0.0),
+                                                  (1, 0, 2.0), (50, 1, 0.0)])
+def test_band_lu_matches_lapack_dgbsv(n, k, diagonal):
+    """Partial pivoting on weak diagonals (row interchanges on most columns),
+    one and several right-hand sides: the same solution as LAPACK to
+    round-off (both are the same algorithm; the condition of these random
+    matrices is 1e2 to 1e4)."""
+    from scipy.linalg import lapack
+
+    rng = np.random.default_rng(n + k)
+    ab = _random_band(rng, n, k, diagonal)
+    b = rng.standard_normal((n, 3))
+    _, ipiv, ref, info = lapack.dgbsv(k, k, ab.copy(order="F"), b)
+    assert info == 0
+    if n > 10:
+        assert np.count_nonzero(ipiv - 1 != np.arange(n)) > n // 4  # pivoting happened
+    for rhs, want in ((b, ref), (b[:, 0], ref[:, 0])):
+        x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, rhs)
+        assert info == 0 and x.shape == rhs.shape
+        assert np.allclose(x, want, rtol=0, atol=1e-11 * np.abs(want).max())
+
+
+@needs_numba
+def test_band_lu_reports_a_zero_pivot_and_checks_input():
+    ab = np.zeros((4, 3), order="F")
+    ab[2] = [1.0, 0.0, 1.0]  # diagonal with a zero, nothing to pivot with
+    _, info = fast_kernels.band_lu_solve(ab, 1, np.ones(3))
+    assert info == 2
+    with pytest.raises(ValueError, match="Fortran"):
+        fast_kernels.band_lu_solve(np.zeros((4, 3)), 1, np.ones(3))
+    with pytest.raises(ValueError, match="shape"):
+        fast_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(4))

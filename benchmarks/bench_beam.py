@@ -18,8 +18,9 @@ For each case, size (10 ... 1e5 elements) and kernel (numpy, numba) the
 script solves the model (iterations per step, wall time per Newton iteration
 of the whole ``solve``) and then times the parts of one iteration on the
 converged state: element kernels (equations + condensation, or the fused
-compiled kernel), assembly (``bincount`` of the element matrices into LAPACK
-band storage) and the linear solve (``dgbsv``). Each part is the median of
+compiled kernel), assembly (the element matrices summed into LAPACK
+band storage) and the linear solve (the compiled banded LU of
+``fast_kernels.band_lu_solve``, ``dgbsv`` without numba). Each part is the median of
 several runs in this process. Results go to ``benchmarks/results/beam.json``
 and ``docs/performance.md``.
 """
@@ -66,6 +67,7 @@ def bend45(n):
 
 
 CASES = {"rollup": rollup, "bend45": bend45}
+INTERFACE_SECTION = "## Interfaces and the shear test"
 
 
 def _median_time(fn, repeats):
@@ -77,9 +79,9 @@ def _median_time(fn, repeats):
     return float(np.median(ts))
 
 
-def _band(asm, K):
-    """Assembly as Assembler.solve does it: element values into band storage."""
-    return asm.band(K)
+def _band(asm, K, buffer):
+    """Assembly as Assembler.solve does it: one sweep into reused band storage."""
+    return asm._band_into(K, buffer)
 
 
 class _NewtonTimer:
@@ -123,12 +125,20 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
     rhs = np.ones(asm.nfree)
     if asm.banded:
         k = asm.half_bandwidth
-        t_asm = _median_time(lambda: _band(asm, K), part_repeats)
-        ab = _band(asm, K)
-        t_solve = _median_time(
-            lambda: lapack.dgbsv(k, k, ab.copy(order="F"), rhs, overwrite_ab=True), part_repeats
-        )
-        t_copy = _median_time(lambda: ab.copy(order="F"), part_repeats)
+        buffer = np.empty(asm._nslots + 1)
+        t_asm = _median_time(lambda: _band(asm, K, buffer), part_repeats)
+        ab = _band(asm, K, buffer).copy(order="F")
+        work = ab.copy(order="F")
+
+        def solve():  # the banded LU that Assembler.solve uses, on a fresh copy
+            work[...] = ab
+            if fast_kernels.available:
+                fast_kernels.band_lu_solve(work, k, rhs)
+            else:
+                lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
+
+        t_solve = _median_time(solve, part_repeats)
+        t_copy = _median_time(lambda: work.__setitem__(Ellipsis, ab), part_repeats)
         t_solve = max(t_solve - t_copy, 0.0)
     else:  # pragma: no cover - chains are banded
         t_asm = float("nan")
@@ -266,8 +276,10 @@ Columns:
   element: `element_equations` + `condense` (numpy) or the fused compiled
   loop of `skfem_reissner.fast_kernels` (numba).
 * *assembly*: the element matrices summed into LAPACK band storage
-  (`numpy.bincount` on the cached slot map, as in `Assembler.solve`).
-* *solve*: the banded LU (`dgbsv`) of the assembled system.
+  (one compiled sweep along the band, as in `Assembler.solve`).
+* *solve*: the banded LU with partial pivoting of the assembled system and
+  its triangular solves (`fast_kernels.band_lu_solve`, compiled, as
+  `Assembler.solve` uses it; `dgbsv` without numba).
 * *Newton iteration*: time spent in the Newton loops (`solver._newton`)
   divided by the number of iterations: the parts above plus the residual
   checks, the right-hand side, the recovery of the element unknowns and the
@@ -303,6 +315,10 @@ element in total, and kernel + assembly no slower than the linear solve:
 
 {targets(rows)}
 """
+    # the section that bench_interface.py writes stays
+    if path.exists() and INTERFACE_SECTION in path.read_text():
+        old = path.read_text()
+        text = text.rstrip("\n") + "\n\n" + old[old.index(INTERFACE_SECTION):]
     path.write_text(text)
 
 

@@ -19,13 +19,16 @@ shear
     The adhesive shear test, ``ShearTest(nelems=200, max_arc_length=0.7)``
     (>= 300 path steps): total wall time and steps.
 
-Results go to ``benchmarks/results/interface.json``.
+Results go to ``benchmarks/results/interface.json`` and, for the full run, to
+the section "Interfaces and the shear test" of ``docs/performance.md``
+(replaced; ``bench_beam.py`` keeps it when it rewrites the rest).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from functools import partial
 from pathlib import Path
@@ -39,6 +42,7 @@ from skfem_reissner.shear_test import ShearTest, run_shear_test
 from skfem_reissner.solver import _Compiled, _increment, _linearize, _recover
 
 ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "interface.json"
 BIG = 1e9
 REPEATS = 5
 
@@ -143,45 +147,113 @@ def measure_shear():
             "peak_force": float(np.max(res.force))}
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the 1e4-element layers")
-    ap.add_argument("--no-shear", action="store_true", help="skip the shear test")
-    ap.add_argument("--output", default=str(ROOT / "benchmarks" / "results" / "interface.json"))
-    args = ap.parse_args(argv)
-    sizes = [1000] if args.quick else [1000, 10000]
-    rows = [measure_layers(n) for n in sizes]
-    print("| elements per layer | points | free it (ms) | bonded it (ms) | ratio |")
-    print("|---|---|---|---|---|")
+SECTION = "## Interfaces and the shear test"
+
+
+def tables(rows, shear) -> list[str]:
+    """Markdown tables of the measurements."""
+    L = ["| elements per layer | points | free layers (ms / iteration) | bonded layers | ratio |",
+         "|---|---|---|---|---|"]
     for r in rows:
-        print(f"| {r['nelems']} | {r['npoints']} | {1e3 * r['free_s']:.2f} | "
-              f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} |")
-    print()
-    print("| elements per layer | layers | half-bandwidth | element kernel | interface "
-          "(of which kinematics) | band assembly | banded LU |")
-    print("|---|---|---|---|---|---|---|")
+        L.append(f"| {r['nelems']} | {r['npoints']} | {1e3 * r['free_s']:.2f} | "
+                 f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} |")
+    L += ["", "Parts of one iteration (ms, medians, timed one at a time):", "",
+          ("| elements per layer | layers | half-bandwidth | element kernel | interface terms "
+          "(of which point kinematics) | band assembly | banded LU |"),
+          "|---|---|---|---|---|---|---|"]
     for r in rows:
         for key in ("free", "bonded"):
             p = r[key]
             itf = (f"{1e3 * p['interface_s']:.2f} ({1e3 * p['interface_kinematics_s']:.2f})"
                    if "interface_s" in p else "-")
-            print(f"| {r['nelems']} | {key} | {p['half_bandwidth']} | "
-                  f"{1e3 * p['element_s']:.2f} | {itf} | {1e3 * p['band_s']:.2f} | "
-                  f"{1e3 * p['lu_s']:.2f} |")
-    shear = None
-    if not args.no_shear:
-        shear = measure_shear()
-        print()
-        print("| shear test | steps | iterations | wall (s) | ms / step | peak force |")
-        print("|---|---|---|---|---|---|")
-        print(f"| nelems=200, max_arc_length=0.7 | {shear['steps']} | {shear['iterations']} | "
+            L.append(f"| {r['nelems']} | {key} | {p['half_bandwidth']} | "
+                     f"{1e3 * p['element_s']:.2f} | {itf} | {1e3 * p['band_s']:.2f} | "
+                     f"{1e3 * p['lu_s']:.2f} |")
+    if shear is not None:
+        L += ["", ("| shear test | path steps | Newton iterations | wall (s) | ms / step | "
+              "peak force |"), "|---|---|---|---|---|---|",
+              (f"| nelems=200, max_arc_length=0.7 | {shear['steps']} | {shear['iterations']} | "
               f"{shear['wall_s']:.2f} | {1e3 * shear['wall_s'] / shear['steps']:.1f} | "
-              f"{shear['peak_force']:.6g} |")
-    out = {"fast_kernels": bool(fast_kernels.available), "layers": rows, "shear": shear}
+              f"{shear['peak_force']:.6g} |")]
+    return L
+
+
+def write_section(path: Path, rows, shear, loadavg) -> None:
+    """Write (or replace) the interface section at the end of ``docs/performance.md``."""
+    big = max(rows, key=lambda r: r["nelems"])
+    fr, bo = big["free"], big["bonded"]
+    extra = {
+        "interface terms": bo.get("interface_s", 0.0),
+        "banded LU": bo["lu_s"] - fr["lu_s"],
+        "band assembly": bo["band_s"] - fr["band_s"],
+    }
+    added = big["bonded_s"] - big["free_s"]
+    met = "met" if big["ratio"] <= 2.0 else f"not met (by a factor {big['ratio'] / 2:.2f})"
+    L = [SECTION, "",
+         ("`python benchmarks/bench_interface.py` (raw numbers in "
+         "`benchmarks/results/interface.json`): two cantilevered layers bonded along their "
+         "whole length (two Gauss points per element) against the same two layers free, one "
+         "Newton iteration each, timed alternately in one process (medians of "
+         f"{REPEATS}). Load average at the start and the end: {loadavg[0]} and {loadavg[1]} "
+         "(on 2 cores anything above ~0.1 means shared cores: upper bounds)."), ""]
+    L += tables(rows, shear)
+    L += ["",
+          f"Target: an interface along two {big['nelems']:g}-element layers at most doubles "
+          f"the iteration of the free layers: **{met}**, ratio {big['ratio']:.2f}. Of the "
+          f"{1e3 * added:.0f} ms it adds, " + ", ".join(
+              f"{k} {1e3 * v:.0f} ms" for k, v in extra.items()) + ".",
+          "",
+          "What bounds it:",
+          "",
+          ("* *Banded LU.* Bonding couples each node with the facing nodes of the other "
+          f"layer: the half-bandwidth grows from {fr['half_bandwidth']} to "
+          f"{bo['half_bandwidth']}, the least possible for two interleaved chains (each "
+          "node has five coupled neighbours). Any direct factorisation of this pattern "
+          "does about four times the work (two 6-dof blocks become one 12-dof block: "
+          "(2b)^3 / (2 b^3)), so the LU alone adds more than the free LU costs; here "
+          f"{1e3 * bo['lu_s']:.1f} ms against {1e3 * fr['lu_s']:.1f} ms."),
+          ("* *Interface terms.* A point positioned by the element's interior kinematics "
+          "depends on the element's strains, which are condensed: its force reaches the "
+          "nodes through the condensation matrices, which makes each facing element pair "
+          "a dense 24 x 24 block (about 3500 multiply-adds per pair, symmetric half with a "
+          "symmetric law tangent), plus, per element, the geometric tangent of the point "
+          "forces and of the end-force shift projected on the nodal unknowns (about as "
+          "much work as the beam element itself). All of it runs in compiled passes "
+          "(`skfem_reissner.interface_kernels`) into arrays kept between iterations."),
+          ("* With the LU ratio fixed by the pattern, the iteration can only double if "
+          "the free iteration is dominated by work that bonding does not multiply; "
+          "here the free iteration is already mostly kernel and LU."), ""]
+    text = path.read_text() if path.exists() else "# Performance\n"
+    if SECTION in text:
+        text = text[: text.index(SECTION)]
+    path.write_text(text.rstrip("\n") + "\n\n" + "\n".join(L))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="skip the 1e4-element layers")
+    ap.add_argument("--no-shear", action="store_true", help="skip the shear test")
+    ap.add_argument("--output", type=Path, default=DEFAULT_OUTPUT)
+    ap.add_argument("--no-write", action="store_true",
+                    help="print only (no JSON, no docs/performance.md section)")
+    args = ap.parse_args(argv)
+    load0 = [round(v, 2) for v in os.getloadavg()]
+    sizes = [1000] if args.quick else [1000, 10000]
+    rows = [measure_layers(n) for n in sizes]
+    shear = None if args.no_shear else measure_shear()
+    load1 = [round(v, 2) for v in os.getloadavg()]
+    print("\n".join(tables(rows, shear)))
+    if args.no_write:
+        return
+    out = {"fast_kernels": bool(fast_kernels.available), "layers": rows, "shear": shear,
+           "loadavg": [load0, load1]}
     path = Path(args.output)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(out, indent=2) + "\n")
     print(f"\nwritten {path}")
+    if not args.quick and Path(args.output) == DEFAULT_OUTPUT:
+        write_section(ROOT / "docs" / "performance.md", rows, shear, (load0, load1))
+        print("written docs/performance.md (interface section)")
 
 
 if __name__ == "__main__":

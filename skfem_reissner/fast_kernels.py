@@ -876,8 +876,12 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
-def _band_lu_substitute(k, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
-    """Forward and back substitution with the factors of :func:`_band_lu_solve`."""
+def _band_lu_substitute(k, ku, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
+    """Forward and back substitution with the factors of :func:`_band_lu_solve`.
+
+    ``ku`` is the upper bandwidth of ``U`` (``k`` without row interchanges,
+    up to ``2 k`` with them).
+    """
     kv = 2 * k
     for j in range(n):
         km = min(k, n - 1 - j)
@@ -896,7 +900,7 @@ def _band_lu_substitute(k, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
         cj = j * ldab + kv
         xj = x[j] / a[cj]
         x[j] = xj
-        i0 = max(0, j - kv)
+        i0 = max(0, j - ku)
         ucol = a[cj + i0 - j : cj]
         xs = x[i0:j]
         for i in range(j - i0):
@@ -904,19 +908,28 @@ def _band_lu_substitute(k, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
-def _band_lu_solve(k, a, n, ldab, b, ipiv, lv):  # pragma: no cover - compiled
+def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compiled
     """LU with partial pivoting of flat LAPACK band storage, then the solves.
 
     The algorithm of LAPACK's ``dgbtf2`` (row interchanges applied to the
     columns right of the pivot only, the multipliers of each column kept as
     computed) and ``dgbtrs``; ``a`` is the Fortran-ordered ``(ldab, n)``
     storage, ``kl = ku = k``, flattened; ``b`` (nrhs, n) holds one
-    right-hand side per row and is overwritten by the solutions. Returns 0,
-    or ``j + 1`` for an exactly zero pivot in column ``j``. The inner loops
-    run over slices of distinct arrays without branches, so they vectorise.
+    right-hand side per row and is overwritten by the solutions.
+
+    Threshold partial pivoting: the diagonal stays the pivot unless it is
+    smaller than ``tau`` times the largest entry below it (``tau = 1`` is
+    LAPACK's partial pivoting). Every interchange widens ``U`` and the
+    update; stiffness matrices rarely need one, and ``tau = 0.1`` (the
+    default of sparse LU codes such as UMFPACK) bounds the growth of each
+    step by ``1 + 1/tau``. Returns ``(info, ku)``: ``info`` 0, or ``j + 1``
+    for an exactly zero column ``j``; ``ku`` the upper bandwidth of ``U``.
+    The inner loops run over slices of distinct arrays without branches, so
+    they vectorise.
     """
     kv = 2 * k
     ju = 0
+    ku = 0  # upper bandwidth of U so far
     for j in range(n):
         km = min(k, n - 1 - j)
         cj = j * ldab + kv
@@ -927,10 +940,13 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv):  # pragma: no cover - compiled
             if v > big:
                 big = v
                 p = i
-        ipiv[j] = j + p
         if big == 0.0:
-            return j + 1
+            return j + 1, ku
+        if p != 0 and abs(a[cj]) >= tau * big:
+            p = 0  # threshold pivoting: keep the diagonal while it is not too small
+        ipiv[j] = j + p
         ju = max(ju, min(j + k + p, n - 1))
+        ku = max(ku, ju - j)
         if p != 0:
             for c in range(j, ju + 1):
                 s0 = c * ldab + kv + j - c
@@ -952,19 +968,26 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv):  # pragma: no cover - compiled
             for i in range(km):
                 col[i] -= lv[i] * u
     for r in range(b.shape[0]):
-        _band_lu_substitute(k, a, n, ldab, b[r], ipiv)
-    return 0
+        _band_lu_substitute(k, ku, a, n, ldab, b[r], ipiv)
+    return 0, ku
 
 
-def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray) -> tuple[np.ndarray, int]:
+def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
+                  tau: float = 0.1) -> tuple[np.ndarray, int]:
     """Solve ``A x = b`` for a band matrix in LAPACK ``dgbsv`` storage, in place.
 
-    Same storage, pivoting and results (to round-off) as
-    ``scipy.linalg.lapack.dgbsv(k, k, ab, b)``: ``ab`` is ``(3 k + 1, n)``,
-    Fortran-ordered, entry ``(i, j)`` at ``ab[2 k + i - j, j]``, the first
-    ``k`` rows zero (fill-in space). Compiled, it is faster than LAPACK's
-    unblocked band LU at these half-bandwidths (the banded LU of LAPACK only
-    blocks beyond a half-bandwidth of 32) and its triangular solves.
+    The storage of ``scipy.linalg.lapack.dgbsv(k, k, ab, b)``: ``ab`` is
+    ``(3 k + 1, n)``, Fortran-ordered, entry ``(i, j)`` at ``ab[2 k + i -
+    j, j]``, the first ``k`` rows zero (fill-in space). LU with threshold
+    partial pivoting (``tau = 1``: exactly LAPACK's pivoting, and the same
+    results to round-off): a row interchange only where the diagonal is
+    below ``tau`` times the largest entry under it. Interchanges double the
+    bandwidth of ``U`` where they happen; bonded layers, whose penalty-like
+    couplings make LAPACK swap almost every other row, factorise without any
+    at ``tau = 0.1`` (backward error at round-off) in about half the time.
+    Compiled, the LU and the triangular solves are also faster than LAPACK's
+    unblocked band code at these half-bandwidths (LAPACK blocks the banded LU
+    only beyond a half-bandwidth of 32).
 
     Parameters
     ----------
@@ -974,6 +997,8 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray) -> tuple[np.ndarray, in
         Half-bandwidth (``kl = ku = k``).
     b : ndarray, shape (n,) or (n, nrhs)
         Right-hand sides (not modified).
+    tau : float
+        Pivoting threshold in (0, 1].
 
     Returns
     -------
@@ -996,6 +1021,8 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray) -> tuple[np.ndarray, in
     """
     if not available:
         raise RuntimeError("band_lu_solve needs numba")
+    if not 0.0 < tau <= 1.0:
+        raise ValueError(f"tau must be in (0, 1], got {tau}")
     if not ab.flags.f_contiguous or ab.dtype != np.float64 or ab.shape[0] != 3 * k + 1:
         raise ValueError("ab must be a Fortran-ordered float64 array of 3 k + 1 rows")
     n = ab.shape[1]
@@ -1004,6 +1031,6 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray) -> tuple[np.ndarray, in
         raise ValueError(f"b must have shape ({n},) or ({n}, nrhs), got {b.shape}")
     xt = np.array(b.reshape(n, -1).T, order="C")  # one right-hand side per row
     flat = ab.reshape(-1, order="F")  # a view (Fortran order)
-    info = _band_lu_solve(int(k), flat, n, 3 * k + 1, xt, np.empty(n, dtype=np.int64),
-                          np.empty(max(k, 1)))
+    info, _ = _band_lu_solve(int(k), flat, n, 3 * k + 1, xt, np.empty(n, dtype=np.int64),
+                             np.empty(max(k, 1)), float(tau))
     return xt.T.reshape(b.shape), int(info)

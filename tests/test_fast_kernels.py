@@ -325,9 +325,18 @@ def test_band_lu_matches_lapack_dgbsv(n, k, diagonal):
     if n > 10:
         assert np.count_nonzero(ipiv - 1 != np.arange(n)) > n // 4  # pivoting happened
     for rhs, want in ((b, ref), (b[:, 0], ref[:, 0])):
-        x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, rhs)
+        x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, rhs, tau=1.0)
         assert info == 0 and x.shape == rhs.shape
         assert np.allclose(x, want, rtol=0, atol=1e-11 * np.abs(want).max())
+    # threshold pivoting (the default): fewer interchanges, residual at round-off
+    A = np.zeros((n, n))
+    for j in range(n):
+        for i in range(max(0, j - k), min(n, j + k + 1)):
+            A[i, j] = ab[2 * k + i - j, j]
+    x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, b)
+    assert info == 0
+    backward = np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max() * n)
+    assert backward < 1e-15
 
 
 @needs_numba
@@ -340,3 +349,46 @@ def test_band_lu_reports_a_zero_pivot_and_checks_input():
         fast_kernels.band_lu_solve(np.zeros((4, 3)), 1, np.ones(3))
     with pytest.raises(ValueError, match="shape"):
         fast_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(4))
+    with pytest.raises(ValueError, match="tau"):
+        fast_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(3), tau=0.0)
+
+
+@needs_numba
+def test_band_lu_threshold_pivoting_on_bonded_layers():
+    """The tangent of two bonded layers (penalty-like couplings): LAPACK's
+    partial pivoting swaps on many rows, threshold pivoting on fewer, and
+    both solve to a backward error at round-off."""
+    import skfem_reissner as sr
+    from skfem_reissner.laws import Linear
+    from skfem_reissner.solver import _Compiled, _linearize
+
+    n, h = 40, 0.02
+    sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
+    top = sr.Beam(sr.line_mesh([0, 0, h / 2], [1, 0, h / 2], n), sec)
+    bot = sr.Beam(sr.line_mesh([0, 0, -h / 2], [1, 0, -h / 2], n), sec)
+    model = sr.Model([top, bot])
+    model.clamp(top, "start")
+    model.clamp(bot, "start")
+    model.interface(top, bot, Linear([1e5, 1e9, 1e9]), offset_a=[0, 0, -h / 2],
+                    offset_b=[0, 0, h / 2])
+    comp = _Compiled(model)
+    lin = _linearize(comp, comp.initial, 1.0, comp.use_fast_kernel("auto"))
+    asm = comp.assembler
+    ab = asm.band([m for _, m in lin.groups]).copy(order="F")
+    k, nf = asm.half_bandwidth, asm.nfree
+    A = np.zeros((nf, nf))
+    for j in range(nf):
+        for i in range(max(0, j - k), min(nf, j + k + 1)):
+            A[i, j] = ab[2 * k + i - j, j]
+    b = A @ np.random.default_rng(3).standard_normal(nf)
+    ipiv = np.empty(nf, dtype=np.int64)
+    swaps = {}
+    for tau in (1.0, 0.1):
+        xt = b[None, :].copy()
+        info, ku = fast_kernels._band_lu_solve(k, ab.copy(order="F").reshape(-1, order="F"),
+                                               nf, 3 * k + 1, xt, ipiv, np.empty(k), tau)
+        swaps[tau] = np.count_nonzero(ipiv != np.arange(nf))
+        assert info == 0 and k <= ku <= 2 * k
+        x = xt[0]
+        assert np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max()) < 1e-14
+    assert swaps[1.0] > nf // 3 and swaps[0.1] < 0.8 * swaps[1.0]

@@ -95,9 +95,12 @@ def _parts(comp, state, fast):
     rhs = np.ones(asm.nfree)
     work = ab.copy(order="F")
 
-    def lu():
+    def lu():  # the banded LU that Assembler.solve uses
         work[...] = ab
-        lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
+        if fast_kernels.available:
+            fast_kernels.band_lu_solve(work, k, rhs)
+        else:
+            lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
 
     out["lu_s"] = _median_time(lu) - _median_time(partial(work.__setitem__, Ellipsis, ab))
     out["half_bandwidth"] = k

@@ -684,7 +684,7 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     compliance : ndarray, shape (n, 2), optional
         Required when ``locked`` has a True entry.
     parallel : bool, optional
-        Use the multi-threaded loop (default: when there are at least 2000
+        Use the multi-threaded loop (default: when there are at least 256
         elements and numba has more than one thread).
     out : tuple of 4 arrays, optional
         ``(g, K, f, X)`` buffers of the right shapes to write into (reused
@@ -734,7 +734,7 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
         X = np.empty((n, 12, 13))
     nthreads = numba.get_num_threads()
     if parallel is None:
-        parallel = n >= 2000 and nthreads > 1
+        parallel = n >= 256 and nthreads > 1
     if parallel and n > 0:
         _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, nthreads)
     else:
@@ -842,7 +842,7 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     out : ndarray, shape (ldab * nfree + ...,)
         Overwritten (its first ``ldab * nfree`` entries).
     parallel : bool, optional
-        Default: with more than one numba thread and at least 20000 columns.
+        Default: with more than one numba thread and at least 2000 columns.
 
     Returns
     -------
@@ -870,7 +870,7 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
         return out
     nthreads = numba.get_num_threads()
     if parallel is None:
-        parallel = nthreads > 1 and nfree >= 20000
+        parallel = nthreads > 1 and nfree >= 2000
     _band_assemble(*schedule, locs, mats, k, ldab, nfree, out, nthreads if parallel else 1)
     return out
 

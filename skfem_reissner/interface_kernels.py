@@ -61,7 +61,7 @@ else:  # pragma: no cover
 
 def _chunks(n: int) -> int:
     """Number of chunks for a loop of ``n`` items (one when small)."""
-    return _threads() if n >= 2000 else 1
+    return _threads() if n >= 500 else 1
 
 
 def _buffer(store: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:

@@ -211,10 +211,14 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           ("* *Banded LU.* Bonding couples each node with the facing nodes of the other "
           f"layer: the half-bandwidth grows from {fr['half_bandwidth']} to "
           f"{bo['half_bandwidth']}, the least possible for two interleaved chains (each "
-          "node has five coupled neighbours). Any direct factorisation of this pattern "
-          "does about four times the work (two 6-dof blocks become one 12-dof block: "
-          "(2b)^3 / (2 b^3)), so the LU alone adds more than the free LU costs; here "
-          f"{1e3 * bo['lu_s']:.1f} ms against {1e3 * fr['lu_s']:.1f} ms."),
+          "node has five coupled neighbours). A direct factorisation of this pattern "
+          "does about four times the arithmetic (two 6-dof blocks become one 12-dof "
+          "block: (2b)^3 / (2 b^3)); threshold pivoting keeps the bonded LU free of row "
+          "interchanges (LAPACK's partial pivoting swaps about every other row here and "
+          f"takes longer still): {1e3 * bo['lu_s']:.1f} ms against "
+          f"{1e3 * fr['lu_s']:.1f} ms, the band storage {bo['half_bandwidth'] * 3 + 1} "
+          f"rows deep instead of {fr['half_bandwidth'] * 3 + 1} (the band assembly "
+          "grows with it)."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
           "depends on the element's strains, which are condensed: its force reaches the "
           "nodes through the condensation matrices, which makes each facing element pair "
@@ -223,9 +227,14 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "forces and of the end-force shift projected on the nodal unknowns (about as "
           "much work as the beam element itself). All of it runs in compiled passes "
           "(`skfem_reissner.interface_kernels`) into arrays kept between iterations."),
-          ("* With the LU ratio fixed by the pattern, the iteration can only double if "
-          "the free iteration is dominated by work that bonding does not multiply; "
-          "here the free iteration is already mostly kernel and LU."), ""]
+          (f"* For a ratio of 2 the added time must stay below the free iteration "
+           f"({1e3 * big['free_s']:.0f} ms): the LU and the band assembly alone add "
+           f"{1e3 * (extra['banded LU'] + extra['band assembly']):.0f} ms, which leaves "
+           f"{1e3 * (big['free_s'] - extra['banded LU'] - extra['band assembly']):.0f} ms "
+           f"for the interface terms of {big['npoints']} points, against "
+           f"{1e3 * extra['interface terms']:.0f} ms now "
+           f"({1e6 * extra['interface terms'] / big['npoints']:.1f} µs per point, "
+           "two threads)."), ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     if SECTION in text:
         text = text[: text.index(SECTION)]

@@ -271,7 +271,7 @@ CASES = {
         "closed form of a slightly different model",
         (16384, 32768)),
     "shear": Case(
-        "shear", "shear-test peak force", _shear, [25, 50, 100, 200, 400], np.array([np.nan]),
+        "shear", "shear-test peak force", _shear, _geom(25, 6400), np.array([np.nan]),
         _rel_scalar, "|F_peak / ref - 1|", "(none: self-convergence only)", "-", None),
 }
 QUICK_MESHES = {"rollup": [1, 2, 4], "shear": [50, 100]}

@@ -33,9 +33,11 @@ Both sides are evaluated in one pass: the points of A and B are stacked
 (forces ``f`` and ``-f``) and the elements of both layers form one set, so
 each Newton iteration makes one kinematics call, one per-element pass for
 ``mu`` and ``G(mu)`` (``B_s`` is formed directly; no element tangent is
-needed) and one per-pair pass. The per-point loops are compiled with numba
-when :mod:`~skfem_reissner.fast_kernels` is available, with a numpy version
-otherwise (same results to round-off).
+needed) and one per-pair pass. With numba these are the compiled passes of
+:mod:`~skfem_reissner.interface_kernels` (writing into arrays kept between
+iterations; the geometric tangent is added to the element matrices in
+place), otherwise numpy versions (same results to round-off; ``COMPILED =
+False`` selects them).
 """
 
 from __future__ import annotations

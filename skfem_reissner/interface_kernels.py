@@ -165,6 +165,18 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     Returns
     -------
     dict of ndarray
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import skfem_reissner as sr
+    >>> from skfem_reissner.solver import _Compiled
+    >>> beam = sr.Beam(sr.arc_mesh(1.0, 1.0, 4), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> comp = _Compiled(sr.Model([beam]))
+    >>> kin = point_kinematics(comp.geometry, comp.ea, comp.initial, np.array([1, 2]),
+    ...                        np.array([0.5, 1.0]), np.zeros((2, 3)))
+    >>> np.allclose(kin["p"][1], beam.mesh.p[:, 3])  # end b of element 2 is node 3
+    True
     """
     store = {} if store is None else store
     m = elems.shape[0]
@@ -474,6 +486,24 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
         Right-hand-side constants on the element dofs.
     mu : ndarray, shape (k, 6)
         End-force corrections ``lambda = lambda' + mu``.
+
+    Examples
+    --------
+    No force, no correction and no tangent:
+
+    >>> import numpy as np
+    >>> import skfem_reissner as sr
+    >>> from skfem_reissner.solver import _Compiled
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> comp = _Compiled(sr.Model([beam]))
+    >>> _, K, _, X = comp.element_system(comp.initial, 1.0)
+    >>> K = K.copy()
+    >>> elems, xi = np.array([0, 1]), np.array([0.5, 0.5])
+    >>> kin = point_kinematics(comp.geometry, comp.ea, comp.initial, elems, xi, np.zeros((2, 3)))
+    >>> cel, mu = element_terms(kin, np.zeros((2, 3)), np.array([0, 1, 2]), np.array([0, 1]),
+    ...                         elems, comp.geometry, comp.ea, comp.eb, comp.initial, X, K)
+    >>> float(np.abs(mu).max()), float(np.abs(cel).max())
+    (0.0, 0.0)
     """
     store = {} if store is None else store
     k = uel.shape[0]
@@ -585,6 +615,27 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     pair : ndarray, shape (npairs, nc, nc)
     res, const : ndarray, shape (npairs, nc)
         ``nc`` is 24 for two layers, 12 for a foundation.
+
+    Examples
+    --------
+    A foundation point at the middle of the only element, unit stiffness: it
+    moves with the mean translation of the two nodes, so each translational
+    node-node block is ``I / 4`` and a rigid translation meets a unit force.
+
+    >>> import numpy as np
+    >>> import skfem_reissner as sr
+    >>> from skfem_reissner.solver import _Compiled
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 1), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> comp = _Compiled(sr.Model([beam]))
+    >>> _, _, _, X = comp.element_system(comp.initial, 1.0)
+    >>> e, xi = np.array([0]), np.array([0.5])
+    >>> kin = point_kinematics(comp.geometry, comp.ea, comp.initial, e, xi, np.zeros((1, 3)))
+    >>> pair, res, const = pair_terms(kin["Jp"], np.ascontiguousarray(X), e, 1, False,
+    ...                               np.eye(3)[None], np.zeros((1, 3)), None, None,
+    ...                               np.array([0, 1]), np.array([0]))
+    >>> P = pair[0]
+    >>> bool(np.allclose(P[:3, :3], np.eye(3) / 4) and np.allclose(P[:3, 6:9], np.eye(3) / 4))
+    True
     """
     store = {} if store is None else store
     npairs = ptr.shape[0] - 1

@@ -786,7 +786,9 @@ def markdown(report):
               + (f" ({p['note']})" if p.get("note") else "") + ". Same cases and mesh sizes "
               "(`benchmarks/peers.py`), errors computed here from their tip with the same "
               "measures and references; the peers' times are theirs (`time_s` of "
-              "`peers.run`, median of as many runs as ours).", "",
+              "`peers.run`, median of as many runs as ours). The peers run the beam cases "
+              "(roll-up, Mattiasson, bend): the foundation, the two-layer slip and the shear "
+              "test need distributed contact, which neither peer's beam offers.", "",
               ("Our time over the peer's at equal error (log-time interpolated against "
               "log-error on the lower envelope of each work-precision curve, median over the "
               "overlapping error range; <1 means we are faster). Where the error ranges do not "

@@ -788,7 +788,8 @@ def markdown(report):
               "measures and references; the peers' times are theirs (`time_s` of "
               "`peers.run`, median of as many runs as ours). The peers run the beam cases "
               "(roll-up, Mattiasson, bend): the foundation, the two-layer slip and the shear "
-              "test need distributed contact, which neither peer's beam offers.", "",
+              "test need contact distributed along the beam, which the peers' beam elements "
+              "do not have (springs at the nodes would be a different model).", "",
               ("Our time over the peer's at equal error (log-time interpolated against "
               "log-error on the lower envelope of each work-precision curve, median over the "
               "overlapping error range; <1 means we are faster). Where the error ranges do not "

@@ -47,7 +47,7 @@ import numpy as np
 
 from .rotations import _SERIES
 
-__all__ = ["available", "band_assemble", "band_lu_solve", "element_system", "scatter_add"]
+__all__ = ["available", "band_assemble", "band_lu_solve", "element_system"]
 
 try:  # pragma: no cover - depends on the environment
     import numba
@@ -157,6 +157,20 @@ def _qmul(p, q):
         p0 * q2 - p1 * q3 + p2 * q0 + p3 * q1,
         p0 * q3 + p1 * q2 - p2 * q1 + p3 * q0,
     )
+
+
+@njit(**_JIT)
+def _closure_mismatch(qa, qb, phi, x, hs):
+    """``q_b o (q_a o exp(phi / 2))*`` with a non-negative scalar part.
+
+    ``x = |phi|^2`` and ``hs`` its half-sinc coefficient (from
+    :func:`_coefficients`).
+    """
+    p = _qmul(qa, (np.cos(0.5 * np.sqrt(x)), hs * phi[0], hs * phi[1], hs * phi[2]))
+    eq = _qmul(qb, (p[0], -p[1], -p[2], -p[3]))
+    if eq[0] < 0.0:
+        eq = (-eq[0], -eq[1], -eq[2], -eq[3])
+    return eq
 
 
 @njit(**_JIT)
@@ -447,11 +461,7 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     T = _spin(sinc, alpha, beta, phi)
     RaT = _mm(Ra, T)
     w = _mv(Ra, _mv(T, a))
-    # p = q_a o exp(phi / 2); eq = q_b o p* with non-negative scalar part
-    p = _qmul(qa, (np.cos(0.5 * np.sqrt(x)), hs * phi[0], hs * phi[1], hs * phi[2]))
-    eq = _qmul(qb, (p[0], -p[1], -p[2], -p[3]))
-    if eq[0] < 0.0:
-        eq = (-eq[0], -eq[1], -eq[2], -eq[3])
+    eq = _closure_mismatch(qa, qb, phi, x, hs)
     we = eq[0]
     ve = (eq[1], eq[2], eq[3])
     ybar = _mtv(Ra, N)
@@ -740,41 +750,6 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     else:
         _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, 0, n)
     return g, K, f, X
-
-
-@njit(**_JIT)
-def _scatter_add(slots, values, out):  # pragma: no cover - compiled
-    for i in range(slots.shape[0]):
-        out[slots[i]] += values[i]
-
-
-def scatter_add(slots: np.ndarray, values: np.ndarray, size: int) -> np.ndarray:
-    """``numpy.bincount(slots, values, size)`` as one compiled pass.
-
-    Parameters
-    ----------
-    slots : ndarray of int64, shape (m,)
-    values : ndarray of float, shape (m,)
-    size : int
-        Length of the result (every slot below it).
-
-    Returns
-    -------
-    ndarray, shape (size,)
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> scatter_add(np.array([0, 2, 0]), np.array([1.0, 2.0, 3.0]), 3).tolist()
-    [4.0, 0.0, 2.0]
-    """
-    out = np.zeros(size)
-    if available:
-        _scatter_add(slots, np.ascontiguousarray(values, dtype=float), out)
-    else:
-        out = np.bincount(slots, values, size)
-    return out
-
 
 
 @njit(parallel=True, **_JIT)

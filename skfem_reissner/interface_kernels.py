@@ -26,6 +26,7 @@ from .fast_kernels import (
     _COEF,
     _JIT,
     _XS,
+    _closure_mismatch,
     _coefficients,
     _lu_solve,
     _madd,
@@ -34,7 +35,6 @@ from .fast_kernels import (
     _msub,
     _mtv,
     _mv,
-    _qmul,
     _skew,
     _spin,
     _tangent_derivative,
@@ -79,6 +79,16 @@ def _buffer(store: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
 
 
 @njit(**_JIT)
+def _rotation_and_chord(e, x, K0, cho, strains, curvatures):
+    """``x Omega`` and ``a = E1 + c + Gamma`` of element ``e`` (material basis)."""
+    phi = (x * (curvatures[0, e] + K0[e, 0]), x * (curvatures[1, e] + K0[e, 1]),
+           x * (curvatures[2, e] + K0[e, 2]))
+    a = (1.0 + cho[e, 0] + strains[0, e], cho[e, 1] + strains[1, e],
+         cho[e, 2] + strains[2, e])
+    return phi, a
+
+
+@njit(**_JIT)
 def _put3(A, B):
     for i in range(3):
         for j in range(3):
@@ -95,10 +105,7 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             e = elems[n]
             node = ea[e]
             x = xi[n] * L[e]
-            phix = (x * (curvatures[0, e] + K0[e, 0]), x * (curvatures[1, e] + K0[e, 1]),
-                    x * (curvatures[2, e] + K0[e, 2]))
-            a = (1.0 + cho[e, 0] + strains[0, e], cho[e, 1] + strains[1, e],
-                 cho[e, 2] + strains[2, e])
+            phix, a = _rotation_and_chord(e, x, K0, cho, strains, curvatures)
             th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
             sinc, _h, alpha, beta, a1, b1, _a2, _b2, _g = _coefficients(th2, coef, xs)
             Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
@@ -305,19 +312,13 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     na, nb = ea[e], eb[e]
     qa = (q[0, na], q[1, na], q[2, na], q[3, na])
     qb = (q[0, nb], q[1, nb], q[2, nb], q[3, nb])
-    phi = (L * (curvatures[0, e] + K0[e, 0]), L * (curvatures[1, e] + K0[e, 1]),
-           L * (curvatures[2, e] + K0[e, 2]))
-    a = (1.0 + cho[e, 0] + strains[0, e], cho[e, 1] + strains[1, e],
-         cho[e, 2] + strains[2, e])
+    phi, a = _rotation_and_chord(e, L, K0, cho, strains, curvatures)
     x = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
     sinc, hs, alpha, beta, a1, b1, a2, b2, _g = _coefficients(x, coef, xs)
     Ra = _to_matrix(qa)
     T = _spin(sinc, alpha, beta, phi)
     RaT = _mm(Ra, T)
-    p = _qmul(qa, (np.cos(0.5 * np.sqrt(x)), hs * phi[0], hs * phi[1], hs * phi[2]))
-    eq = _qmul(qb, (p[0], -p[1], -p[2], -p[3]))
-    if eq[0] < 0.0:
-        eq = (-eq[0], -eq[1], -eq[2], -eq[3])
+    eq = _closure_mismatch(qa, qb, phi, x, hs)
     we = eq[0]
     ve = (eq[1], eq[2], eq[3])
     P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]

@@ -33,6 +33,7 @@ import time
 from functools import partial
 from pathlib import Path
 
+import bench_beam
 import numpy as np
 
 import skfem_reissner as sr
@@ -64,12 +65,8 @@ def layers(n, bonded):
 
 
 def _median_time(fn, repeats=REPEATS):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
+    """Median wall time of ``fn`` (see ``bench_beam``)."""
+    return bench_beam._median_time(fn, repeats)
 
 
 def _iteration(comp, state, fast):

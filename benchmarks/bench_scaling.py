@@ -42,6 +42,8 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
 
+from bench_beam import _median_time
+
 GIB = 1024.0**3
 SIZES = [100, 1000, 10_000, 100_000, 1_000_000]
 QUICK_SIZES = [100, 1000, 10_000]
@@ -52,15 +54,6 @@ def _status_kib(key):
         if line.startswith(key + ":"):
             return int(line.split()[1])
     return None
-
-
-def _median(fn, repeats):
-    ts = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
 
 
 def child(case, n):
@@ -116,11 +109,11 @@ def child(case, n):
         work[...] = ab
         return fast_kernels._band_lu_solve(k, flat, nf, ldab, none, ipiv, lv, tau)[1]
 
-    t_copy = _median(lambda: work.__setitem__(Ellipsis, ab), reps)
-    out["factor_s"] = max(_median(factor, reps) - t_copy, 0.0)
+    t_copy = _median_time(lambda: work.__setitem__(Ellipsis, ab), reps)
+    out["factor_s"] = max(_median_time(factor, reps) - t_copy, 0.0)
     ku = factor()
     x = np.ones(nf)
-    out["substitute_s"] = _median(
+    out["substitute_s"] = _median_time(
         lambda: fast_kernels._band_lu_substitute(k, ku, flat, nf, ldab, x, ipiv), reps)
     out["final_hwm_kib"] = _status_kib("VmHWM")
     print("JSON " + json.dumps(out), flush=True)

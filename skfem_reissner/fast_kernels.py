@@ -850,6 +850,52 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     return out
 
 
+@njit(**_JIT)
+def _add_at(out, dofs, values):  # pragma: no cover - compiled
+    for e in range(dofs.shape[0]):
+        for i in range(dofs.shape[1]):
+            out[dofs[e, i]] += values[e, i]
+
+
+def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """``out[dofs] += values`` with repeated indices summed, in place.
+
+    What ``numpy.add.at(out, dofs, values)`` does, as one compiled pass (no
+    temporary of the size of ``out``, unlike ``numpy.bincount``).
+
+    Parameters
+    ----------
+    out : ndarray of float64, shape (n,)
+    dofs : ndarray of int, shape (m, d)
+        Indices into ``out``, all in ``[0, n)``.
+    values : ndarray of float, shape (m, d)
+
+    Returns
+    -------
+    ndarray
+        ``out``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> add_at(np.zeros(3), np.array([[0, 2], [0, 1]]), np.array([[1.0, 2.0], [3.0, 4.0]]))
+    array([4., 4., 2.])
+    """
+    dofs = np.asarray(dofs)
+    values = np.asarray(values, dtype=float)
+    if dofs.shape != values.shape or dofs.ndim != 2:
+        raise ValueError(f"dofs {dofs.shape} and values {values.shape} must be equal 2-D shapes")
+    if not (out.dtype == np.float64 and out.ndim == 1):
+        raise ValueError("out must be a 1-D float64 array")
+    if dofs.size and (dofs.min() < 0 or dofs.max() >= out.shape[0]):
+        raise IndexError("dofs out of range")
+    if available:
+        _add_at(out, np.ascontiguousarray(dofs, dtype=np.int64), np.ascontiguousarray(values))
+    else:
+        np.add.at(out, dofs, values)
+    return out
+
+
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def _band_lu_substitute(k, ku, a, n, ldab, x, ipiv):  # pragma: no cover - compiled
     """Forward and back substitution with the factors of :func:`_band_lu_solve`.

@@ -207,7 +207,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 # ---------------------------------------------------------------------------
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
                       Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from ``Q``.
@@ -300,7 +300,7 @@ def _add3(Q, r0, c0, s, B):
             Q[r0 + i, c0 + j] += s * B[3 * i + j]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs, rhs,
                mu, mu_out):  # pragma: no cover - compiled
     """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``).
@@ -392,6 +392,7 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
         Q = np.empty((12, 12))
         QW = np.empty((12, 12))
         vq = np.empty(12)
+        vq2 = np.empty(12)
         Sf = np.empty((3, 3))
         Sp = np.empty((3, 3))
         A = np.empty((3, 3))
@@ -421,39 +422,50 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
             # K += -W^T Q W and cel = W^T Q[:, strains] X0 with W = [I; -X1]
-            # (rows and columns of Q: theta_a, theta_b, then the six strains)
+            # (rows and columns of Q: theta_a, theta_b, then the six strains);
+            # the innermost loops run along rows of X, QW and K, so they vectorise
+            Xe = X[e]
+            Ke = K[e]
             for i in range(12):
                 acc = 0.0
                 for s in range(6):
-                    acc += Q[i, 6 + s] * X[e, s, 12]
+                    acc += Q[i, 6 + s] * Xe[s, 12]
                 vq[i] = acc
+                row = QW[i]
                 for j in range(12):
-                    acc = 0.0
-                    for s in range(6):
-                        acc -= Q[i, 6 + s] * X[e, s, j]
-                    QW[i, j] = acc
+                    row[j] = 0.0
+                for s in range(6):
+                    qs = Q[i, 6 + s]
+                    for j in range(12):
+                        row[j] -= qs * Xe[s, j]
                 for j in range(3):
-                    QW[i, 3 + j] += Q[i, j]
-                    QW[i, 9 + j] += Q[i, 3 + j]
+                    row[3 + j] += Q[i, j]
+                    row[9 + j] += Q[i, 3 + j]
             for i in range(12):
                 # nodal row i: theta rows of Q at compact 0..2 (i = 3..5), 3..5 (i = 9..11)
                 acc = 0.0
                 for s in range(6):
-                    acc -= X[e, s, i] * vq[6 + s]
+                    acc -= Xe[s, i] * vq[6 + s]
                 if 3 <= i < 6:
                     acc += vq[i - 3]
                 elif i >= 9:
                     acc += vq[i - 6]
                 cel[kk, i] = acc
+                krow = Ke[i]
                 for j in range(12):
-                    acc = 0.0
-                    for s in range(6):
-                        acc += X[e, s, i] * QW[6 + s, j]
-                    if 3 <= i < 6:
-                        acc -= QW[i - 3, j]
-                    elif i >= 9:
-                        acc -= QW[i - 6, j]
-                    K[e, i, j] += acc
+                    vq2[j] = 0.0
+                for s in range(6):
+                    xs_ = Xe[s, i]
+                    for j in range(12):
+                        vq2[j] += xs_ * QW[6 + s, j]
+                if 3 <= i < 6:
+                    for j in range(12):
+                        vq2[j] -= QW[i - 3, j]
+                elif i >= 9:
+                    for j in range(12):
+                        vq2[j] -= QW[i - 6, j]
+                for j in range(12):
+                    krow[j] += vq2[j]
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,
@@ -536,31 +548,41 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, s
         DP = np.empty((3, nc))
         dd = np.empty(3)
         rhs = np.empty(3)
+        Ps = np.empty((nc, nc))  # the pair's sum, in cache until it is stored
         for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
-            P = pair[q]
             for i in range(nc):
                 res[q, i] = 0.0
                 const[q, i] = 0.0
+                prow = Ps[i]
                 for j in range(nc):
-                    P[i, j] = 0.0
+                    prow[j] = 0.0
             for t in range(ptr[q], ptr[q + 1]):
                 n = order[t]
                 for i in range(3):
                     dd[i] = 0.0
                 for side in range(nside):
                     kp = n + side * m
-                    e = elems[kp]
-                    sg = 1.0 if side == 0 else -1.0
+                    Xe = X[elems[kp]]
+                    Jk = Jp[kp]
+                    off = side * 12
                     for i in range(3):
                         cc = 0.0
                         for s in range(6):
-                            cc -= Jp[kp, i, 12 + s] * X[e, s, 12]
-                        dd[i] -= sg * cc
+                            cc -= Jk[i, 12 + s] * Xe[s, 12]
+                        # Pc row: dp/dx - dp/dy X1 (innermost loop along rows: vectorises)
+                        prow = Pc[i]
                         for j in range(12):
-                            val = Jp[kp, i, j]
-                            for s in range(6):
-                                val -= Jp[kp, i, 12 + s] * X[e, s, j]
-                            Pc[i, side * 12 + j] = sg * val
+                            prow[off + j] = Jk[i, j]
+                        for s in range(6):
+                            js = Jk[i, 12 + s]
+                            for j in range(12):
+                                prow[off + j] -= js * Xe[s, j]
+                        if side == 0:
+                            dd[i] -= cc
+                        else:
+                            dd[i] += cc
+                            for j in range(12):
+                                prow[off + j] = -prow[off + j]
                 for i in range(3):
                     rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
                     for j in range(nc):
@@ -587,16 +609,26 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, s
                                 ct -= RxT[n, r, s] * X[e, 3 + s, 12]
                             acc += Cth[n, i, r] * ct
                         rhs[i] += acc
+                d0, d1, d2 = DP[0], DP[1], DP[2]
                 for i in range(nc):
                     p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
                     res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
                     const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
+                    prow = Ps[i]
                     for j in range(i if symmetric else 0, nc):
-                        P[i, j] += p0 * DP[0, j] + p1 * DP[1, j] + p2 * DP[2, j]
-            if symmetric:
-                for i in range(nc):
+                        prow[j] += p0 * d0[j] + p1 * d1[j] + p2 * d2[j]
+            P = pair[q]
+            for i in range(nc):
+                prow = P[i]
+                srow = Ps[i]
+                if symmetric:
                     for j in range(i):
-                        P[i, j] = P[j, i]
+                        prow[j] = Ps[j, i]
+                    for j in range(i, nc):
+                        prow[j] = srow[j]
+                else:
+                    for j in range(nc):
+                        prow[j] = srow[j]
 
 
 def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,

@@ -419,12 +419,12 @@ class _Compiled:
         mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
         for itf in self.interfaces:
             out = itf.contribute(self, state, X, J, K)
-            R += np.bincount(itf.pair_dofs.ravel(), out["res"].ravel(), nd)
-            const += np.bincount(itf.pair_dofs.ravel(), out["pair_const"].ravel(), nd)
+            fast_kernels.add_at(R, itf.pair_dofs, out["res"])
+            fast_kernels.add_at(const, itf.pair_dofs, out["pair_const"])
             for el, kg in out["geo"]:
                 K[el] += kg  # unique elements
             for el, c in out["const_elem"]:
-                const += np.bincount(self.edofs[el].ravel(), c.ravel(), nd)
+                fast_kernels.add_at(const, self.edofs[el], c)
             for el, m in out["mu"]:
                 mu[el] += m
             groups.append((itf.pair_dofs, out["pair"]))

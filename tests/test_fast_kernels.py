@@ -392,3 +392,20 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
         x = xt[0]
         assert np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max()) < 1e-14
     assert swaps[1.0] > nf // 3 and swaps[0.1] < 0.8 * swaps[1.0]
+
+
+def test_add_at_sums_repeated_indices_like_numpy():
+    """The compiled scatter (or its numpy fallback) against ``numpy.add.at``,
+    with many repeated indices; exact, since both add in the same order."""
+    rng = np.random.default_rng(5)
+    dofs = rng.integers(0, 50, size=(200, 24))
+    values = rng.standard_normal((200, 24))
+    want = rng.standard_normal(50)
+    got = want.copy()
+    np.add.at(want, dofs, values)
+    assert fast_kernels.add_at(got, dofs, values) is got
+    assert np.array_equal(got, want)
+    with pytest.raises(IndexError):
+        fast_kernels.add_at(np.zeros(3), np.array([[0, 3]]), np.ones((1, 2)))
+    with pytest.raises(ValueError, match="shapes"):
+        fast_kernels.add_at(np.zeros(3), np.array([[0, 1]]), np.ones((2, 1)))

@@ -13,8 +13,9 @@ layers
     element) or left unbonded, with a tip force on the upper layer. One
     Newton iteration (``_linearize`` + ``_increment`` + ``_recover``) is
     timed on the state after one iteration from the initial state, median of
-    5 runs in this process; ``contribute`` of the interface alone is timed
-    the same way.
+    9 runs in this process, free and bonded alternated; the parts of the
+    iteration (``contribute`` of the interface alone among them) are medians
+    of 5.
 shear
     The adhesive shear test, ``ShearTest(nelems=200, max_arc_length=0.7)``
     (>= 300 path steps): total wall time and steps.
@@ -46,6 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "interface.json"
 BIG = 1e9
 REPEATS = 5
+REPEATS_ITERATION = 9  # the timed iterations of free and bonded layers, alternated
 
 
 def layers(n, bonded):
@@ -121,7 +123,7 @@ def measure_layers(n):
         _iteration(comp, state, fast)  # warm-up (compilation)
         runs[bonded] = (comp, state, fast)
     times = {False: [], True: []}
-    for _ in range(REPEATS):  # alternate, so that both see the same machine load
+    for _ in range(REPEATS_ITERATION):  # alternate: both see the same machine load
         for bonded, (comp, state, fast) in runs.items():
             t0 = time.perf_counter()
             _iteration(comp, state, fast)
@@ -188,13 +190,20 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
         "band assembly": bo["band_s"] - fr["band_s"],
     }
     added = big["bonded_s"] - big["free_s"]
+    small_row = min(rows, key=lambda r: r["nelems"])
+    room = big["free_s"] - extra["banded LU"] - extra["band assembly"]
+
+    def per_point(r):  # µs of interface terms per point
+        return 1e6 * r["bonded"].get("interface_s", 0.0) / r["npoints"]
+
     met = "met" if big["ratio"] <= 2.0 else f"not met (by a factor {big['ratio'] / 2:.2f})"
     L = [SECTION, "",
          ("`python benchmarks/bench_interface.py` (raw numbers in "
          "`benchmarks/results/interface.json`): two cantilevered layers bonded along their "
          "whole length (two Gauss points per element) against the same two layers free, one "
          "Newton iteration each, timed alternately in one process (medians of "
-         f"{REPEATS}). Load average at the start and the end: {loadavg[0]} and {loadavg[1]} "
+         f"{REPEATS_ITERATION}; the parts: medians of {REPEATS}). Load average at the start "
+         f"and the end: {loadavg[0]} and {loadavg[1]} "
          "(on 2 cores anything above ~0.1 means shared cores: upper bounds)."), ""]
     L += tables(rows, shear)
     L += ["",
@@ -208,14 +217,14 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           ("* *Banded LU.* Bonding couples each node with the facing nodes of the other "
           f"layer: the half-bandwidth grows from {fr['half_bandwidth']} to "
           f"{bo['half_bandwidth']}, the least possible for two interleaved chains (each "
-          "node has five coupled neighbours). A direct factorisation of this pattern "
-          "does about four times the arithmetic (two 6-dof blocks become one 12-dof "
-          "block: (2b)^3 / (2 b^3)); threshold pivoting keeps the bonded LU free of row "
-          "interchanges (LAPACK's partial pivoting swaps about every other row here and "
-          f"takes longer still): {1e3 * bo['lu_s']:.1f} ms against "
-          f"{1e3 * fr['lu_s']:.1f} ms, the band storage {bo['half_bandwidth'] * 3 + 1} "
-          f"rows deep instead of {fr['half_bandwidth'] * 3 + 1} (the band assembly "
-          "grows with it)."),
+          "node has five coupled neighbours), and the band storage from "
+          f"{fr['half_bandwidth'] * 3 + 1} to {bo['half_bandwidth'] * 3 + 1} rows. The "
+          "factorisation does about four times the arithmetic per row; it takes "
+          f"{1e3 * bo['lu_s']:.1f} ms against {1e3 * fr['lu_s']:.1f} ms (ratio "
+          f"{bo['lu_s'] / fr['lu_s']:.2f}). Threshold pivoting keeps the bonded LU free "
+          "of row interchanges (LAPACK's partial pivoting swaps about every other row "
+          "here and takes longer still). The band assembly grows with the storage and "
+          "with the pair blocks it sums. Both parts about double by themselves."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
           "depends on the element's strains, which are condensed: its force reaches the "
           "nodes through the condensation matrices, which makes each facing element pair "
@@ -223,7 +232,10 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "symmetric law tangent), plus, per element, the geometric tangent of the point "
           "forces and of the end-force shift projected on the nodal unknowns (about as "
           "much work as the beam element itself). All of it runs in compiled passes "
-          "(`skfem_reissner.interface_kernels`) into arrays kept between iterations."),
+          "(`skfem_reissner.interface_kernels`) into arrays kept between iterations. "
+          "Their cost per point does not grow with the model: "
+          f"{per_point(small_row):.2f} µs at {small_row['nelems']} elements per layer, "
+          f"{per_point(big):.2f} µs at {big['nelems']}."),
           (f"* For a ratio of 2 the added time must stay below the free iteration "
            f"({1e3 * big['free_s']:.0f} ms): the LU and the band assembly alone add "
            f"{1e3 * (extra['banded LU'] + extra['band assembly']):.0f} ms, which leaves "
@@ -231,7 +243,9 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
            f"for the interface terms of {big['npoints']} points, against "
            f"{1e3 * extra['interface terms']:.0f} ms now "
            f"({1e6 * extra['interface terms'] / big['npoints']:.1f} µs per point, "
-           "two threads)."), ""]
+           "two threads): the interface passes would have to run about "
+           f"{extra['interface terms'] / max(room, 1e-9):.1f} "
+           "times faster."), ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     if SECTION in text:
         text = text[: text.index(SECTION)]

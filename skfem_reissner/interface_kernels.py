@@ -48,6 +48,10 @@ from .fast_kernels import (
 
 __all__ = ["element_terms", "pair_terms", "point_kinematics"]
 
+# smallest singular value of T(phi) below which the closure blocks are solved
+# by LU instead of their closed-form inverses (beam_kernels.closure_rank_loss)
+_RANK_TOL = 1e-6
+
 if available:  # pragma: no cover - depends on the environment
     import numba
 
@@ -240,17 +244,20 @@ def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
     Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
     Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
     H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
+    # RD[r, i] = (Ra Dx)[r, i], each once
+    RD = _mm((Ra[n, 0, 0], Ra[n, 0, 1], Ra[n, 0, 2], Ra[n, 1, 0], Ra[n, 1, 1], Ra[n, 1, 2],
+              Ra[n, 2, 0], Ra[n, 2, 1], Ra[n, 2, 2]),
+             (Dx[n, 0, 0], Dx[n, 0, 1], Dx[n, 0, 2], Dx[n, 1, 0], Dx[n, 1, 1], Dx[n, 1, 2],
+              Dx[n, 2, 0], Dx[n, 2, 1], Dx[n, 2, 2]))
     for i in range(3):
         for j in range(3):
             sa = 0.0
             sb = 0.0
             se = 0.0
             for r in range(3):
-                re = Dx[n, 0, i] * Ra[n, r, 0] + Dx[n, 1, i] * Ra[n, r, 1] \
-                    + Dx[n, 2, i] * Ra[n, r, 2]
                 sb += Sf[i, r] * Sp[r, j]
                 sa += RTx[n, r, i] * Sf[r, j]
-                se += re * Sf[r, j]
+                se += RD[3 * r + i] * Sf[r, j]
             A[i, j] = sa
             B[i, j] = sb
             E[i, j] = se
@@ -277,14 +284,17 @@ def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
         for j in range(6):
             Q[i, 6 + j] -= Sf[i, 0] * Jp[n, 0, 12 + j] + Sf[i, 1] * Jp[n, 1, 12 + j] \
                 + Sf[i, 2] * Jp[n, 2, 12 + j]
+    for r in range(3):  # Nn is free again (C is formed): it holds B RTx
+        for j in range(3):
+            br = 0.0
+            for s in range(3):
+                br += B[r, s] * RTx[n, s, j]
+            Nn[r, j] = br
     for i in range(3):
         for j in range(3):
             sk = 0.0
             for r in range(3):
-                br = 0.0
-                for s in range(3):
-                    br += B[r, s] * RTx[n, s, j]
-                sk += RTx[n, r, i] * br
+                sk += RTx[n, r, i] * Nn[r, j]
             Q[6 + i, 9 + j] -= x2 * Dmf[3 * i + j]
             Q[6 + i, j] += xn * A[i, j]
             Q[9 + i, 9 + j] -= -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
@@ -314,7 +324,7 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     qb = (q[0, nb], q[1, nb], q[2, nb], q[3, nb])
     phi, a = _rotation_and_chord(e, L, K0, cho, strains, curvatures)
     x = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
-    sinc, hs, alpha, beta, a1, b1, a2, b2, _g = _coefficients(x, coef, xs)
+    sinc, hs, alpha, beta, a1, b1, a2, b2, gam = _coefficients(x, coef, xs)
     Ra = _to_matrix(qa)
     T = _spin(sinc, alpha, beta, phi)
     RaT = _mm(Ra, T)
@@ -326,20 +336,37 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     D = _tangent_derivative(phi, a, alpha, beta, a1, b1)
     RaD = _mm(Ra, D)
     Qk = _msc(L, _mm(Re, RaT))
-    # B_s^T mu = v with B_s = [[-L Ra T, -L^2 Ra D], [0, -P Qk]]
-    C11 = _msc(-L, RaT)
+    # B_s^T mu = v with B_s = [[C11, C12], [0, C22]] = [[-L Ra T, -L^2 Ra D], [0, -P Qk]]
     C12 = _msc(-L2, RaD)
-    C22 = _msc(-1.0, _mm(P, Qk))
-    for i in range(6):
-        for j in range(6):
-            Bs[i, j] = 0.0
-        rhs[i, 0] = v[i]
-    for i in range(3):
-        for j in range(3):
-            Bs[i, j] = C11[3 * j + i]
-            Bs[3 + i, j] = C12[3 * j + i]
-            Bs[3 + i, 3 + j] = C22[3 * j + i]
-    _lu_solve(Bs, rhs, mu, 6, 1)
+    t = np.sqrt(x)
+    if t == 0.0 or abs(np.sin(0.5 * t) / (0.5 * t)) >= _RANK_TOL:
+        # block back substitution with the closed-form inverses of the element
+        # kernel: C11^-1 = -T^-1 Ra^-1 / L, C22^-1 = C11^-1 Re^-1 P^-1
+        Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
+        nqa = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
+        ne = we * we + ve[0] * ve[0] + ve[1] * ve[1] + ve[2] * ve[2]
+        E1 = _msc(-1.0 / (L * nqa * nqa), _mm(Tinv, _tr(Ra)))
+        Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
+        E2 = _mm(E1, _mm(_msc(1.0 / (ne * ne), _tr(Re)), Pi))
+        mf = _mtv(E1, (v[0], v[1], v[2]))
+        c = _mtv(C12, mf)
+        mm = _mtv(E2, (v[3] - c[0], v[4] - c[1], v[5] - c[2]))
+        for i in range(3):
+            mu[i, 0] = mf[i]
+            mu[3 + i, 0] = mm[i]
+    else:  # T(phi) loses rank (|phi| near 2 pi k): the LU reports it (inf / nan)
+        C11 = _msc(-L, RaT)
+        C22 = _msc(-1.0, _mm(P, Qk))
+        for i in range(6):
+            for j in range(6):
+                Bs[i, j] = 0.0
+            rhs[i, 0] = v[i]
+        for i in range(3):
+            for j in range(3):
+                Bs[i, j] = C11[3 * j + i]
+                Bs[3 + i, j] = C12[3 * j + i]
+                Bs[3 + i, 3 + j] = C22[3 * j + i]
+        _lu_solve(Bs, rhs, mu, 6, 1)
     for i in range(6):
         mu_out[i] = mu[i, 0]
     force = (mu[0, 0], mu[1, 0], mu[2, 0])
@@ -422,8 +449,10 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
             # K += -W^T Q W and cel = W^T Q[:, strains] X0 with W = [I; -X1]
-            # (rows and columns of Q: theta_a, theta_b, then the six strains);
-            # the innermost loops run along rows of X, QW and K, so they vectorise
+            # (rows and columns of Q: theta_a, theta_b, then the six strains).
+            # The strains depend on r_b - r_a only (X1[:, r_a] = -X1[:, r_b]):
+            # the r_a rows and columns of the result are minus those of r_b,
+            # so only the nodal columns and rows 3..11 are summed
             Xe = X[e]
             Ke = K[e]
             for i in range(12):
@@ -432,16 +461,18 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
                     acc += Q[i, 6 + s] * Xe[s, 12]
                 vq[i] = acc
                 row = QW[i]
-                for j in range(12):
-                    row[j] = 0.0
+                for j in range(9):
+                    row[3 + j] = 0.0
                 for s in range(6):
                     qs = Q[i, 6 + s]
-                    for j in range(12):
-                        row[j] -= qs * Xe[s, j]
+                    for j in range(9):
+                        row[3 + j] -= qs * Xe[s, 3 + j]
                 for j in range(3):
                     row[3 + j] += Q[i, j]
                     row[9 + j] += Q[i, 3 + j]
-            for i in range(12):
+                for j in range(3):
+                    row[j] = -row[6 + j]
+            for i in range(3, 12):
                 # nodal row i: theta rows of Q at compact 0..2 (i = 3..5), 3..5 (i = 9..11)
                 acc = 0.0
                 for s in range(6):
@@ -451,21 +482,28 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
                 elif i >= 9:
                     acc += vq[i - 6]
                 cel[kk, i] = acc
-                krow = Ke[i]
-                for j in range(12):
-                    vq2[j] = 0.0
+                for j in range(9):
+                    vq2[3 + j] = 0.0
                 for s in range(6):
                     xs_ = Xe[s, i]
-                    for j in range(12):
-                        vq2[j] += xs_ * QW[6 + s, j]
+                    for j in range(9):
+                        vq2[3 + j] += xs_ * QW[6 + s, 3 + j]
                 if 3 <= i < 6:
-                    for j in range(12):
-                        vq2[j] -= QW[i - 3, j]
+                    for j in range(9):
+                        vq2[3 + j] -= QW[i - 3, 3 + j]
                 elif i >= 9:
-                    for j in range(12):
-                        vq2[j] -= QW[i - 6, j]
+                    for j in range(9):
+                        vq2[3 + j] -= QW[i - 6, 3 + j]
+                for j in range(3):
+                    vq2[j] = -vq2[6 + j]
+                krow = Ke[i]
                 for j in range(12):
                     krow[j] += vq2[j]
+                if 6 <= i < 9:  # row r_a = -row r_b
+                    cel[kk, i - 6] = -acc
+                    krow = Ke[i - 6]
+                    for j in range(12):
+                        krow[j] -= vq2[j]
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,

@@ -334,3 +334,37 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
     for key, value in outs[True].items():
         r = outs[False][key]
         assert np.allclose(value, r, rtol=0, atol=1e-13 * np.abs(r).max()), key
+
+
+@pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
+@pytest.mark.parametrize("gap", [1e-3, 1e-8])
+def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
+    """The end-force shift of an element whose closure map is nearly singular
+    (|phi| = 2 pi (1 - gap), smallest singular value of T about gap): the
+    compiled pass solves with the closed-form block inverses while T keeps
+    rank above 1e-6, with an LU below, and matches the numpy LU in both
+    regimes. Tolerance: the unit round-off amplified by the condition of T,
+    1 / gap (measured 8e-15 and 3e-11 relative)."""
+    from skfem_reissner import interfaces
+    from skfem_reissner.solver import _Compiled
+
+    sec = sr.Section(50, 40, 30, 5, 4, 3)
+    b1 = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 3), sec)
+    b2 = sr.Beam(sr.line_mesh([0, 0, 0.1], [1, 0, 0.1], 3), sec)
+    model = sr.Model([b1, b2])
+    model.interface(b1, b2, Linear([3.0, 5.0, 7.0]), offset_a=[0, 0, 0.05],
+                    offset_b=[0, 0, -0.05])
+    comp = _Compiled(model)
+    state = _random_full_state(model, np.random.default_rng(5))
+    L = comp.geometry.length[0]
+    state.curvatures[:, 0] = [0.0, 0.0, 2 * np.pi * (1 - gap) / L]
+    _, K, _, X = comp.element_system(state, 1.0, "numpy")
+    itf = comp.interfaces[0]
+    mus = {}
+    for compiled in (True, False):
+        monkeypatch.setattr(interfaces, "COMPILED", compiled)
+        o = itf.contribute(comp, state, X, None, K.copy())
+        mus[compiled] = o["mu"][0][1]
+    assert np.all(np.isfinite(mus[True]))
+    scale = np.abs(mus[False]).max()
+    assert np.abs(mus[True] - mus[False]).max() <= 1e-16 / gap * scale

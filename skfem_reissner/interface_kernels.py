@@ -576,26 +576,26 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 
 
 @njit(parallel=True, **_JIT)
-def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, symmetric,
+def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, maxpts,
                pair, res, const, nchunks):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
     nside = 2 if two_sided else 1
+    n12 = nc // nside  # 12, at run time: the loops over it vectorise
     npairs = ptr.shape[0] - 1
     for c in prange(nchunks):
-        Pc = np.empty((3, nc))
-        DP = np.empty((3, nc))
+        # Pc and DP of all points of the pair, three rows per point
+        PcS = np.empty((3 * maxpts, nc))
+        DPS = np.empty((3 * maxpts, nc))
         dd = np.empty(3)
         rhs = np.empty(3)
-        Ps = np.empty((nc, nc))  # the pair's sum, in cache until it is stored
         for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
             for i in range(nc):
                 res[q, i] = 0.0
                 const[q, i] = 0.0
-                prow = Ps[i]
-                for j in range(nc):
-                    prow[j] = 0.0
             for t in range(ptr[q], ptr[q + 1]):
                 n = order[t]
+                Pc = PcS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
+                DP = DPS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
                 for i in range(3):
                     dd[i] = 0.0
                 for side in range(nside):
@@ -609,17 +609,18 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, s
                             cc -= Jk[i, 12 + s] * Xe[s, 12]
                         # Pc row: dp/dx - dp/dy X1 (innermost loop along rows: vectorises)
                         prow = Pc[i]
-                        for j in range(12):
+                        for j in range(n12):
                             prow[off + j] = Jk[i, j]
                         for s in range(6):
                             js = Jk[i, 12 + s]
-                            for j in range(12):
-                                prow[off + j] -= js * Xe[s, j]
+                            xr = Xe[s]
+                            for j in range(n12):
+                                prow[off + j] -= js * xr[j]
                         if side == 0:
                             dd[i] -= cc
                         else:
                             dd[i] += cc
-                            for j in range(12):
+                            for j in range(n12):
                                 prow[off + j] = -prow[off + j]
                 for i in range(3):
                     rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
@@ -647,26 +648,23 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, s
                                 ct -= RxT[n, r, s] * X[e, 3 + s, 12]
                             acc += Cth[n, i, r] * ct
                         rhs[i] += acc
-                d0, d1, d2 = DP[0], DP[1], DP[2]
                 for i in range(nc):
                     p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
                     res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
                     const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
-                    prow = Ps[i]
-                    for j in range(i if symmetric else 0, nc):
-                        prow[j] += p0 * d0[j] + p1 * d1[j] + p2 * d2[j]
+            # pair = PcS^T DPS, one pass over its rows (full rows: the
+            # innermost loop has one length and vectorises)
+            kk = 3 * (ptr[q + 1] - ptr[q])
             P = pair[q]
             for i in range(nc):
                 prow = P[i]
-                srow = Ps[i]
-                if symmetric:
-                    for j in range(i):
-                        prow[j] = Ps[j, i]
-                    for j in range(i, nc):
-                        prow[j] = srow[j]
-                else:
+                for j in range(nc):
+                    prow[j] = 0.0
+                for r in range(kk):
+                    pr = PcS[r, i]
+                    drow = DPS[r]
                     for j in range(nc):
-                        prow[j] = srow[j]
+                        prow[j] += pr * drow[j]
 
 
 def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
@@ -678,8 +676,8 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const =
     -Pc^T (D dd + Cth cth)`` (the frame terms with ``RxT`` and ``Cth``, the
     interface frame only), summed over the points ``order[ptr[q]:ptr[q + 1]]``
-    of pair ``q``. With a symmetric ``D`` in the global basis only the upper
-    triangle is computed and mirrored.
+    of pair ``q``: the block is formed once per pair as ``PcS^T DPS`` over
+    the stacked rows of all its points.
 
     Returns
     -------
@@ -718,10 +716,8 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
     D = np.ascontiguousarray(D)
-    # Pc^T D Pc is symmetric with a symmetric law tangent in the global basis:
-    # half the products
-    symmetric = not local and bool(np.array_equal(D, np.swapaxes(D, 1, 2)))
+    maxpts = int(np.max(np.diff(ptr), initial=0))
     _pair_loop(Jp, X, elems, m, two_sided, D, np.ascontiguousarray(fA), local,
-               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, symmetric,
+               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, maxpts,
                pair, res, const, _chunks(npairs))
     return pair, res, const

@@ -945,12 +945,16 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compi
     default of sparse LU codes such as UMFPACK) bounds the growth of each
     step by ``1 + 1/tau``. Returns ``(info, ku)``: ``info`` 0, or ``j + 1``
     for an exactly zero column ``j``; ``ku`` the upper bandwidth of ``U``.
+    ``lv`` (at least ``k`` entries) is not used: the multipliers go to an
+    internal copy padded with zeros to whole vectors.
     The inner loops run over slices of distinct arrays without branches, so
     they vectorise.
     """
     kv = 2 * k
     ju = 0
     ku = 0  # upper bandwidth of U so far
+    kpad = min(-(-k // 4) * 4, k + 1)  # k rounded up to whole 4-wide vectors
+    lw = np.zeros(max(kpad, 1))
     for j in range(n):
         km = min(k, n - 1 - j)
         cj = j * ldab + kv
@@ -978,16 +982,19 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compi
         for i in range(km):
             x = a[cj + 1 + i] * inv
             a[cj + 1 + i] = x
-            lv[i] = x
+            lw[i] = x
         # rank-1 update of the columns right of the pivot (a slice of each
-        # column against the multipliers copied to lv: no aliasing, so the
-        # loop vectorises)
+        # column against the multipliers copied to lw: no aliasing, so the
+        # loop vectorises). Away from the last columns the update runs over
+        # PAD rows: the multipliers past km are zero and the rows they meet
+        # lie inside each column's storage, so they are unchanged
+        kr = kpad if km == k else km
         for c in range(j + 1, ju + 1):
             s0 = c * ldab + kv + j - c + 1
             u = a[s0 - 1]
-            col = a[s0 : s0 + km]
-            for i in range(km):
-                col[i] -= lv[i] * u
+            col = a[s0 : s0 + kr]
+            for i in range(kr):
+                col[i] -= lw[i] * u
     for r in range(b.shape[0]):
         _band_lu_substitute(k, ku, a, n, ldab, b[r], ipiv)
     return 0, ku

@@ -904,8 +904,14 @@ def _band_lu_substitute(k, ku, a, n, ldab, x, ipiv):  # pragma: no cover - compi
     up to ``2 k`` with them).
     """
     kv = 2 * k
+    # without row interchanges (ku == k) the fill-in rows of the storage are
+    # zero, so the loops may run over whole 4-wide vectors past the band: the
+    # extra entries are zeros of the storage and leave x unchanged
+    kpad = min(-(-k // 4) * 4, k + 1) if ku == k else k
     for j in range(n):
         km = min(k, n - 1 - j)
+        if km == k and j + 1 + kpad <= n:
+            km = kpad
         p = ipiv[j]
         if p != j:
             t = x[p]
@@ -917,11 +923,12 @@ def _band_lu_substitute(k, ku, a, n, ldab, x, ipiv):  # pragma: no cover - compi
         xs = x[j + 1 : j + 1 + km]
         for i in range(km):
             xs[i] -= lcol[i] * xj
+    kb = kpad if ku == k else ku
     for j in range(n - 1, -1, -1):
         cj = j * ldab + kv
         xj = x[j] / a[cj]
         x[j] = xj
-        i0 = max(0, j - ku)
+        i0 = j - kb if j >= kb else max(0, j - ku)
         ucol = a[cj + i0 - j : cj]
         xs = x[i0:j]
         for i in range(j - i0):

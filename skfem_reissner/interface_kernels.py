@@ -48,6 +48,10 @@ from .fast_kernels import (
 
 __all__ = ["element_terms", "pair_terms", "point_kinematics"]
 
+# fused multiply-adds (one rounding instead of two; no other fast-math
+# assumption) in the per-element pass, whose small products dominate it
+_JITC = dict(_JIT, fastmath={"contract"})
+
 # smallest singular value of T(phi) below which the closure blocks are solved
 # by LU instead of their closed-form inverses (beam_kernels.closure_rank_loss)
 _RANK_TOL = 1e-6
@@ -211,7 +215,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 # ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="always", **_JITC)
 def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
                       Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from ``Q``.
@@ -310,7 +314,7 @@ def _add3(Q, r0, c0, s, B):
             Q[r0 + i, c0 + j] += s * B[3 * i + j]
 
 
-@njit(inline="always", **_JIT)
+@njit(inline="always", **_JITC)
 def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs, rhs,
                mu, mu_out):  # pragma: no cover - compiled
     """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``).
@@ -409,7 +413,7 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     _add3(Q, sk, tb, L, TtRaTY)
 
 
-@njit(parallel=True, **_JIT)
+@njit(parallel=True, **_JITC)
 def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0, cho, ea,
                   eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out,
                   nchunks):  # pragma: no cover - compiled

@@ -106,7 +106,7 @@ def _put3(A, B):
 @njit(parallel=True, **_JIT)
 def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatures, coef, xs,
                      p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
-                     nchunks):  # pragma: no cover - compiled
+                     cf_out, nchunks):  # pragma: no cover - compiled
     m = elems.shape[0]
     for c in prange(nchunks):
         for n in range((m * c) // nchunks, (m * (c + 1)) // nchunks):
@@ -115,7 +115,9 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             x = xi[n] * L[e]
             phix, a = _rotation_and_chord(e, x, K0, cho, strains, curvatures)
             th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
-            sinc, _h, alpha, beta, a1, b1, _a2, _b2, _g = _coefficients(th2, coef, xs)
+            sinc, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
+            cf = cf_out[n]
+            cf[0], cf[1], cf[2], cf[3], cf[4], cf[5] = alpha, beta, a1, b1, a2, b2
             Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
             Tx = _spin(sinc, alpha, beta, phix)
             Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
@@ -162,7 +164,9 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     :func:`~skfem_reissner.beam_kernels.interior_point_kinematics` for the
     ones the interfaces use (``p``, ``Rx``, ``Jp``, ``x``, ``phix``, ``a``,
     ``Ra``, ``Dx``, ``ps``, ``RaT_x``), with ``Jp`` of shape (m, 3, 18): the
-    multiplier columns, which are zero, are left out.
+    multiplier columns, which are zero, are left out. One more key,
+    ``coefficients`` (m, 6), keeps ``alpha, beta, a1, b1, a2, b2`` of
+    ``|x Omega|^2`` for the load tangent of the per-element pass.
 
     Parameters
     ----------
@@ -201,12 +205,13 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
         "phix": _buffer(store, "phix", (m, 3)), "a": _buffer(store, "a", (m, 3)),
         "Ra": _buffer(store, "Ra", (m, 3, 3)), "Dx": _buffer(store, "Dx", (m, 3, 3)),
         "ps": _buffer(store, "ps", (m, 3)), "RaT_x": _buffer(store, "RaT_x", (m, 3, 3)),
+        "coefficients": _buffer(store, "coefficients", (m, 6)),
     }
     _kinematics_loop(
         elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, ea,
         state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
         out["p"], out["Rx"], out["Jp"], out["x"], out["phix"], out["a"], out["Ra"],
-        out["Dx"], out["ps"], out["RaT_x"], _chunks(m))
+        out["Dx"], out["ps"], out["RaT_x"], out["coefficients"], _chunks(m))
     return out
 
 
@@ -216,7 +221,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 
 
 @njit(inline="always", **_JITC)
-def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, cf,
                       Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from ``Q``.
 
@@ -244,7 +249,7 @@ def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
     mphi = (-phi[0], -phi[1], -phi[2])
     av = (a[n, 0], a[n, 1], a[n, 2])
     th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
-    _s, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
+    alpha, beta, a1, b1, a2, b2 = cf[n, 0], cf[n, 1], cf[n, 2], cf[n, 3], cf[n, 4], cf[n, 5]
     Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
     Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
     H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
@@ -414,7 +419,7 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
 
 
 @njit(parallel=True, **_JITC)
-def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0, cho, ea,
+def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L, K0, cho, ea,
                   eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out,
                   nchunks):  # pragma: no cover - compiled
     k = uel.shape[0]
@@ -444,7 +449,7 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, force, L, K0
                 v[i] = 0.0
             for t in range(ptr[kk], ptr[kk + 1]):
                 n = order[t]
-                _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, coef, xs,
+                _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, cf,
                                   Sf, Sp, A, B, C, E, Nn)
                 for j in range(6):
                     v[j] += Jp[n, 0, 12 + j] * force[n, 0] + Jp[n, 1, 12 + j] * force[n, 1] \
@@ -567,7 +572,8 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
     cel = _buffer(store, "cel", (k, 12))
     mu = _buffer(store, "mu", (k, 6))
     _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["Ra"], kin["Dx"],
-                  kin["ps"], kin["RaT_x"], kin["Jp"], np.ascontiguousarray(force),
+                  kin["ps"], kin["RaT_x"], kin["Jp"], kin["coefficients"],
+                  np.ascontiguousarray(force),
                   geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
                   state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
                   K, cel, mu, _chunks(k))

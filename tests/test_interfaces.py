@@ -317,7 +317,9 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
                                     state.strains[:, itf._elems].T,
                                     state.curvatures[:, itf._elems].T)
     got = point_kinematics(comp.geometry, comp.ea, state, itf._elems, itf._xi, itf._offsets)
-    for key, value in got.items():
+    assert set(got) - set(ref) == {"coefficients"}  # kept for the per-element pass
+    for key in set(got) & set(ref):
+        value = got[key]
         r = ref[key][:, :, :18] if key == "Jp" else ref[key]
         assert np.allclose(value, r, rtol=0, atol=1e-14 * max(1.0, np.abs(r).max())), key
     outs = {}

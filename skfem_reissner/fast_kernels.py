@@ -857,7 +857,8 @@ def _add_at(out, dofs, values):  # pragma: no cover - compiled
             out[dofs[e, i]] += values[e, i]
 
 
-def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray) -> np.ndarray:
+def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray,
+           check: bool = True) -> np.ndarray:
     """``out[dofs] += values`` with repeated indices summed, in place.
 
     What ``numpy.add.at(out, dofs, values)`` does, as one compiled pass (no
@@ -869,6 +870,9 @@ def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray) -> np.ndarray:
     dofs : ndarray of int, shape (m, d)
         Indices into ``out``, all in ``[0, n)``.
     values : ndarray of float, shape (m, d)
+    check : bool
+        Check shapes and the range of ``dofs`` (a pass over them); callers
+        with indices known to be valid skip it.
 
     Returns
     -------
@@ -887,7 +891,7 @@ def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray) -> np.ndarray:
         raise ValueError(f"dofs {dofs.shape} and values {values.shape} must be equal 2-D shapes")
     if not (out.dtype == np.float64 and out.ndim == 1):
         raise ValueError("out must be a 1-D float64 array")
-    if dofs.size and (dofs.min() < 0 or dofs.max() >= out.shape[0]):
+    if check and dofs.size and (dofs.min() < 0 or dofs.max() >= out.shape[0]):
         raise IndexError("dofs out of range")
     if available:
         _add_at(out, np.ascontiguousarray(dofs, dtype=np.int64), np.ascontiguousarray(values))

@@ -81,6 +81,18 @@ def _buffer(store: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
     return a
 
 
+def _jp_buffer(store: dict, m: int) -> np.ndarray:
+    """The ``Jp`` array of :func:`point_kinematics`: its constant columns
+    (``dp/dr_a = I``, ``dp/dr_b = dp/dtheta_b = 0``) are written once, on
+    allocation; the kinematics pass writes the others."""
+    a = store.get("Jp")
+    if a is None or a.shape != (m, 3, 18):
+        a = np.zeros((m, 3, 18))
+        a[:, [0, 1, 2], [0, 1, 2]] = 1.0
+        store["Jp"] = a
+    return a
+
+
 # ---------------------------------------------------------------------------
 # 1. point kinematics
 # ---------------------------------------------------------------------------
@@ -140,11 +152,7 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             _put3(Dx_out[n], Dx)
             _put3(RTx_out[n], RTx)
             # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
-            J = Jp[n]
-            for i in range(3):
-                for j in range(18):
-                    J[i, j] = 0.0
-                J[i, i] = 1.0
+            J = Jp[n]  # its columns r_a (I) and r_b, theta_b (0) are set once
             Sarm = _skew(arm)
             RaD = _mm(Ra, Dx)
             Sps_RTx = _mm(_skew(ps), RTx)
@@ -201,7 +209,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     m = elems.shape[0]
     out = {
         "p": _buffer(store, "p", (m, 3)), "Rx": _buffer(store, "Rx", (m, 3, 3)),
-        "Jp": _buffer(store, "Jp", (m, 3, 18)), "x": _buffer(store, "x", (m,)),
+        "Jp": _jp_buffer(store, m), "x": _buffer(store, "x", (m,)),
         "phix": _buffer(store, "phix", (m, 3)), "a": _buffer(store, "a", (m, 3)),
         "Ra": _buffer(store, "Ra", (m, 3, 3)), "Dx": _buffer(store, "Dx", (m, 3, 3)),
         "ps": _buffer(store, "ps", (m, 3)), "RaT_x": _buffer(store, "RaT_x", (m, 3, 3)),

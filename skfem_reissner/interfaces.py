@@ -429,6 +429,16 @@ class CompiledInterface:
         kB = {k: v[m:] for k, v in kin.items()}
         return kin, kA, kB
 
+    def element_dofs(self, comp, elems: np.ndarray) -> np.ndarray:
+        """Global dofs (k, 12) of ``elems`` (cached for the interface's own elements)."""
+        cached = getattr(self, "_element_dofs", None)
+        if cached is not None and cached[0] is elems:
+            return cached[1]
+        dofs = comp.edofs[elems]
+        if elems is self.group.unique:
+            self._element_dofs = (elems, dofs)
+        return dofs
+
     def _gaps(self, comp, state):
         kin, kA, kB = self._kin_all(comp, state)
         if self.foundation:

@@ -419,12 +419,12 @@ class _Compiled:
         mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
         for itf in self.interfaces:
             out = itf.contribute(self, state, X, J, K)
-            fast_kernels.add_at(R, itf.pair_dofs, out["res"])
-            fast_kernels.add_at(const, itf.pair_dofs, out["pair_const"])
+            fast_kernels.add_at(R, itf.pair_dofs, out["res"], check=False)
+            fast_kernels.add_at(const, itf.pair_dofs, out["pair_const"], check=False)
             for el, kg in out["geo"]:
                 K[el] += kg  # unique elements
             for el, c in out["const_elem"]:
-                fast_kernels.add_at(const, self.edofs[el], c)
+                fast_kernels.add_at(const, itf.element_dofs(self, el), c, check=False)
             for el, m in out["mu"]:
                 mu[el] += m
             groups.append((itf.pair_dofs, out["pair"]))

@@ -224,12 +224,14 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           f"{bo['lu_s'] / fr['lu_s']:.2f}). Threshold pivoting keeps the bonded LU free "
           "of row interchanges (LAPACK's partial pivoting swaps about every other row "
           "here and takes longer still). The band assembly grows with the storage and "
-          "with the pair blocks it sums. Both parts about double by themselves."),
+          "with the pair blocks it sums. Both parts more than double by themselves "
+          f"(band assembly: ratio {bo['band_s'] / fr['band_s']:.2f})."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
           "depends on the element's strains, which are condensed: its force reaches the "
           "nodes through the condensation matrices, which makes each facing element pair "
-          "a dense 24 x 24 block (about 3500 multiply-adds per pair, symmetric half with a "
-          "symmetric law tangent), plus, per element, the geometric tangent of the point "
+          "a dense 24 x 24 block (formed in one pass over the stacked rows of its points: "
+          "about 3500 multiply-adds for two points), plus, per element, the geometric "
+          "tangent of the point "
           "forces and of the end-force shift projected on the nodal unknowns (about as "
           "much work as the beam element itself). All of it runs in compiled passes "
           "(`skfem_reissner.interface_kernels`) into arrays kept between iterations. "
@@ -243,9 +245,11 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
            f"for the interface terms of {big['npoints']} points, against "
            f"{1e3 * extra['interface terms']:.0f} ms now "
            f"({1e6 * extra['interface terms'] / big['npoints']:.1f} µs per point, "
-           "two threads): the interface passes would have to run about "
-           f"{extra['interface terms'] / max(room, 1e-9):.1f} "
-           "times faster."), ""]
+           "two threads): "
+           + (f"{1e3 * (extra['interface terms'] - room):.1f} ms "
+              f"({100 * (extra['interface terms'] - room) / extra['interface terms']:.0f} %) "
+              "too many." if extra["interface terms"] > room else "within that budget.")),
+          ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     if SECTION in text:
         text = text[: text.index(SECTION)]

@@ -871,8 +871,8 @@ def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray,
         Indices into ``out``, all in ``[0, n)``.
     values : ndarray of float, shape (m, d)
     check : bool
-        Check shapes and the range of ``dofs`` (a pass over them); callers
-        with indices known to be valid skip it.
+        Check that ``dofs`` lie in range (a pass over them); callers with
+        indices known to be valid skip it (the shapes are always checked).
 
     Returns
     -------

@@ -997,7 +997,7 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compi
         # rank-1 update of the columns right of the pivot (a slice of each
         # column against the multipliers copied to lw: no aliasing, so the
         # loop vectorises). Away from the last columns the update runs over
-        # PAD rows: the multipliers past km are zero and the rows they meet
+        # kpad rows: the multipliers past km are zero and the rows they meet
         # lie inside each column's storage, so they are unchanged
         kr = kpad if km == k else km
         for c in range(j + 1, ju + 1):

@@ -21,11 +21,80 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
-__all__ = ["Assembler", "SingularMatrixError"]
+__all__ = ["Assembler", "FactoredBlocks", "SingularMatrixError", "block_matvec"]
 
 
 class SingularMatrixError(RuntimeError):
     """The assembled tangent is singular (a mechanism or a degenerate state)."""
+
+
+class FactoredBlocks:
+    """Element matrices given by factors, ``A[e] = left[e]^T right[e]``.
+
+    The band assembly forms each block while it sums it, so the blocks are
+    never stored; ``numpy.asarray`` gives them all, :meth:`matvec` and
+    :meth:`diagonal` what the Newton step needs without forming them.
+
+    Parameters
+    ----------
+    left, right : ndarray, shape (n, r, m)
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> left = np.array([[[1.0, 2.0]]])
+    >>> fb = FactoredBlocks(left, 3.0 * left)
+    >>> np.asarray(fb)[0].tolist(), fb.matvec(np.array([[1.0, 1.0]])).tolist()
+    ([[3.0, 6.0], [6.0, 12.0]], [[9.0, 18.0]])
+    """
+
+    def __init__(self, left: np.ndarray, right: np.ndarray) -> None:
+        if left.shape != right.shape or left.ndim != 3:
+            raise ValueError(f"left {left.shape} and right {right.shape} must be equal (n, r, m)")
+        self.left = left
+        self.right = right
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        n, _, m = self.left.shape
+        return (n, m, m)
+
+    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+        a = np.einsum("nri,nrj->nij", self.left, self.right)
+        return a if dtype is None else a.astype(dtype)
+
+    def __getitem__(self, e: int) -> np.ndarray:
+        return self.left[e].T @ self.right[e]
+
+    def __len__(self) -> int:
+        return self.left.shape[0]
+
+    def matvec(self, x: np.ndarray) -> np.ndarray:
+        """``A[e] @ x[e]`` for every block, shape (n, m)."""
+        return np.einsum("nri,nr->ni", self.left, np.einsum("nrj,nj->nr", self.right, x))
+
+    def diagonal(self, offset: int = 0, axis1: int = 1, axis2: int = 2) -> np.ndarray:
+        """Diagonals of the blocks, shape (n, m) (the signature of ``ndarray.diagonal``)."""
+        if (offset, axis1, axis2) != (0, 1, 2):
+            raise ValueError("only the main diagonal of each block")
+        return np.einsum("nri,nri->ni", self.left, self.right)
+
+    def copy(self) -> FactoredBlocks:
+        return FactoredBlocks(self.left.copy(), self.right.copy())
+
+
+def block_matvec(blocks: np.ndarray | FactoredBlocks, x: np.ndarray) -> np.ndarray:
+    """``blocks[e] @ x[e]`` for every element, dense or factored blocks.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> block_matvec(np.eye(2)[None] * 2.0, np.array([[1.0, 3.0]])).tolist()
+    [[2.0, 6.0]]
+    """
+    if isinstance(blocks, FactoredBlocks):
+        return blocks.matvec(x)
+    return np.einsum("nij,nj->ni", blocks, x)
 
 
 class Assembler:
@@ -163,9 +232,9 @@ class Assembler:
         return natural[order]
 
     def _values(self, element_matrices: np.ndarray | list[np.ndarray]) -> np.ndarray:
-        if isinstance(element_matrices, np.ndarray):
-            return element_matrices.reshape(-1)[self._keep]
-        flat = np.concatenate([k.reshape(-1) for k in element_matrices])
+        if isinstance(element_matrices, (np.ndarray, FactoredBlocks)):
+            return np.asarray(element_matrices).reshape(-1)[self._keep]
+        flat = np.concatenate([np.asarray(k).reshape(-1) for k in element_matrices])
         return flat[self._keep]
 
     def band(self, element_matrices: np.ndarray | list[np.ndarray]) -> np.ndarray:
@@ -185,18 +254,24 @@ class Assembler:
         """Sum the matrices into ``summed`` (nslots + 1,); its content on entry is ignored."""
         from . import fast_kernels
 
-        mats = [element_matrices] if isinstance(element_matrices, np.ndarray) \
+        mats = [element_matrices] if isinstance(element_matrices, (np.ndarray, FactoredBlocks)) \
             else list(element_matrices)
         if len(mats) != len(self._locs):
             raise ValueError(f"expected {len(self._locs)} groups of element "
                              f"matrices, got {len(mats)}")
+        factors = [None] * len(mats)
         for g, (loc, m) in enumerate(zip(self._locs, mats)):
             if m.shape != (loc.shape[0], loc.shape[1], loc.shape[1]):
                 raise ValueError(f"element matrices of shape {m.shape} for a group of "
                                  f"{loc.shape[0]} elements with {loc.shape[1]} dofs")
-            mats[g] = np.ascontiguousarray(m, dtype=float)
+            if isinstance(m, FactoredBlocks):
+                factors[g] = (np.ascontiguousarray(m.left, dtype=float),
+                              np.ascontiguousarray(m.right, dtype=float))
+            else:
+                mats[g] = np.ascontiguousarray(m, dtype=float)
         k, ldab = self.half_bandwidth, self._ldab
-        fast_kernels.band_assemble(self._schedule, self._locs, tuple(mats), k, ldab, summed)
+        fast_kernels.band_assemble(self._schedule, self._locs, tuple(mats), k, ldab, summed,
+                                   factors=factors)
         return summed[: self._nslots].reshape(self.nfree, self._ldab).T
 
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:

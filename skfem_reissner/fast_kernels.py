@@ -753,13 +753,14 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
 
 
 @njit(parallel=True, **_JIT)
-def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, k, ldab, nfree,
-                   out, nchunks):  # pragma: no cover - compiled
+def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
+                   rights, mmax, k, ldab, nfree, out, nchunks):  # pragma: no cover - compiled
     # chunk c owns the columns [c0, c1): it visits the elements that reach them
     # (first column >= c0 - k, as no element spans more than k columns) and
     # adds only the entries of its own columns, so the chunks never write to
     # the same place
     for c in prange(nchunks):
+        blk = np.empty((mmax, mmax))  # the block of a factored group, in cache
         c0 = (nfree * c) // nchunks
         c1 = (nfree * (c + 1)) // nchunks
         t0 = np.searchsorted(sched_first, c0 - k)
@@ -774,8 +775,22 @@ def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, k, lda
             g = sched_g[t]
             e = sched_e[t]
             loc = locs[g]
-            mat = mats[g]
             m = loc.shape[1]
+            if kinds[g] == 1:  # block = left^T right, formed here
+                L = lefts[g]
+                R = rights[g]
+                for i in range(m):
+                    brow = blk[i]
+                    for jj in range(m):
+                        brow[jj] = 0.0
+                    for r in range(L.shape[1]):
+                        li = L[e, r, i]
+                        rr = R[e, r]
+                        for jj in range(m):
+                            brow[jj] += li * rr[jj]
+                src = blk
+            else:
+                src = mats[g][e]
             for j in range(m):
                 cj = loc[e, j]
                 if cj < c0 or cj >= c1:
@@ -784,14 +799,14 @@ def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, k, lda
                 for i in range(m):
                     ri = loc[e, i]
                     if ri >= 0:
-                        out[base + ri] += mat[e, i, j]
+                        out[base + ri] += src[i, j]
         for s in range(done * ldab, c1 * ldab):
             out[s] = 0.0
 
 
 def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                   locs: tuple, mats: tuple, k: int, ldab: int, out: np.ndarray,
-                  parallel: bool | None = None) -> np.ndarray:
+                  parallel: bool | None = None, factors: tuple | None = None) -> np.ndarray:
     """Zero LAPACK band storage and sum element matrices into it, in one sweep.
 
     Entry ``(i, j)`` of element ``e`` of group ``g`` goes to the free-dof
@@ -818,6 +833,11 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
         Overwritten (its first ``ldab * nfree`` entries).
     parallel : bool, optional
         Default: with more than one numba thread and at least 2000 columns.
+    factors : tuple, optional
+        Per group ``None`` or ``(left, right)``, float arrays of shape
+        ``(n_g, r, m_g)``: the matrices of that group are ``left[e]^T
+        right[e]``, formed during the sweep (its entry of ``mats`` is then
+        not read).
 
     Returns
     -------
@@ -835,18 +855,28 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     [[0.0, 0.0], [0.0, -1.0], [2.0, 4.0], [-3.0, 0.0]]
     """
     nfree = out.size // ldab
+    factors = (None,) * len(mats) if factors is None else tuple(factors)
     if not available:
         out[: nfree * ldab] = 0.0
-        for loc, m in zip(locs, mats):
+        for loc, m, fac in zip(locs, mats, factors):
+            if fac is not None:
+                m = np.einsum("nri,nrj->nij", fac[0], fac[1])
             r = loc[:, :, None]
             c = loc[:, None, :]
             ok = (r >= 0) & (c >= 0)
             out += np.bincount((c * ldab + (2 * k + r - c))[ok], m[ok], out.size)
         return out
+    dummy = np.zeros((1, 1, 1))
+    kinds = np.array([0 if f is None else 1 for f in factors], dtype=np.int64)
+    lefts = tuple(dummy if f is None else f[0] for f in factors)
+    rights = tuple(dummy if f is None else f[1] for f in factors)
+    mats = tuple(dummy if f is not None else m for m, f in zip(mats, factors))
+    mmax = max([loc.shape[1] for loc in locs] + [1])
     nthreads = numba.get_num_threads()
     if parallel is None:
         parallel = nthreads > 1 and nfree >= 2000
-    _band_assemble(*schedule, locs, mats, k, ldab, nfree, out, nthreads if parallel else 1)
+    _band_assemble(*schedule, locs, mats, kinds, lefts, rights, mmax, k, ldab, nfree, out,
+                   nthreads if parallel else 1)
     return out
 
 

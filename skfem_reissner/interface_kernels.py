@@ -9,8 +9,9 @@ Newton iteration,
    correction ``mu = B_s^{-T} P_s^T f`` with its geometric tangent ``G(mu)``,
    and their projection on the nodal unknowns through the condensation,
    :func:`element_terms`;
-3. per pair of facing elements, the force stiffness, residual and constants,
-   :func:`pair_terms`.
+3. per pair of facing elements, the force stiffness (as the factors of its
+   blocks, formed by the band assembly while it sums them), residual and
+   constants, :func:`pair_terms`.
 
 Each pass is one compiled loop, split into chunks over the two threads, that
 writes into arrays kept between iterations. They compute exactly what the
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .assembly import FactoredBlocks
 from .fast_kernels import (
     _COEF,
     _JIT,
@@ -594,19 +596,20 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 
 
 @njit(parallel=True, **_JIT)
-def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, maxpts,
-               pair, res, const, nchunks):  # pragma: no cover - compiled
+def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
+               right, res, const, nchunks):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
     nside = 2 if two_sided else 1
     n12 = nc // nside  # 12, at run time: the loops over it vectorise
     npairs = ptr.shape[0] - 1
     for c in prange(nchunks):
-        # Pc and DP of all points of the pair, three rows per point
-        PcS = np.empty((3 * maxpts, nc))
-        DPS = np.empty((3 * maxpts, nc))
         dd = np.empty(3)
         rhs = np.empty(3)
         for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
+            # Pc and DP of the pair's points, three rows per point (the rows of
+            # missing points stay zero): the block is left^T right
+            PcS = left[q]
+            DPS = right[q]
             for i in range(nc):
                 res[q, i] = 0.0
                 const[q, i] = 0.0
@@ -670,19 +673,6 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, m
                     p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
                     res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
                     const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
-            # pair = PcS^T DPS, one pass over its rows (full rows: the
-            # innermost loop has one length and vectorises)
-            kk = 3 * (ptr[q + 1] - ptr[q])
-            P = pair[q]
-            for i in range(nc):
-                prow = P[i]
-                for j in range(nc):
-                    prow[j] = 0.0
-                for r in range(kk):
-                    pr = PcS[r, i]
-                    drow = DPS[r]
-                    for j in range(nc):
-                        prow[j] += pr * drow[j]
 
 
 def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
@@ -694,12 +684,15 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const =
     -Pc^T (D dd + Cth cth)`` (the frame terms with ``RxT`` and ``Cth``, the
     interface frame only), summed over the points ``order[ptr[q]:ptr[q + 1]]``
-    of pair ``q``: the block is formed once per pair as ``PcS^T DPS`` over
-    the stacked rows of all its points.
+    of pair ``q``. The blocks are returned as their factors: ``pair[q] =
+    PcS^T DPS`` over the stacked rows ``Pc`` and ``D Pc - [Cth St, 0]`` of
+    the pair's points, which the band assembly multiplies out while it sums
+    them (half the data of the blocks for two points per pair).
 
     Returns
     -------
-    pair : ndarray, shape (npairs, nc, nc)
+    pair : FactoredBlocks, shape (npairs, nc, nc)
+        ``numpy.asarray(pair)`` forms the blocks.
     res, const : ndarray, shape (npairs, nc)
         ``nc`` is 24 for two layers, 12 for a foundation.
 
@@ -720,22 +713,26 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     >>> pair, res, const = pair_terms(kin["Jp"], np.ascontiguousarray(X), e, 1, False,
     ...                               np.eye(3)[None], np.zeros((1, 3)), None, None,
     ...                               np.array([0, 1]), np.array([0]))
-    >>> P = pair[0]
+    >>> P = np.asarray(pair)[0]
     >>> bool(np.allclose(P[:3, :3], np.eye(3) / 4) and np.allclose(P[:3, 6:9], np.eye(3) / 4))
     True
     """
     store = {} if store is None else store
     npairs = ptr.shape[0] - 1
     nc = 24 if two_sided else 12
-    pair = _buffer(store, "pair", (npairs, nc, nc))
+    maxpts = int(np.max(np.diff(ptr), initial=0))
+    shape = (npairs, 3 * max(maxpts, 1), nc)
+    if store.get("pair_left") is None or store["pair_left"].shape != shape:
+        # zeros once: the rows past a pair's points are never written
+        store["pair_left"], store["pair_right"] = np.zeros(shape), np.zeros(shape)
+    left, right = store["pair_left"], store["pair_right"]
     res = _buffer(store, "res", (npairs, nc))
     const = _buffer(store, "const", (npairs, nc))
     local = RxT is not None
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
     D = np.ascontiguousarray(D)
-    maxpts = int(np.max(np.diff(ptr), initial=0))
     _pair_loop(Jp, X, elems, m, two_sided, D, np.ascontiguousarray(fA), local,
-               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, maxpts,
-               pair, res, const, _chunks(npairs))
-    return pair, res, const
+               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left, right,
+               res, const, _chunks(npairs))
+    return FactoredBlocks(left, right), res, const

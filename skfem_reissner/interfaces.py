@@ -562,7 +562,10 @@ class CompiledInterface:
         dict
             ``res`` (npairs, 12 or 24) nodal residual on ``pair_dofs`` (one
             row per element pair); ``pair`` (npairs, 24, 24) or (npairs, 12,
-            12) force stiffness on ``pair_dofs``; ``pair_const`` (npairs, 12 or 24) residual
+            12) force stiffness on ``pair_dofs`` (an array, or from the
+            compiled pass a :class:`~skfem_reissner.assembly.FactoredBlocks`,
+            which the band assembly multiplies out as it sums); ``pair_const``
+            (npairs, 12 or 24) residual
             constants of the linear step; ``geo`` and ``const_elem``: lists of
             (element indices, (k, 12, 12) tangents / (k, 12) constants) on the
             element dofs; ``mu``: list of (element indices, (k, 6)) end-force

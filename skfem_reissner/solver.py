@@ -18,7 +18,7 @@ import numpy as np
 
 from . import fast_kernels
 from . import rotations as rot
-from .assembly import Assembler, SingularMatrixError
+from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
     closure_rank_loss,
     condense,
@@ -692,7 +692,7 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     at_floor = False
     if scaled > 1.0 and kin <= 1.0:  # only then the floor can decide (and it costs a pass)
         # the stiffness scale from the diagonals (a full scan costs a pass)
-        kmax = max(float(np.abs(np.diagonal(mat, axis1=1, axis2=2)).max(initial=0.0))
+        kmax = max(float(np.abs(mat.diagonal(axis1=1, axis2=2)).max(initial=0.0))
                    for _, mat in groups)
         floor = 1e4 * np.finfo(float).eps * kmax * comp.size
         at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size
@@ -711,7 +711,7 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     rhs = -lin.R + np.bincount(comp.edofs.ravel(), (lin.g[:, :12] - lin.f).ravel(), nd) - lin.const
     if np.any(dx):
         for dofs, mats in lin.groups:
-            rhs -= np.bincount(dofs.ravel(), np.einsum("nij,nj->ni", mats, dx[dofs]).ravel(), nd)
+            rhs -= np.bincount(dofs.ravel(), block_matvec(mats, dx[dofs]).ravel(), nd)
     mats = [m for _, m in lin.groups]
     fd = comp.assembler.free_dofs
     b = rhs[fd] if extra_rhs is None else np.stack([rhs[fd], extra_rhs[fd]], axis=1)
@@ -965,8 +965,7 @@ class _ModelPath:
         rhs_b = comp.load_rate(state)
         if np.any(rates):
             for dofs, mats in lin.groups:
-                rhs_b -= np.bincount(dofs.ravel(),
-                                     np.einsum("nij,nj->ni", mats, rates[dofs]).ravel(),
+                rhs_b -= np.bincount(dofs.ravel(), block_matvec(mats, rates[dofs]).ravel(),
                                      comp.model.ndofs)
         a = lin.targets.copy()
         bf = _increment(comp, lin, a, rhs_b)

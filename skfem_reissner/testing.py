@@ -226,6 +226,7 @@ def check_reduced_tangent(model, state: State | None = None, lam: float = 1.0,
     _, groups = _reduced_system(comp, state, lam)
     K = np.zeros((nd, nd))
     for dofs, mats in groups:
+        mats = np.asarray(mats)
         for e in range(dofs.shape[0]):
             K[np.ix_(dofs[e], dofs[e])] += mats[e]
     Kfd = np.zeros_like(K)

@@ -115,6 +115,44 @@ def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
     one = fast_kernels.band_assemble(asm._schedule, asm._locs, mats, k, ldab,
                                      np.full(asm._nslots + 1, np.nan), parallel=False)
     split = np.full(asm._nslots + 1, np.nan)
-    fast_kernels._band_assemble(*asm._schedule, asm._locs, mats, k, ldab, asm.nfree, split,
+    dummy = np.zeros((1, 1, 1))
+    fast_kernels._band_assemble(*asm._schedule, asm._locs, mats, np.zeros(2, dtype=np.int64),
+                                (dummy, dummy), (dummy, dummy), 24, k, ldab, asm.nfree, split,
                                 nchunks)
     assert np.array_equal(one[:-1], split[:-1])
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_band_sweep_forms_factored_blocks(parallel):
+    """A group given by factors (blocks left^T right, as the interface pairs
+    are) sums into the band what its formed blocks sum, to round-off (the
+    products are added in another order), and the other consumers of the
+    blocks see the same matrices."""
+    from skfem_reissner import fast_kernels
+    from skfem_reissner.assembly import FactoredBlocks, block_matvec
+
+    rng = np.random.default_rng(4)
+    nel = 30
+    nn = nel + 1
+    nd = 12 * nn
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * nn
+    groups = [np.concatenate([chain_a, chain_b]), np.concatenate([chain_a, chain_b], axis=1)]
+    free = np.ones(nd, dtype=bool)
+    free[:6] = False
+    asm = Assembler(groups, nd, free)
+    K = rng.normal(size=(2 * nel, 12, 12))
+    fb = FactoredBlocks(rng.normal(size=(nel, 6, 24)), rng.normal(size=(nel, 6, 24)))
+    dense = np.einsum("nri,nrj->nij", fb.left, fb.right)
+    assert np.allclose(np.asarray(fb), dense, rtol=0, atol=1e-14)
+    assert np.allclose(fb[3], dense[3], rtol=0, atol=1e-14)
+    assert np.allclose(fb.diagonal(axis1=1, axis2=2), np.diagonal(dense, axis1=1, axis2=2))
+    x = rng.normal(size=(nel, 24))
+    assert np.allclose(block_matvec(fb, x), block_matvec(dense, x), rtol=0, atol=1e-13)
+    k, ldab = asm.half_bandwidth, asm._ldab
+    want = fast_kernels.band_assemble(asm._schedule, asm._locs, (K, dense), k, ldab,
+                                      np.full(asm._nslots + 1, np.nan), parallel=parallel)
+    got = asm._band_into([K, fb], np.full(asm._nslots + 1, np.nan))
+    assert np.allclose(got, want[:-1].reshape(asm.nfree, ldab).T, rtol=0,
+                       atol=1e-13 * np.abs(want[:-1]).max())
+    assert asm.solve([K, fb], np.ones(asm.nfree)).shape == (asm.nfree,)

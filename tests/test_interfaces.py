@@ -330,7 +330,7 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
         for el, kg in o["geo"]:
             Kc[el] += kg
         outs[compiled] = {"K": Kc, "mu": o["mu"][0][1].copy(), "cel": o["const_elem"][0][1].copy(),
-                          "pair": o["pair"].copy(), "res": o["res"].copy(),
+                          "pair": np.asarray(o["pair"]), "res": o["res"].copy(),
                           "const": o["pair_const"].copy()}
     assert np.abs(outs[True]["K"] - K).max() > 1e-6  # the interface changed K
     for key, value in outs[True].items():

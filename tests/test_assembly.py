@@ -91,6 +91,20 @@ def test_band_input_is_checked():
         asm.band(np.ones((3, 2, 2)))
 
 
+def _two_bonded_chains(nel: int, nfixed: int) -> Assembler:
+    """Two chains of ``nel`` 12-dof elements with one 24-dof pair group
+    coupling facing elements (the dof pattern of two bonded layers); the
+    first ``nfixed`` dofs are constrained."""
+    nn = nel + 1
+    nd = 12 * nn
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * nn
+    groups = [np.concatenate([chain_a, chain_b]), np.concatenate([chain_a, chain_b], axis=1)]
+    free = np.ones(nd, dtype=bool)
+    free[:nfixed] = False
+    return Assembler(groups, nd, free)
+
+
 @pytest.mark.parametrize("nchunks", [2, 3, 7])
 def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
     """The threaded sweep (each chunk its own column range) gives the same
@@ -102,14 +116,7 @@ def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
         pytest.skip("numba is not installed")
     rng = np.random.default_rng(2)
     nel = 40
-    nn = nel + 1
-    nd = 12 * nn
-    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
-    chain_b = chain_a + 6 * nn
-    groups = [np.concatenate([chain_a, chain_b]), np.concatenate([chain_a, chain_b], axis=1)]
-    free = np.ones(nd, dtype=bool)
-    free[:3] = False
-    asm = Assembler(groups, nd, free)
+    asm = _two_bonded_chains(nel, 3)
     mats = (rng.normal(size=(2 * nel, 12, 12)), rng.normal(size=(nel, 24, 24)))
     k, ldab = asm.half_bandwidth, asm._ldab
     one = fast_kernels.band_assemble(asm._schedule, asm._locs, mats, k, ldab,
@@ -133,14 +140,7 @@ def test_band_sweep_forms_factored_blocks(parallel):
 
     rng = np.random.default_rng(4)
     nel = 30
-    nn = nel + 1
-    nd = 12 * nn
-    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
-    chain_b = chain_a + 6 * nn
-    groups = [np.concatenate([chain_a, chain_b]), np.concatenate([chain_a, chain_b], axis=1)]
-    free = np.ones(nd, dtype=bool)
-    free[:6] = False
-    asm = Assembler(groups, nd, free)
+    asm = _two_bonded_chains(nel, 6)
     K = rng.normal(size=(2 * nel, 12, 12))
     fb = FactoredBlocks(rng.normal(size=(nel, 6, 24)), rng.normal(size=(nel, 6, 24)))
     dense = np.einsum("nri,nrj->nij", fb.left, fb.right)

@@ -13,7 +13,7 @@ layers
     element) or left unbonded, with a tip force on the upper layer. One
     Newton iteration (``_linearize`` + ``_increment`` + ``_recover``) is
     timed on the state after one iteration from the initial state, median of
-    9 runs in this process, free and bonded alternated; the parts of the
+    21 runs in this process, free and bonded alternated; the parts of the
     iteration (``contribute`` of the interface alone among them) are medians
     of 5.
 shear
@@ -47,7 +47,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "interface.json"
 BIG = 1e9
 REPEATS = 5
-REPEATS_ITERATION = 9  # the timed iterations of free and bonded layers, alternated
+REPEATS_ITERATION = 21  # the timed iterations of free and bonded layers, alternated
 
 
 def layers(n, bonded):
@@ -131,6 +131,9 @@ def measure_layers(n):
     out["free_s"] = float(np.median(times[False]))
     out["bonded_s"] = float(np.median(times[True]))
     out["ratio"] = out["bonded_s"] / out["free_s"]
+    # each bonded run over the free run just before it
+    paired = np.array(times[True]) / np.array(times[False])
+    out["ratio_quartiles"] = [float(v) for v in np.percentile(paired, [25, 75])]
     for bonded, (comp, state, fast) in runs.items():
         key = "bonded" if bonded else "free"
         out[key] = _parts(comp, state, fast)
@@ -154,11 +157,14 @@ SECTION = "## Interfaces and the shear test"
 
 def tables(rows, shear) -> list[str]:
     """Markdown tables of the measurements."""
-    L = ["| elements per layer | points | free layers (ms / iteration) | bonded layers | ratio |",
-         "|---|---|---|---|---|"]
+    L = [("| elements per layer | points | free layers (ms / iteration) | bonded layers | ratio "
+          "| quartiles of the paired ratios |"),
+         "|---|---|---|---|---|---|"]
     for r in rows:
+        q = r.get("ratio_quartiles")
+        qs = f"{q[0]:.2f} to {q[1]:.2f}" if q else "-"
         L.append(f"| {r['nelems']} | {r['npoints']} | {1e3 * r['free_s']:.2f} | "
-                 f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} |")
+                 f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} | {qs} |")
     L += ["", "Parts of one iteration (ms, medians, timed one at a time):", "",
           ("| elements per layer | layers | half-bandwidth | element kernel | interface terms "
           "(of which point kinematics) | band assembly | banded LU |"),
@@ -191,7 +197,8 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
     }
     added = big["bonded_s"] - big["free_s"]
     small_row = min(rows, key=lambda r: r["nelems"])
-    room = big["free_s"] - extra["banded LU"] - extra["band assembly"]
+    rest = added - sum(extra.values())
+    room = big["free_s"] - extra["banded LU"] - extra["band assembly"] - rest
 
     def per_point(r):  # µs of interface terms per point
         return 1e6 * r["bonded"].get("interface_s", 0.0) / r["npoints"]
@@ -202,7 +209,9 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
          "`benchmarks/results/interface.json`): two cantilevered layers bonded along their "
          "whole length (two Gauss points per element) against the same two layers free, one "
          "Newton iteration each, timed alternately in one process (medians of "
-         f"{REPEATS_ITERATION}; the parts: medians of {REPEATS}). Load average at the start "
+         f"{REPEATS_ITERATION}; the parts: medians of {REPEATS}). The quartiles of the "
+         "ratios of each bonded iteration to the free one timed just before it show how much "
+         "a single run can say on this shared machine. Load average at the start "
          f"and the end: {loadavg[0]} and {loadavg[1]} "
          "(on 2 cores anything above ~0.1 means shared cores: upper bounds)."), ""]
     L += tables(rows, shear)
@@ -224,8 +233,9 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           f"{bo['lu_s'] / fr['lu_s']:.2f}). Threshold pivoting keeps the bonded LU free "
           "of row interchanges (LAPACK's partial pivoting swaps about every other row "
           "here and takes longer still). The band assembly grows with the storage and "
-          "with the pair blocks it sums. Both parts more than double by themselves "
-          f"(band assembly: ratio {bo['band_s'] / fr['band_s']:.2f})."),
+          "with the pair blocks it forms and sums: "
+          f"{1e3 * bo['band_s']:.1f} ms against {1e3 * fr['band_s']:.1f} ms (ratio "
+          f"{bo['band_s'] / fr['band_s']:.2f})."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
           "depends on the element's strains, which are condensed: its force reaches the "
           "nodes through the condensation matrices, which makes each facing element pair "
@@ -239,17 +249,18 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "Their cost per point does not grow with the model: "
           f"{per_point(small_row):.2f} µs at {small_row['nelems']} elements per layer, "
           f"{per_point(big):.2f} µs at {big['nelems']}."),
-          (f"* For a ratio of 2 the added time must stay below the free iteration "
-           f"({1e3 * big['free_s']:.0f} ms): the LU and the band assembly alone add "
-           f"{1e3 * (extra['banded LU'] + extra['band assembly']):.0f} ms, which leaves "
-           f"{1e3 * (big['free_s'] - extra['banded LU'] - extra['band assembly']):.0f} ms "
-           f"for the interface terms of {big['npoints']} points, against "
+          (f"* For a ratio of 2 the added time ({1e3 * added:.0f} ms) must stay below the "
+           f"free iteration ({1e3 * big['free_s']:.0f} ms). The LU and the band assembly "
+           f"add {1e3 * (extra['banded LU'] + extra['band assembly']):.0f} ms and the rest "
+           f"of the iteration {1e3 * rest:.0f} ms, which leaves {1e3 * room:.0f} ms for the "
+           f"interface terms of {big['npoints']} points, against "
            f"{1e3 * extra['interface terms']:.0f} ms now "
            f"({1e6 * extra['interface terms'] / big['npoints']:.1f} µs per point, "
            "two threads): "
-           + (f"{1e3 * (extra['interface terms'] - room):.1f} ms "
-              f"({100 * (extra['interface terms'] - room) / extra['interface terms']:.0f} %) "
-              "too many." if extra["interface terms"] > room else "within that budget.")),
+           + (f"{1e3 * (extra['interface terms'] - room):.1f} ms too many."
+              if extra["interface terms"] > room else "within that budget.")
+           + " The parts are timed one at a time and the iteration as a whole, so on a "
+           "busy machine the two disagree by a few ms."),
           ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     if SECTION in text:

@@ -59,11 +59,13 @@ class FactoredBlocks:
         n, _, m = self.left.shape
         return (n, m, m)
 
-    def __array__(self, dtype=None, copy=None) -> np.ndarray:
+    def __array__(self, dtype: np.dtype | None = None, copy: bool | None = None) -> np.ndarray:
+        """The blocks, formed (a new array: ``copy`` changes nothing)."""
         a = np.einsum("nri,nrj->nij", self.left, self.right)
         return a if dtype is None else a.astype(dtype)
 
     def __getitem__(self, e: int) -> np.ndarray:
+        """Block ``e``, formed."""
         return self.left[e].T @ self.right[e]
 
     def __len__(self) -> int:
@@ -80,6 +82,7 @@ class FactoredBlocks:
         return np.einsum("nri,nri->ni", self.left, self.right)
 
     def copy(self) -> FactoredBlocks:
+        """A copy with its own factors."""
         return FactoredBlocks(self.left.copy(), self.right.copy())
 
 

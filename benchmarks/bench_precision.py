@@ -589,6 +589,18 @@ def time_per_iteration_ours(n, repeats=3):
     return float(np.median(walls)) / its, float(np.median(loops)) / its, its
 
 
+def _peer_columns(row, avail, what, label, *args):
+    """``row[peer] = _peer_call(what, peer, *args)`` for every peer; a failing
+    peer gets ``None`` and a line in ``FAILURES`` (``label`` names the case)."""
+    for peer in avail:
+        try:
+            row[peer] = _peer_call(what, peer, *args)
+        except Exception as err:  # noqa: BLE001
+            row[peer] = None
+            print(f"{what} {peer} {label}: {err}")
+            FAILURES.append(f"{what} {label}, {peer}: {type(err).__name__}: {err}")
+
+
 def peer_extras(avail, quick):
     """Fewest load steps, time per iteration (targets)."""
     out = {"fewest_steps": [], "time_per_iteration": []}
@@ -606,26 +618,14 @@ def peer_extras(avail, quick):
         else:
             case = CASES[key]
         row = {"case": key, "elements": n, "skfem_reissner": fewest_steps_ours(case, n)}
-        for peer in avail:
-            try:
-                row[peer] = _peer_call("fewest_steps", peer, key, n)
-            except Exception as err:  # noqa: BLE001
-                row[peer] = None
-                print(f"fewest_steps {peer} {key}: {err}")
-                FAILURES.append(f"fewest_steps {key}, {peer}: {type(err).__name__}: {err}")
+        _peer_columns(row, avail, "fewest_steps", key, key, n)
         out["fewest_steps"].append(row)
         print("fewest steps", row, flush=True)
     for n in ([1000] if quick else [1000, 10000]):
         wall, loop, its = time_per_iteration_ours(n)
         row = {"elements": n, "skfem_reissner": wall, "skfem_reissner_newton": loop,
                "iterations": its}
-        for peer in avail:
-            try:
-                row[peer] = _peer_call("time_per_iteration", peer, n)
-            except Exception as err:  # noqa: BLE001
-                row[peer] = None
-                print(f"time_per_iteration {peer}: {err}")
-                FAILURES.append(f"time_per_iteration {n}, {peer}: {type(err).__name__}: {err}")
+        _peer_columns(row, avail, "time_per_iteration", n, n)
         out["time_per_iteration"].append(row)
         print("time per iteration", row, flush=True)
     return out

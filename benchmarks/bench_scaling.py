@@ -100,14 +100,13 @@ def child(case, n):
     work = ab.copy(order="F")
     flat = work.reshape(-1, order="F")
     ipiv = np.empty(nf, dtype=np.int64)
-    lv = np.empty(max(k, 1))
     none = np.zeros((0, nf))
 
     tau = 0.1  # the default of fast_kernels.band_lu_solve (Assembler.solve)
 
     def factor():  # the compiled banded LU of Assembler.solve, without the solves
         work[...] = ab
-        return fast_kernels._band_lu_solve(k, flat, nf, ldab, none, ipiv, lv, tau)[1]
+        return fast_kernels._band_lu_solve(k, flat, nf, ldab, none, ipiv, tau)[1]
 
     t_copy = _median_time(lambda: work.__setitem__(Ellipsis, ab), reps)
     out["factor_s"] = max(_median_time(factor, reps) - t_copy, 0.0)

@@ -970,7 +970,7 @@ def _band_lu_substitute(k, ku, a, n, ldab, x, ipiv):  # pragma: no cover - compi
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
-def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compiled
+def _band_lu_solve(k, a, n, ldab, b, ipiv, tau):  # pragma: no cover - compiled
     """LU with partial pivoting of flat LAPACK band storage, then the solves.
 
     The algorithm of LAPACK's ``dgbtf2`` (row interchanges applied to the
@@ -986,8 +986,8 @@ def _band_lu_solve(k, a, n, ldab, b, ipiv, lv, tau):  # pragma: no cover - compi
     default of sparse LU codes such as UMFPACK) bounds the growth of each
     step by ``1 + 1/tau``. Returns ``(info, ku)``: ``info`` 0, or ``j + 1``
     for an exactly zero column ``j``; ``ku`` the upper bandwidth of ``U``.
-    ``lv`` (at least ``k`` entries) is not used: the multipliers go to an
-    internal copy padded with zeros to whole vectors.
+    The multipliers of each column go to an internal copy padded with zeros
+    to whole vectors.
     The inner loops run over slices of distinct arrays without branches, so
     they vectorise.
     """
@@ -1101,5 +1101,5 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
     xt = np.array(b.reshape(n, -1).T, order="C")  # one right-hand side per row
     flat = ab.reshape(-1, order="F")  # a view (Fortran order)
     info, _ = _band_lu_solve(int(k), flat, n, 3 * k + 1, xt, np.empty(n, dtype=np.int64),
-                             np.empty(max(k, 1)), float(tau))
+                             float(tau))
     return xt.T.reshape(b.shape), int(info)

@@ -386,6 +386,7 @@ class CompiledInterface:
         # elements of A and B are disjoint (two different beams)
         self.group = _Grouping(self._elems)
         ug = self.group.unique
+        self.unique_dofs = comp.edofs[ug]  # global dofs of the interface's elements
         g = comp.geometry
         self._geo = ElementGeometry(g.length[ug], g.curvature[ug], g.chord_offset[ug])
         # dof groups: per element of A (and B) for the geometric part, per
@@ -428,16 +429,6 @@ class CompiledInterface:
         kA = {k: v[:m] for k, v in kin.items()}
         kB = {k: v[m:] for k, v in kin.items()}
         return kin, kA, kB
-
-    def element_dofs(self, comp, elems: np.ndarray) -> np.ndarray:
-        """Global dofs (k, 12) of ``elems`` (cached for the interface's own elements)."""
-        cached = getattr(self, "_element_dofs", None)
-        if cached is not None and cached[0] is elems:
-            return cached[1]
-        dofs = comp.edofs[elems]
-        if elems is self.group.unique:
-            self._element_dofs = (elems, dofs)
-        return dofs
 
     def _gaps(self, comp, state):
         kin, kA, kB = self._kin_all(comp, state)

@@ -423,8 +423,8 @@ class _Compiled:
             fast_kernels.add_at(const, itf.pair_dofs, out["pair_const"], check=False)
             for el, kg in out["geo"]:
                 K[el] += kg  # unique elements
-            for el, c in out["const_elem"]:
-                fast_kernels.add_at(const, itf.element_dofs(self, el), c, check=False)
+            for _, c in out["const_elem"]:  # on the interface's own elements
+                fast_kernels.add_at(const, itf.unique_dofs, c, check=False)
             for el, m in out["mu"]:
                 mu[el] += m
             groups.append((itf.pair_dofs, out["pair"]))

@@ -386,7 +386,7 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
     for tau in (1.0, 0.1):
         xt = b[None, :].copy()
         info, ku = fast_kernels._band_lu_solve(k, ab.copy(order="F").reshape(-1, order="F"),
-                                               nf, 3 * k + 1, xt, ipiv, np.empty(k), tau)
+                                               nf, 3 * k + 1, xt, ipiv, tau)
         swaps[tau] = np.count_nonzero(ipiv != np.arange(nf))
         assert info == 0 and k <= ku <= 2 * k
         x = xt[0]

@@ -128,6 +128,10 @@ class Assembler:
     [0.428571428571, 0.714285714286]
     """
 
+    #: fewest free unknowns for which the solve eliminates from both ends
+    #: at once (one thread each) when numba has two threads
+    TWO_ENDED_MIN = 2000
+
     def __init__(
         self,
         element_dofs: np.ndarray | list[np.ndarray],
@@ -182,7 +186,9 @@ class Assembler:
             order = np.argsort(first, kind="stable")
             self._schedule = (np.concatenate(sched_g)[order], np.concatenate(sched_e)[order],
                               first[order], np.concatenate(last)[order])
-            self._buffer = None  # band storage reused by solve()
+            self._buffer = None  # band storage of the dgbsv path, reused
+            self._work = {}  # arrays of the compiled band solve, reused
+            self._reverse = None  # plan of the two-ended solve, on first use
             return
         rows, cols = [], []
         for loc in locs:
@@ -253,10 +259,9 @@ class Assembler:
             raise ValueError("this assembler uses general sparse storage")
         return self._band_into(element_matrices, np.zeros(self._nslots + 1))
 
-    def _band_into(self, element_matrices, summed: np.ndarray) -> np.ndarray:
-        """Sum the matrices into ``summed`` (nslots + 1,); its content on entry is ignored."""
-        from . import fast_kernels
-
+    def _groups(self, element_matrices) -> tuple[tuple, list]:
+        """The element matrices of each group, checked: ``(mats, factors)``
+        in the form of :func:`~skfem_reissner.fast_kernels.band_assemble`."""
         mats = [element_matrices] if isinstance(element_matrices, (np.ndarray, FactoredBlocks)) \
             else list(element_matrices)
         if len(mats) != len(self._locs):
@@ -272,10 +277,54 @@ class Assembler:
                               np.ascontiguousarray(m.right, dtype=float))
             else:
                 mats[g] = np.ascontiguousarray(m, dtype=float)
+        return tuple(mats), factors
+
+    def _band_into(self, element_matrices, summed: np.ndarray) -> np.ndarray:
+        """Sum the matrices into ``summed`` (nslots + 1,); its content on entry is ignored."""
+        from . import fast_kernels
+
+        mats, factors = self._groups(element_matrices)
         k, ldab = self.half_bandwidth, self._ldab
-        fast_kernels.band_assemble(self._schedule, self._locs, tuple(mats), k, ldab, summed,
+        fast_kernels.band_assemble(self._schedule, self._locs, mats, k, ldab, summed,
                                    factors=factors)
         return summed[: self._nslots].reshape(self.nfree, self._ldab).T
+
+    def _two_ended(self) -> tuple | None:
+        """The plan of the two-ended sweep of
+        :func:`~skfem_reissner.fast_kernels.band_sweep_solve`, or None (one
+        thread, or too few unknowns for it to pay).
+
+        The separator is the run of whole nodes nearest the middle that is at
+        least the half-bandwidth wide: inside a node the six unknowns are
+        strongly coupled, so a pivot is rarely wanted across its boundary.
+        Built on first use.
+        """
+        from . import fast_kernels
+
+        if not (fast_kernels.available and fast_kernels.numba.get_num_threads() > 1):
+            return None
+        if self._reverse is None:
+            n, k = self.nfree, self.half_bandwidth
+            plan = False
+            if n >= self.TWO_ENDED_MIN:
+                node = self.free_dofs // 6
+                starts = np.append(np.flatnonzero(np.diff(node, prepend=-1)), n)
+                # for each start s, the first start at least k further on
+                ends = starts[np.minimum(np.searchsorted(starts, starts + k), starts.size - 1)]
+                w = ends - starts
+                ok = (starts > 0) & (w >= k) & (w < 2 * k) & (starts + w < n)
+                if np.any(ok):
+                    cand = np.flatnonzero(ok)
+                    bal = np.abs(2 * starts[cand] + w[cand] - n)  # |top - bottom|
+                    i = cand[np.argmin(bal)]
+                    g, e, first, last = self._schedule
+                    rfirst, rlast = n - 1 - last, n - 1 - first
+                    order = np.argsort(rfirst, kind="stable")
+                    sched = (g[order], e[order], rfirst[order], rlast[order])
+                    locs = tuple(np.where(loc >= 0, n - 1 - loc, -1) for loc in self._locs)
+                    plan = (sched, locs, int(starts[i]), int(w[i]))
+            self._reverse = plan
+        return self._reverse or None
 
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
         """Assemble the free-dof matrix and solve ``K x = rhs``.
@@ -300,17 +349,20 @@ class Assembler:
             bifurcation state) does no harm to the step.
         """
         if self.banded:
-            k = self.half_bandwidth
-            # the band storage is reused across calls (no fresh pages for
-            # every Newton iteration); dgbsv overwrites it with the factors
-            if self._buffer is None:
-                self._buffer = np.empty(self._nslots + 1)
-            ab = self._band_into(element_matrices, self._buffer)
             from . import fast_kernels
 
+            k = self.half_bandwidth
             if fast_kernels.available:
-                x, info = fast_kernels.band_lu_solve(ab, k, rhs_free)
+                mats, factors = self._groups(element_matrices)
+                x, info = fast_kernels.band_sweep_solve(
+                    self._schedule, self._locs, mats, k, self.nfree, rhs_free,
+                    factors=factors, reverse=self._two_ended(), work=self._work)
             else:
+                # the band storage is reused across calls (no fresh pages for
+                # every Newton iteration); dgbsv overwrites it with the factors
+                if self._buffer is None:
+                    self._buffer = np.empty(self._nslots + 1)
+                ab = self._band_into(element_matrices, self._buffer)
                 _, _, x, info = lapack.dgbsv(
                     k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
                 )

@@ -752,6 +752,104 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     return g, K, f, X
 
 
+@njit(inline="always", **_JIT)
+def _scan_runs(le, m, rs, rd):  # pragma: no cover - compiled
+    """Node blocks of ``le`` (rows ``6 b`` to ``6 b + 5``) that are runs of six
+    consecutive free rows: ``rd[b]`` 1 (ascending from ``rs[b]``), -1
+    (descending, lowest row ``rs[b]``) or 0 (not a run). Returns the number of
+    blocks (0 when ``m`` is not a multiple of 6)."""
+    nb = m // 6 if m % 6 == 0 else 0
+    for b in range(nb):
+        r0 = le[6 * b]
+        up = r0 >= 0
+        down = r0 >= 0
+        for i in range(1, 6):
+            v = le[6 * b + i]
+            if v != r0 + i:
+                up = False
+            if v != r0 - i:
+                down = False
+        if up:
+            rs[b] = r0
+            rd[b] = 1
+        elif down:
+            rs[b] = r0 - 5
+            rd[b] = -1
+        else:
+            rd[b] = 0
+    return nb
+
+
+@njit(inline="always", **_JIT)
+def _add_column(out, base, col, le, rs, rd, nb, m):  # pragma: no cover - compiled
+    """``out[base + le[i]] += col[i]`` for the free rows ``le[i] >= 0``, the
+    node blocks found by :func:`_scan_runs` as contiguous runs."""
+    for b in range(nb):
+        s = base + rs[b]
+        if rd[b] == 1:
+            for i in range(6):
+                out[s + i] += col[6 * b + i]
+        elif rd[b] == -1:
+            for i in range(6):
+                out[s + i] += col[6 * b + 5 - i]
+        else:
+            for i in range(6 * b, 6 * b + 6):
+                ri = le[i]
+                if ri >= 0:
+                    out[base + ri] += col[i]
+    for i in range(6 * nb, m):
+        ri = le[i]
+        if ri >= 0:
+            out[base + ri] += col[i]
+
+
+@njit(**_JIT)
+def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts, rights,
+                mmax, k, ldab, out, c0, c1):  # pragma: no cover - compiled
+    """Zero and sum the columns ``[c0, c1)`` of the band (see :func:`band_assemble`)."""
+    col = np.empty(mmax)  # one column of an element matrix, contiguous
+    rs = np.empty(mmax // 6 + 1, dtype=np.int64)
+    rd = np.empty(mmax // 6 + 1, dtype=np.int64)
+    t0 = np.searchsorted(sched_first, c0 - k)
+    t1 = np.searchsorted(sched_first, c1)
+    done = c0  # columns [c0, done) are zeroed (and may hold sums)
+    for t in range(t0, t1):
+        last = min(sched_last[t], c1 - 1)
+        if last >= done:
+            for s in range(done * ldab, (last + 1) * ldab):
+                out[s] = 0.0
+            done = last + 1
+        g = sched_g[t]
+        e = sched_e[t]
+        le = locs[g][e]
+        m = le.shape[0]
+        nb = _scan_runs(le, m, rs, rd)
+        factored = kinds[g] == 1
+        L = lefts[g][e]
+        R = rights[g][e]
+        src = mats[g][e]
+        for j in range(m):
+            cj = le[j]
+            if cj < c0 or cj >= c1:
+                continue
+            if factored:  # column j of left^T right, formed here
+                # three rows (one point) at a time: col is loaded and stored once
+                # per point, not per row (the rows of the factors are 3 per point)
+                for i in range(m):
+                    col[i] = 0.0
+                for r in range(0, L.shape[0], 3):
+                    w0, w1, w2 = R[r, j], R[r + 1, j], R[r + 2, j]
+                    l0, l1, l2 = L[r], L[r + 1], L[r + 2]
+                    for i in range(m):
+                        col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
+            else:
+                for i in range(m):
+                    col[i] = src[i, j]
+            _add_column(out, cj * ldab + 2 * k - cj, col, le, rs, rd, nb, m)
+    for s in range(done * ldab, c1 * ldab):
+        out[s] = 0.0
+
+
 @njit(parallel=True, **_JIT)
 def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
                    rights, mmax, k, ldab, nfree, out, nchunks):  # pragma: no cover - compiled
@@ -760,48 +858,9 @@ def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds,
     # adds only the entries of its own columns, so the chunks never write to
     # the same place
     for c in prange(nchunks):
-        blk = np.empty((mmax, mmax))  # the block of a factored group, in cache
-        c0 = (nfree * c) // nchunks
-        c1 = (nfree * (c + 1)) // nchunks
-        t0 = np.searchsorted(sched_first, c0 - k)
-        t1 = np.searchsorted(sched_first, c1)
-        done = c0  # columns [c0, done) are zeroed (and may hold sums)
-        for t in range(t0, t1):
-            last = min(sched_last[t], c1 - 1)
-            if last >= done:
-                for s in range(done * ldab, (last + 1) * ldab):
-                    out[s] = 0.0
-                done = last + 1
-            g = sched_g[t]
-            e = sched_e[t]
-            loc = locs[g]
-            m = loc.shape[1]
-            if kinds[g] == 1:  # block = left^T right, formed here
-                L = lefts[g]
-                R = rights[g]
-                for i in range(m):
-                    brow = blk[i]
-                    for jj in range(m):
-                        brow[jj] = 0.0
-                    for r in range(L.shape[1]):
-                        li = L[e, r, i]
-                        rr = R[e, r]
-                        for jj in range(m):
-                            brow[jj] += li * rr[jj]
-                src = blk
-            else:
-                src = mats[g][e]
-            for j in range(m):
-                cj = loc[e, j]
-                if cj < c0 or cj >= c1:
-                    continue
-                base = cj * ldab + 2 * k - cj
-                for i in range(m):
-                    ri = loc[e, i]
-                    if ri >= 0:
-                        out[base + ri] += src[i, j]
-        for s in range(done * ldab, c1 * ldab):
-            out[s] = 0.0
+        _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
+                    rights, mmax, k, ldab, out, (nfree * c) // nchunks,
+                    (nfree * (c + 1)) // nchunks)
 
 
 def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
@@ -866,11 +925,7 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
             ok = (r >= 0) & (c >= 0)
             out += np.bincount((c * ldab + (2 * k + r - c))[ok], m[ok], out.size)
         return out
-    dummy = np.zeros((1, 1, 1))
-    kinds = np.array([0 if f is None else 1 for f in factors], dtype=np.int64)
-    lefts = tuple(dummy if f is None else f[0] for f in factors)
-    rights = tuple(dummy if f is None else f[1] for f in factors)
-    mats = tuple(dummy if f is not None else m for m, f in zip(mats, factors))
+    kinds, lefts, rights, mats = _split_factors(mats, factors)
     mmax = max([loc.shape[1] for loc in locs] + [1])
     nthreads = numba.get_num_threads()
     if parallel is None:
@@ -1103,3 +1158,399 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
     info, _ = _band_lu_solve(int(k), flat, n, 3 * k + 1, xt, np.empty(n, dtype=np.int64),
                              float(tau))
     return xt.T.reshape(b.shape), int(info)
+
+
+# ---------------------------------------------------------------------------
+# banded solve with the assembly in the elimination sweep
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts, rights,
+                  mmax, k, nsteps, nlim, own_ss, b, tau, W, nw, U, uptr,
+                  uext):  # pragma: no cover - compiled
+    """Assemble, factorise and forward-substitute the first ``nsteps`` columns.
+
+    The matrix is that of rows and columns ``[0, nlim)`` of the elements (in
+    the index space of ``locs``; entries of other rows or columns are skipped,
+    and with ``own_ss`` False so are those whose row and column both lie in
+    ``[nsteps, nlim)``, the separator). Columns live in a ring ``W`` of ``nw``
+    (a power of two > 2 k) band columns of ``3 k + 1`` rows (LAPACK layout):
+    an element is summed into it when the sweep comes within ``k`` columns of
+    its first one, a column is eliminated (threshold partial pivoting over the
+    rows below ``nsteps``, the algorithm of ``_band_lu_solve``) and the
+    right-hand sides ``b`` (nrhs, nlim) are forward-substituted with its
+    multipliers, which are then dropped; its ``U`` part goes to ``U`` (column
+    ``j`` at ``U[uptr[j]:uptr[j + 1]]``, diagonal last, ``uext[j]`` rows of
+    ``U`` above it). The separator columns stay in ``W``.
+
+    Returns 0, ``j + 1`` for an exactly zero pivot in column ``j``, or
+    ``-(j + 1)`` when the pivot of column ``j`` would be a separator row: the
+    sweep then stops before column ``j`` (the ring holds columns ``j`` to
+    ``nlim - 1``, all elements summed; ``W`` needs ``nw >= nlim - j``).
+    """
+    kv = 2 * k
+    ldw = 3 * k + 1
+    mask = nw - 1
+    kpad = min(-(-k // 4) * 4, k + 1)  # k rounded up to whole 4-wide vectors
+    lw = np.zeros(max(kpad, 1))
+    col = np.empty(mmax)
+    rs = np.empty(mmax // 6 + 1, dtype=np.int64)
+    rd = np.empty(mmax // 6 + 1, dtype=np.int64)
+    nrhs = b.shape[0]
+    for i in range(nw * ldw):
+        W[i] = 0.0
+    for i in range(nlim):
+        uext[i] = 0  # separator columns the sweep does not reach have no U rows
+    nt = sched_g.shape[0]
+    t = 0
+    ju = -1
+    uptr[0] = 0
+    j = 0
+    stop = False
+    ret = 0
+    while True:
+        # sum the elements whose first column is within k of column j: then
+        # rows and columns j .. j + k are complete when column j is eliminated
+        # (when the sweep stops, all the others: the separator is complete)
+        lim = nlim - 1 if stop else j + k
+        while t < nt and sched_first[t] <= lim:
+            g = sched_g[t]
+            e = sched_e[t]
+            le = locs[g][e]
+            m = le.shape[0]
+            last = sched_last[t]
+            plain = last < nsteps or (own_ss and last < nlim)  # no entry to skip
+            nb = _scan_runs(le, m, rs, rd)
+            factored = kinds[g] == 1
+            L = lefts[g][e]
+            R = rights[g][e]
+            src = mats[g][e]
+            for jj in range(m):
+                c = le[jj]
+                if c < 0 or c >= nlim:
+                    continue
+                if factored:  # column jj of left^T right, formed here
+                    # three rows (one point) at a time: col is loaded and stored once
+                    # per point, not per row (the rows of the factors are 3 per point)
+                    for i in range(m):
+                        col[i] = 0.0
+                    for r in range(0, L.shape[0], 3):
+                        w0, w1, w2 = R[r, jj], R[r + 1, jj], R[r + 2, jj]
+                        l0, l1, l2 = L[r], L[r + 1], L[r + 2]
+                        for i in range(m):
+                            col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
+                else:
+                    for i in range(m):
+                        col[i] = src[i, jj]
+                base = (c & mask) * ldw + kv - c
+                if plain:
+                    _add_column(W, base, col, le, rs, rd, nb, m)
+                else:
+                    for i in range(m):
+                        ri = le[i]
+                        if ri < 0 or ri >= nlim or (not own_ss and ri >= nsteps
+                                                    and c >= nsteps):
+                            continue
+                        W[base + ri] += col[i]
+            t += 1
+        if stop:
+            break
+        if j == nsteps:
+            stop = True
+            continue
+        km = min(k, nlim - 1 - j)  # rows below the diagonal
+        kp = min(km, nsteps - 1 - j)  # of which pivot candidates
+        sj = (j & mask) * ldw
+        cj = sj + kv
+        p = 0
+        big = abs(W[cj])
+        for i in range(1, kp + 1):
+            v = abs(W[cj + i])
+            if v > big:
+                big = v
+                p = i
+        if kp < km:
+            full = big
+            for i in range(kp + 1, km + 1):
+                full = max(full, abs(W[cj + i]))
+            if big < tau * full or big == 0.0:
+                # the pivot should come from the separator: stop here, the
+                # columns j .. nlim - 1 are left to the dense separator solve
+                ret = -(j + 1)
+                stop = True
+                continue
+        if big == 0.0:
+            return j + 1
+        if p != 0 and abs(W[cj]) >= tau * big:
+            p = 0  # threshold pivoting: keep the diagonal while it is not too small
+        jn = min(j + k + p, nlim - 1)
+        if jn > ju:
+            for c in range(max(ju + 1, j), jn + 1):
+                uext[c] = c - j  # rows j .. c - 1 of column c belong to U
+            ju = jn
+        if p != 0:
+            for c in range(j, ju + 1):
+                s0 = (c & mask) * ldw + kv + j - c
+                tt = W[s0 + p]
+                W[s0 + p] = W[s0]
+                W[s0] = tt
+            for r in range(nrhs):
+                tt = b[r, j + p]
+                b[r, j + p] = b[r, j]
+                b[r, j] = tt
+        inv = 1.0 / W[cj]
+        for i in range(km):
+            lw[i] = W[cj + 1 + i] * inv
+        for r in range(nrhs):
+            bj = b[r, j]
+            bs = b[r, j + 1 : j + 1 + km]
+            for i in range(km):
+                bs[i] -= lw[i] * bj
+        # rank-1 update; away from the end over kpad rows (the multipliers
+        # past km are zero, the rows they meet lie inside each column's slot)
+        kr = kpad if km == k else km
+        for c in range(j + 1, ju + 1):
+            s0 = (c & mask) * ldw + kv + j - c + 1
+            u = W[s0 - 1]
+            wc = W[s0 : s0 + kr]
+            for i in range(kr):
+                wc[i] -= lw[i] * u
+        # column j of U is final: kept with at least kpad rows above the
+        # diagonal (zeros past uext[j]) so the back substitution runs over
+        # whole vectors
+        ext = min(j, max(uext[j], kpad))
+        u0 = uptr[j]
+        uc = U[u0 : u0 + ext + 1]
+        wc = W[cj - ext : cj + 1]
+        for i in range(ext + 1):
+            uc[i] = wc[i]
+        uptr[j + 1] = u0 + ext + 1
+        wz = W[sj : sj + ldw]
+        for i in range(ldw):
+            wz[i] = 0.0
+        j += 1
+    return ret
+
+
+@njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _sweep_back(k, nsteps, nlim, b, W, nw, U, uptr, uext):  # pragma: no cover - compiled
+    """Back substitution after :func:`_sweep_factor`, the separator unknowns
+    (``b[:, nsteps:nlim]``) already solved."""
+    kv = 2 * k
+    ldw = 3 * k + 1
+    mask = nw - 1
+    nrhs = b.shape[0]
+    for c in range(nlim - 1, nsteps - 1, -1):  # the U rows of the separator columns
+        r0 = max(0, c - uext[c])
+        base = (c & mask) * ldw + kv - c
+        for r in range(nrhs):
+            xc = b[r, c]
+            for i in range(r0, nsteps):
+                b[r, i] -= W[base + i] * xc
+    for j in range(nsteps - 1, -1, -1):
+        u0 = uptr[j]
+        ext = uptr[j + 1] - u0 - 1
+        uc = U[u0 : u0 + ext]
+        d = U[u0 + ext]
+        for r in range(nrhs):
+            xj = b[r, j] / d
+            b[r, j] = xj
+            xs = b[r, j - ext : j]
+            for i in range(ext):
+                xs[i] -= uc[i] * xj
+
+
+@njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _sweep_factor_two(sa, sb, locs_a, locs_b, mats, kinds, lefts, rights, mmax, k, nsteps,
+                      nlim, ba, bb, tau, W, nw, U, uptr, uext, info):  # pragma: no cover
+    for c in prange(2):
+        if c == 0:
+            info[0] = _sweep_factor(sa[0], sa[1], sa[2], sa[3], locs_a, mats, kinds, lefts,
+                                    rights, mmax, k, nsteps[0], nlim[0], True, ba, tau, W[0],
+                                    nw, U[0], uptr[0], uext[0])
+        else:
+            info[1] = _sweep_factor(sb[0], sb[1], sb[2], sb[3], locs_b, mats, kinds, lefts,
+                                    rights, mmax, k, nsteps[1], nlim[1], False, bb, tau, W[1],
+                                    nw, U[1], uptr[1], uext[1])
+
+
+@njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
+def _sweep_back_two(k, nsteps, nlim, ba, bb, W, nw, U, uptr, uext):  # pragma: no cover
+    for c in prange(2):
+        if c == 0:
+            _sweep_back(k, nsteps[0], nlim[0], ba, W[0], nw, U[0], uptr[0], uext[0])
+        else:
+            _sweep_back(k, nsteps[1], nlim[1], bb, W[1], nw, U[1], uptr[1], uext[1])
+
+
+def _split_factors(mats: tuple, factors: tuple | None):
+    """Arguments of the band kernels: ``(kinds, lefts, rights, mats)``, the
+    factors padded with zero rows to a multiple of three (the kernels form
+    three rows at a time)."""
+    factors = (None,) * len(mats) if factors is None else tuple(factors)
+    dummy = np.zeros((1, 3, 1))
+    padded = []
+    for f in factors:
+        if f is not None and f[0].shape[1] % 3:
+            extra = 3 - f[0].shape[1] % 3
+            f = tuple(np.concatenate([a, np.zeros((a.shape[0], extra, a.shape[2]))], axis=1)
+                      for a in f)
+        padded.append(f)
+    kinds = np.array([0 if f is None else 1 for f in padded], dtype=np.int64)
+    lefts = tuple(dummy if f is None else np.ascontiguousarray(f[0], dtype=float)
+                  for f in padded)
+    rights = tuple(dummy if f is None else np.ascontiguousarray(f[1], dtype=float)
+                   for f in padded)
+    mats = tuple(dummy if f is not None else m for m, f in zip(mats, padded))
+    return kinds, lefts, rights, mats
+
+
+def _work(work: dict, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
+    """An array of ``work`` kept between calls (allocated when the shape changes)."""
+    a = work.get(name)
+    if a is None or a.shape != shape or a.dtype != dtype:
+        a = np.empty(shape, dtype=dtype)
+        work[name] = a
+    return a
+
+
+def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: int,
+                     rhs: np.ndarray, factors: tuple | None = None,
+                     reverse: tuple | None = None, tau: float = 0.1,
+                     work: dict | None = None) -> tuple[np.ndarray, int]:
+    """Assemble and solve ``A x = rhs`` in one sweep along the band.
+
+    The matrix of :func:`band_assemble` (same ``schedule``, ``locs``,
+    ``mats`` and ``factors``) is never stored: each element is summed into a
+    ring of ``2 k + 1`` band columns (in cache) just before the elimination
+    reaches it, each column is eliminated as soon as it is complete (LU with
+    the threshold partial pivoting of :func:`band_lu_solve`), the right-hand
+    sides are forward-substituted with its multipliers, and only ``U`` is
+    kept for the back substitution. This removes the memory traffic of
+    zeroing, summing and re-reading a band storage (which dominates the band
+    assembly and the LU at these half-bandwidths).
+
+    With ``reverse`` the two ends are eliminated at the same time, one per
+    thread: columns ``[0, s)`` from the first one down, ``[s + w, n)`` from
+    the last one up (on the reversed numbering ``n - 1 - i``), then the
+    ``w x w`` Schur complement of the separator ``[s, s + w)`` is solved
+    and both ends are back-substituted in parallel. Pivots are then only
+    taken within each end; where a separator row would be the pivot, the
+    sweep is redone from one end.
+
+    Parameters
+    ----------
+    schedule, locs, mats, k, factors
+        As for :func:`band_assemble`; ``schedule`` sorted by first column.
+    nfree : int
+        Order of the matrix.
+    rhs : ndarray, shape (nfree,) or (nfree, nrhs)
+        Not modified.
+    reverse : tuple, optional
+        ``(schedule_reversed, locs_reversed, s, w)``: the same elements on
+        the numbering ``n - 1 - i`` (``-1`` kept for constrained dofs), the
+        schedule sorted by first reversed column, and the separator
+        ``[s, s + w)``, ``k <= w < 2 k`` (best whole nodes: a pivot is then
+        rarely wanted from the separator).
+    tau : float
+        Pivoting threshold in (0, 1].
+    work : dict, optional
+        Arrays kept between calls.
+
+    Returns
+    -------
+    x : ndarray, the shape of ``rhs``
+    info : int
+        0, or ``j + 1`` if the pivot of column ``j`` is exactly zero (``x``
+        is then undefined).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> loc = np.array([[0, 1], [1, 2]])
+    >>> sched = (np.array([0, 0]), np.array([0, 1]), np.array([0, 1]), np.array([1, 2]))
+    >>> K = np.array([[[2.0, -1.0], [-1.0, 2.0]]] * 2)
+    >>> x, info = band_sweep_solve(sched, (loc,), (K,), 1, 3, np.array([1.0, 0.0, 1.0]))
+    >>> info, np.round(x, 12).tolist()  # [[2, -1, 0], [-1, 4, -1], [0, -1, 2]] x = b
+    (0, [0.666666666667, 0.333333333333, 0.666666666667])
+    """
+    if not available:
+        raise RuntimeError("band_sweep_solve needs numba")
+    if not 0.0 < tau <= 1.0:
+        raise ValueError(f"tau must be in (0, 1], got {tau}")
+    work = {} if work is None else work
+    n = int(nfree)
+    rhs = np.asarray(rhs, dtype=float)
+    if rhs.shape[0] != n or rhs.ndim not in (1, 2):
+        raise ValueError(f"rhs must have shape ({n},) or ({n}, nrhs), got {rhs.shape}")
+    kinds, lefts, rights, mats = _split_factors(mats, factors)
+    mmax = max([loc.shape[1] for loc in locs] + [1])
+    k = int(k)
+    ldw = 3 * k + 1
+    nw = 1 << (3 * k).bit_length()  # a power of two > 3 k (see _sweep_factor)
+    xt = np.array(rhs.reshape(n, -1).T, order="C")  # one right-hand side per row
+    nrhs = xt.shape[0]
+    if reverse is not None:
+        sched_b, locs_b, s, w = reverse
+        s, w = int(s), int(w)
+        if not (0 < s and k <= w < 2 * k and s + w < n):
+            raise ValueError(f"separator [{s}, {s + w}) must lie inside [0, {n}), "
+                             f"at least {k} and below {2 * k} wide")
+        nsteps = np.array([s, n - s - w], dtype=np.int64)
+        nlim = np.array([s + w, n - s], dtype=np.int64)
+        ba = np.array(xt[:, : s + w], order="C")
+        bb = np.array(xt[:, ::-1][:, : n - s], order="C")
+        bb[:, n - s - w :] = 0.0  # separator rows: only the bottom end's updates
+        W = _work(work, "ring2", (2, nw * ldw))
+        U = _work(work, "u2", (2, (2 * k + 1) * int(nsteps.max())))
+        uptr = _work(work, "uptr2", (2, int(nsteps.max()) + 1), np.int64)
+        uext = _work(work, "uext2", (2, int(nlim.max())), np.int64)
+        info = np.zeros(2, dtype=np.int64)
+        _sweep_factor_two(tuple(schedule), tuple(sched_b), tuple(locs), tuple(locs_b), mats,
+                          kinds, lefts, rights, mmax, k, nsteps, nlim, ba, bb, float(tau), W,
+                          nw, U, uptr, uext, info)
+        work["dbg"] = info.copy()
+        if np.all(info <= 0):  # else an exactly zero pivot: the one-ended sweep reports it
+            # the columns each end eliminated; the rest [lo, hi) is solved densely:
+            # the separator, and the columns where an end stopped before it
+            done = np.where(info == 0, nsteps, -info - 1)
+            lo, hi = int(done[0]), n - int(done[1])
+            d = np.arange(lo, hi)
+            r, c = np.meshgrid(d, d, indexing="ij")
+            # entries held by each end: both indices in its part, within the
+            # band of its storage (k below the diagonal, 2 k above)
+            band = (r - c <= k) & (c - r <= 2 * k)
+            top = band & (r < s + w) & (c < s + w)
+            bot = band & (r >= s) & (c >= s)
+            ra, ca = n - 1 - r, n - 1 - c
+            mask = nw - 1
+            M = (np.where(top, W[0][np.where(top, (c & mask) * ldw + 2 * k + r - c, 0)], 0.0)
+                 + np.where(bot, W[1][np.where(bot, (ca & mask) * ldw + 2 * k + ra - ca, 0)],
+                            0.0))
+            bs = np.zeros((nrhs, hi - lo))
+            bs[:, : s + w - lo] += ba[:, lo:]
+            bs[:, s - lo :] += bb[:, n - 1 - d[s - lo :]]
+            try:
+                xs = np.linalg.solve(M, bs.T).T
+            except np.linalg.LinAlgError:  # singular: the one-ended sweep reports it
+                xs = None
+            if xs is not None and np.all(np.isfinite(xs)):
+                ba[:, lo:] = xs[:, : s + w - lo]
+                bb[:, n - 1 - d[s - lo :]] = xs[:, s - lo :]
+                _sweep_back_two(k, done, nlim, ba, bb, W, nw, U, uptr, uext)
+                out = np.empty((nrhs, n))
+                out[:, :lo] = ba[:, :lo]
+                out[:, lo:hi] = xs
+                out[:, hi:] = bb[:, : n - hi][:, ::-1]
+                return out.T.reshape(rhs.shape), 0
+    # one sweep from the first column (also the fallback of the two-ended one)
+    W = _work(work, "ring", (nw * ldw,))
+    U = _work(work, "u", ((2 * k + 1) * n,))
+    uptr = _work(work, "uptr", (n + 1,), np.int64)
+    uext = _work(work, "uext", (n,), np.int64)
+    info = _sweep_factor(*schedule, tuple(locs), mats, kinds, lefts, rights, mmax, k, n, n,
+                         True, xt, float(tau), W, nw, U, uptr, uext)
+    if info == 0:
+        _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
+    return xt.T.reshape(rhs.shape), int(info)

@@ -825,9 +825,10 @@ def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, le
         m = le.shape[0]
         nb = _scan_runs(le, m, rs, rd)
         factored = kinds[g] == 1
-        L = lefts[g][e]
-        R = rights[g][e]
-        src = mats[g][e]
+        ef = e if factored else 0  # the other kind's array is a placeholder
+        L = lefts[g][ef]
+        R = rights[g][ef]
+        src = mats[g][e - ef]
         for j in range(m):
             cj = le[j]
             if cj < c0 or cj >= c1:
@@ -1193,7 +1194,9 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     ldw = 3 * k + 1
     mask = nw - 1
     kpad = min(-(-k // 4) * 4, k + 1)  # k rounded up to whole 4-wide vectors
-    lw = np.zeros(max(kpad, 1))
+    lw = np.zeros(max(kpad, 1))  # multipliers of column j (zeros past k)
+    lw1 = np.zeros(max(kpad, 1))  # of column j + 1
+    lws = np.zeros(max(kpad, 1))  # of column j, shifted one row
     col = np.empty(mmax)
     rs = np.empty(mmax // 6 + 1, dtype=np.int64)
     rd = np.empty(mmax // 6 + 1, dtype=np.int64)
@@ -1213,7 +1216,7 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
         # sum the elements whose first column is within k of column j: then
         # rows and columns j .. j + k are complete when column j is eliminated
         # (when the sweep stops, all the others: the separator is complete)
-        lim = nlim - 1 if stop else j + k
+        lim = nlim - 1 if stop else j + k + 1  # (also column j + 1's)
         while t < nt and sched_first[t] <= lim:
             g = sched_g[t]
             e = sched_e[t]
@@ -1223,9 +1226,10 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             plain = last < nsteps or (own_ss and last < nlim)  # no entry to skip
             nb = _scan_runs(le, m, rs, rd)
             factored = kinds[g] == 1
-            L = lefts[g][e]
-            R = rights[g][e]
-            src = mats[g][e]
+            ef = e if factored else 0  # the other kind's array is a placeholder
+            L = lefts[g][ef]
+            R = rights[g][ef]
+            src = mats[g][e - ef]
             for jj in range(m):
                 c = le[jj]
                 if c < 0 or c >= nlim:
@@ -1307,29 +1311,80 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             bs = b[r, j + 1 : j + 1 + km]
             for i in range(km):
                 bs[i] -= lw[i] * bj
-        # rank-1 update; away from the end over kpad rows (the multipliers
-        # past km are zero, the rows they meet lie inside each column's slot)
-        kr = kpad if km == k else km
-        for c in range(j + 1, ju + 1):
-            s0 = (c & mask) * ldw + kv + j - c + 1
+        # away from the ends and the separator, columns j and j + 1 are
+        # eliminated together (one pass over the columns they update, with
+        # both multiplier vectors), unless column j + 1 wants a row interchange
+        two = km == k and j + 1 + k <= nsteps - 1 and j + 1 + k <= nlim - 1
+        if two:
+            s0 = ((j + 1) & mask) * ldw + kv
             u = W[s0 - 1]
-            wc = W[s0 : s0 + kr]
-            for i in range(kr):
-                wc[i] -= lw[i] * u
-        # column j of U is final: kept with at least kpad rows above the
-        # diagonal (zeros past uext[j]) so the back substitution runs over
-        # whole vectors
-        ext = min(j, max(uext[j], kpad))
-        u0 = uptr[j]
-        uc = U[u0 : u0 + ext + 1]
-        wc = W[cj - ext : cj + 1]
-        for i in range(ext + 1):
-            uc[i] = wc[i]
-        uptr[j + 1] = u0 + ext + 1
-        wz = W[sj : sj + ldw]
-        for i in range(ldw):
-            wz[i] = 0.0
-        j += 1
+            wc = W[s0 : s0 + kpad]
+            for i in range(kpad):
+                wc[i] -= lw[i] * u  # column j + 1 by column j
+            c1 = s0  # its diagonal
+            big1 = abs(W[c1])
+            p1 = 0
+            for i in range(1, k + 1):
+                v = abs(W[c1 + i])
+                if v > big1:
+                    big1 = v
+                    p1 = i
+            if big1 == 0.0 or (p1 != 0 and abs(W[c1]) < tau * big1):
+                two = False  # column j + 1 takes the general step (after this one)
+        ndone = 1
+        if not two:
+            # rank-1 update; away from the end over kpad rows (the multipliers
+            # past km are zero, the rows they meet lie inside each column's slot)
+            kr = kpad if km == k else km
+            for c in range(j + 1 + (1 if km == k and j + 1 + k <= nsteps - 1
+                                    and j + 1 + k <= nlim - 1 else 0), ju + 1):
+                s0 = (c & mask) * ldw + kv + j - c + 1
+                u = W[s0 - 1]
+                wc = W[s0 : s0 + kr]
+                for i in range(kr):
+                    wc[i] -= lw[i] * u
+        else:
+            ndone = 2
+            inv = 1.0 / W[c1]
+            for i in range(k):
+                lw1[i] = W[c1 + 1 + i] * inv
+            for r in range(nrhs):
+                bj = b[r, j + 1]
+                bs = b[r, j + 2 : j + 2 + k]
+                for i in range(k):
+                    bs[i] -= lw1[i] * bj
+            jn = j + 1 + k
+            if jn > ju:
+                for c in range(ju + 1, jn + 1):
+                    uext[c] = c - j - 1
+                ju = jn
+            l00 = lw[0]
+            for i in range(k - 1):
+                lws[i] = lw[i + 1]  # column j's multipliers on the rows j + 2 ..
+            for c in range(j + 2, ju + 1):
+                s0 = (c & mask) * ldw + kv + j - c  # row j of column c
+                u0 = W[s0]
+                u1 = W[s0 + 1] - l00 * u0
+                W[s0 + 1] = u1
+                wc = W[s0 + 2 : s0 + 2 + kpad]
+                for i in range(kpad):
+                    wc[i] -= lws[i] * u0 + lw1[i] * u1
+        for jc in range(j, j + ndone):
+            # column jc of U is final: kept with at least kpad rows above the
+            # diagonal (zeros past uext[jc]) so the back substitution runs
+            # over whole vectors
+            ext = min(jc, max(uext[jc], kpad))
+            u0 = uptr[jc]
+            sc = (jc & mask) * ldw
+            uc = U[u0 : u0 + ext + 1]
+            wc = W[sc + kv - ext : sc + kv + 1]
+            for i in range(ext + 1):
+                uc[i] = wc[i]
+            uptr[jc + 1] = u0 + ext + 1
+            wz = W[sc : sc + ldw]
+            for i in range(ldw):
+                wz[i] = 0.0
+        j += ndone
     return ret
 
 
@@ -1510,7 +1565,6 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         _sweep_factor_two(tuple(schedule), tuple(sched_b), tuple(locs), tuple(locs_b), mats,
                           kinds, lefts, rights, mmax, k, nsteps, nlim, ba, bb, float(tau), W,
                           nw, U, uptr, uext, info)
-        work["dbg"] = info.copy()
         if np.all(info <= 0):  # else an exactly zero pivot: the one-ended sweep reports it
             # the columns each end eliminated; the rest [lo, hi) is solved densely:
             # the separator, and the columns where an end stopped before it

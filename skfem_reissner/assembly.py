@@ -34,10 +34,17 @@ class FactoredBlocks:
     The band assembly forms each block while it sums it, so the blocks are
     never stored; ``numpy.asarray`` gives them all, :meth:`matvec` and
     :meth:`diagonal` what the Newton step needs without forming them.
+    Instead of ``right``, a ``middle`` of one 3 x 3 matrix per three rows of
+    ``left`` may be given: ``right`` is then the block-diagonal ``middle``
+    times ``left`` (the force stiffness of interface points, ``Pc^T D Pc``,
+    stored as ``Pc`` and ``D``), formed only where it is used.
 
     Parameters
     ----------
-    left, right : ndarray, shape (n, r, m)
+    left : ndarray, shape (n, r, m)
+    right : ndarray, shape (n, r, m), optional
+    middle : ndarray, shape (n, r // 3, 3, 3), optional
+        Exactly one of ``right`` and ``middle``.
 
     Examples
     --------
@@ -46,13 +53,42 @@ class FactoredBlocks:
     >>> fb = FactoredBlocks(left, 3.0 * left)
     >>> np.asarray(fb)[0].tolist(), fb.matvec(np.array([[1.0, 1.0]])).tolist()
     ([[3.0, 6.0], [6.0, 12.0]], [[9.0, 18.0]])
+    >>> pc = np.array([[[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]]])
+    >>> FactoredBlocks(pc, middle=2.0 * np.eye(3)[None, None]).diagonal().tolist()
+    [[4.0, 4.0]]
     """
 
-    def __init__(self, left: np.ndarray, right: np.ndarray) -> None:
-        if left.shape != right.shape or left.ndim != 3:
+    def __init__(self, left: np.ndarray, right: np.ndarray | None = None, *,
+                 middle: np.ndarray | None = None) -> None:
+        if (right is None) == (middle is None):
+            raise ValueError("give exactly one of right and middle")
+        if left.ndim != 3:
+            raise ValueError(f"left must be (n, r, m), got {left.shape}")
+        if right is not None and left.shape != right.shape:
             raise ValueError(f"left {left.shape} and right {right.shape} must be equal (n, r, m)")
+        if middle is not None:
+            n, r, _ = left.shape
+            if r % 3 or middle.shape != (n, r // 3, 3, 3):
+                raise ValueError(f"middle {middle.shape} for left {left.shape}: "
+                                 "expected (n, r // 3, 3, 3)")
         self.left = left
-        self.right = right
+        self._right = right
+        self.middle = middle
+
+    @property
+    def right(self) -> np.ndarray:
+        """``right`` (formed from ``middle`` and ``left`` when given so)."""
+        if self._right is not None:
+            return self._right
+        from .fast_kernels import _factor_right
+
+        return _factor_right((self.left, None, self.middle))
+
+    @property
+    def factors(self) -> tuple:
+        """``(left, right)`` or ``(left, None, middle)``, as the band kernels take them."""
+        return (self.left, self._right) if self.middle is None \
+            else (self.left, None, self.middle)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -66,7 +102,12 @@ class FactoredBlocks:
 
     def __getitem__(self, e: int) -> np.ndarray:
         """Block ``e``, formed."""
-        return self.left[e].T @ self.right[e]
+        if self._right is not None:
+            return self.left[e].T @ self._right[e]
+        from .fast_kernels import _factor_right
+
+        one = slice(e, e + 1) if e != -1 else slice(-1, None)
+        return self.left[e].T @ _factor_right((self.left[one], None, self.middle[one]))[0]
 
     def __len__(self) -> int:
         return self.left.shape[0]
@@ -83,7 +124,9 @@ class FactoredBlocks:
 
     def copy(self) -> FactoredBlocks:
         """A copy with its own factors."""
-        return FactoredBlocks(self.left.copy(), self.right.copy())
+        return FactoredBlocks(self.left.copy(), None if self._right is None
+                              else self._right.copy(),
+                              middle=None if self.middle is None else self.middle.copy())
 
 
 def block_matvec(blocks: np.ndarray | FactoredBlocks, x: np.ndarray) -> np.ndarray:
@@ -273,8 +316,7 @@ class Assembler:
                 raise ValueError(f"element matrices of shape {m.shape} for a group of "
                                  f"{loc.shape[0]} elements with {loc.shape[1]} dofs")
             if isinstance(m, FactoredBlocks):
-                factors[g] = (np.ascontiguousarray(m.left, dtype=float),
-                              np.ascontiguousarray(m.right, dtype=float))
+                factors[g] = m.factors
             else:
                 mats[g] = np.ascontiguousarray(m, dtype=float)
         return tuple(mats), factors

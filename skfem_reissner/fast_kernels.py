@@ -824,7 +824,8 @@ def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, le
         le = locs[g][e]
         m = le.shape[0]
         nb = _scan_runs(le, m, rs, rd)
-        factored = kinds[g] == 1
+        kind = kinds[g]
+        factored = kind != 0
         ef = e if factored else 0  # the other kind's array is a placeholder
         L = lefts[g][ef]
         R = rights[g][ef]
@@ -839,7 +840,13 @@ def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, le
                 for i in range(m):
                     col[i] = 0.0
                 for r in range(0, L.shape[0], 3):
-                    w0, w1, w2 = R[r, j], R[r + 1, j], R[r + 2, j]
+                    if kind == 1:
+                        w0, w1, w2 = R[r, j], R[r + 1, j], R[r + 2, j]
+                    else:  # right = middle left, the 3 x 3 middle of each point in R
+                        lj0, lj1, lj2 = L[r, j], L[r + 1, j], L[r + 2, j]
+                        w0 = R[r, 0] * lj0 + R[r, 1] * lj1 + R[r, 2] * lj2
+                        w1 = R[r + 1, 0] * lj0 + R[r + 1, 1] * lj1 + R[r + 1, 2] * lj2
+                        w2 = R[r + 2, 0] * lj0 + R[r + 2, 1] * lj1 + R[r + 2, 2] * lj2
                     l0, l1, l2 = L[r], L[r + 1], L[r + 2]
                     for i in range(m):
                         col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
@@ -894,10 +901,12 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     parallel : bool, optional
         Default: with more than one numba thread and at least 2000 columns.
     factors : tuple, optional
-        Per group ``None`` or ``(left, right)``, float arrays of shape
+        Per group ``None``, ``(left, right)``, float arrays of shape
         ``(n_g, r, m_g)``: the matrices of that group are ``left[e]^T
         right[e]``, formed during the sweep (its entry of ``mats`` is then
-        not read).
+        not read); or ``(left, None, middle)``, ``middle`` of shape ``(n_g, r
+        // 3, 3, 3)``: ``right`` is ``middle`` (block diagonal) times
+        ``left``, formed in the sweep too.
 
     Returns
     -------
@@ -920,7 +929,7 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
         out[: nfree * ldab] = 0.0
         for loc, m, fac in zip(locs, mats, factors):
             if fac is not None:
-                m = np.einsum("nri,nrj->nij", fac[0], fac[1])
+                m = np.einsum("nri,nrj->nij", fac[0], _factor_right(fac))
             r = loc[:, :, None]
             c = loc[:, None, :]
             ok = (r >= 0) & (c >= 0)
@@ -1225,7 +1234,8 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             last = sched_last[t]
             plain = last < nsteps or (own_ss and last < nlim)  # no entry to skip
             nb = _scan_runs(le, m, rs, rd)
-            factored = kinds[g] == 1
+            kind = kinds[g]
+            factored = kind != 0
             ef = e if factored else 0  # the other kind's array is a placeholder
             L = lefts[g][ef]
             R = rights[g][ef]
@@ -1240,7 +1250,13 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
                     for i in range(m):
                         col[i] = 0.0
                     for r in range(0, L.shape[0], 3):
-                        w0, w1, w2 = R[r, jj], R[r + 1, jj], R[r + 2, jj]
+                        if kind == 1:
+                            w0, w1, w2 = R[r, jj], R[r + 1, jj], R[r + 2, jj]
+                        else:  # right = middle left, the 3 x 3 middle of each point in R
+                            lj0, lj1, lj2 = L[r, jj], L[r + 1, jj], L[r + 2, jj]
+                            w0 = R[r, 0] * lj0 + R[r, 1] * lj1 + R[r, 2] * lj2
+                            w1 = R[r + 1, 0] * lj0 + R[r + 1, 1] * lj1 + R[r + 1, 2] * lj2
+                            w2 = R[r + 2, 0] * lj0 + R[r + 2, 1] * lj1 + R[r + 2, 2] * lj2
                         l0, l1, l2 = L[r], L[r + 1], L[r + 2]
                         for i in range(m):
                             col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
@@ -1439,26 +1455,54 @@ def _sweep_back_two(k, nsteps, nlim, ba, bb, W, nw, U, uptr, uext):  # pragma: n
             _sweep_back(k, nsteps[1], nlim[1], bb, W[1], nw, U[1], uptr[1], uext[1])
 
 
+def _factor_right(fac: tuple) -> np.ndarray:
+    """``right`` of a factor tuple ``(left, right)`` or ``(left, None, middle)``."""
+    if len(fac) > 2 and fac[2] is not None:
+        left = np.asarray(fac[0], dtype=float)
+        n, r, m = left.shape
+        return np.einsum("npij,npjm->npim", fac[2],
+                         left.reshape(n, r // 3, 3, m)).reshape(n, r, m)
+    return fac[1]
+
+
 def _split_factors(mats: tuple, factors: tuple | None):
-    """Arguments of the band kernels: ``(kinds, lefts, rights, mats)``, the
-    factors padded with zero rows to a multiple of three (the kernels form
-    three rows at a time)."""
+    """Arguments of the band kernels: ``(kinds, lefts, rights, mats)``.
+
+    Kind 1 is ``(left, right)``, kind 2 ``(left, None, middle)`` with the
+    middles ``(n, r // 3, 3, 3)`` passed as ``(n, r, 3)`` in ``rights``; the
+    factors of kind 1 are padded with zero rows to a multiple of three (the
+    kernels form three rows at a time).
+    """
     factors = (None,) * len(mats) if factors is None else tuple(factors)
-    dummy = np.zeros((1, 3, 1))
-    padded = []
+    dummy = np.zeros((1, 3, 3))
+    kinds, lefts, rights = [], [], []
     for f in factors:
-        if f is not None and f[0].shape[1] % 3:
-            extra = 3 - f[0].shape[1] % 3
-            f = tuple(np.concatenate([a, np.zeros((a.shape[0], extra, a.shape[2]))], axis=1)
-                      for a in f)
-        padded.append(f)
-    kinds = np.array([0 if f is None else 1 for f in padded], dtype=np.int64)
-    lefts = tuple(dummy if f is None else np.ascontiguousarray(f[0], dtype=float)
-                  for f in padded)
-    rights = tuple(dummy if f is None else np.ascontiguousarray(f[1], dtype=float)
-                   for f in padded)
-    mats = tuple(dummy if f is not None else m for m, f in zip(mats, padded))
-    return kinds, lefts, rights, mats
+        if f is None:
+            kinds.append(0)
+            lefts.append(dummy)
+            rights.append(dummy)
+            continue
+        left = np.ascontiguousarray(f[0], dtype=float)
+        if len(f) > 2 and f[2] is not None:
+            middle = np.asarray(f[2], dtype=float)
+            n, r, _ = left.shape
+            if r % 3 or middle.shape != (n, r // 3, 3, 3):
+                raise ValueError(f"middle {middle.shape} for left {left.shape}: "
+                                 "expected (n, r // 3, 3, 3)")
+            kinds.append(2)
+            lefts.append(left)
+            rights.append(np.ascontiguousarray(middle.reshape(n, r, 3)))
+            continue
+        right = np.ascontiguousarray(f[1], dtype=float)
+        if left.shape[1] % 3:
+            extra = np.zeros((left.shape[0], 3 - left.shape[1] % 3, left.shape[2]))
+            left = np.concatenate([left, extra], axis=1)
+            right = np.concatenate([right, extra], axis=1)
+        kinds.append(1)
+        lefts.append(left)
+        rights.append(right)
+    mats = tuple(dummy if f is not None else m for m, f in zip(mats, factors))
+    return np.array(kinds, dtype=np.int64), tuple(lefts), tuple(rights), mats
 
 
 def _work(work: dict, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:

@@ -597,7 +597,7 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 
 @njit(parallel=True, **_JIT)
 def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
-               right, res, const, nchunks):  # pragma: no cover - compiled
+               right, middle, res, const, nchunks):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
     nside = 2 if two_sided else 1
     n12 = nc // nside  # 12, at run time: the loops over it vectorise
@@ -606,17 +606,17 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, l
         dd = np.empty(3)
         rhs = np.empty(3)
         for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
-            # Pc and DP of the pair's points, three rows per point (the rows of
-            # missing points stay zero): the block is left^T right
+            # Pc of the pair's points, three rows per point (the rows of
+            # missing points stay zero), and D of each point (global frame:
+            # the block is Pc^T D Pc) or DP (interface frame: D Pc - [Cth St,
+            # 0]; the block is left^T right)
             PcS = left[q]
-            DPS = right[q]
             for i in range(nc):
                 res[q, i] = 0.0
                 const[q, i] = 0.0
             for t in range(ptr[q], ptr[q + 1]):
                 n = order[t]
                 Pc = PcS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
-                DP = DPS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
                 for i in range(3):
                     dd[i] = 0.0
                 for side in range(nside):
@@ -645,10 +645,17 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, l
                                 prow[off + j] = -prow[off + j]
                 for i in range(3):
                     rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
-                    for j in range(nc):
-                        DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
-                            + D[n, i, 2] * Pc[2, j]
-                if local:
+                if not local:
+                    Mq = middle[q, t - ptr[q]]
+                    for i in range(3):
+                        for j in range(3):
+                            Mq[i, j] = D[n, i, j]
+                else:
+                    DP = right[q, 3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
+                    for i in range(3):
+                        for j in range(nc):
+                            DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
+                                + D[n, i, 2] * Pc[2, j]
                     e = elems[n]
                     for i in range(3):
                         # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
@@ -687,7 +694,10 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     of pair ``q``. The blocks are returned as their factors: ``pair[q] =
     PcS^T DPS`` over the stacked rows ``Pc`` and ``D Pc - [Cth St, 0]`` of
     the pair's points, which the band assembly multiplies out while it sums
-    them (half the data of the blocks for two points per pair).
+    them (half the data of the blocks for two points per pair). In the global
+    frame ``DPS`` is ``D Pc``: ``D`` of each point is kept instead (a
+    ``FactoredBlocks`` with a ``middle``, an eighth of the data of ``DPS``),
+    and the band assembly multiplies it in.
 
     Returns
     -------
@@ -722,17 +732,29 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     nc = 24 if two_sided else 12
     maxpts = int(np.max(np.diff(ptr), initial=0))
     shape = (npairs, 3 * max(maxpts, 1), nc)
+    local = RxT is not None
     if store.get("pair_left") is None or store["pair_left"].shape != shape:
         # zeros once: the rows past a pair's points are never written
-        store["pair_left"], store["pair_right"] = np.zeros(shape), np.zeros(shape)
-    left, right = store["pair_left"], store["pair_right"]
+        store["pair_left"] = np.zeros(shape)
+        store.pop("pair_right", None)
+        store.pop("pair_middle", None)
+    # the interface frame needs DP (its block is not Pc^T D Pc); the global
+    # frame keeps D of each point, 1/8 of the data of DP
+    name, rshape = ("pair_right", shape) if local else \
+        ("pair_middle", (npairs, max(maxpts, 1), 3, 3))
+    if store.get(name) is None:
+        store[name] = np.zeros(rshape)
+    left = store["pair_left"]
+    right = store[name] if local else np.zeros((1, 3, nc))
+    middle = store[name] if not local else np.zeros((1, 1, 3, 3))
     res = _buffer(store, "res", (npairs, nc))
     const = _buffer(store, "const", (npairs, nc))
-    local = RxT is not None
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
     D = np.ascontiguousarray(D)
     _pair_loop(Jp, X, elems, m, two_sided, D, np.ascontiguousarray(fA), local,
                np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left, right,
-               res, const, _chunks(npairs))
-    return FactoredBlocks(left, right), res, const
+               middle, res, const, _chunks(npairs))
+    if local:
+        return FactoredBlocks(left, right), res, const
+    return FactoredBlocks(left, middle=middle), res, const

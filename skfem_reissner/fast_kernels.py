@@ -781,33 +781,77 @@ def _scan_runs(le, m, rs, rd):  # pragma: no cover - compiled
 
 
 @njit(inline="always", **_JIT)
-def _add_column(out, base, col, le, rs, rd, nb, m):  # pragma: no cover - compiled
-    """``out[base + le[i]] += col[i]`` for the free rows ``le[i] >= 0``, the
+def _add_column(out, base, blk, j, le, rs, rd, nb, m):  # pragma: no cover - compiled
+    """``out[base + le[i]] += blk[j, i]`` for the free rows ``le[i] >= 0``, the
     node blocks found by :func:`_scan_runs` as contiguous runs."""
     for b in range(nb):
         s = base + rs[b]
         if rd[b] == 1:
             for i in range(6):
-                out[s + i] += col[6 * b + i]
+                out[s + i] += blk[j, 6 * b + i]
         elif rd[b] == -1:
             for i in range(6):
-                out[s + i] += col[6 * b + 5 - i]
+                out[s + i] += blk[j, 6 * b + 5 - i]
         else:
             for i in range(6 * b, 6 * b + 6):
                 ri = le[i]
                 if ri >= 0:
-                    out[base + ri] += col[i]
+                    out[base + ri] += blk[j, i]
     for i in range(6 * nb, m):
         ri = le[i]
         if ri >= 0:
-            out[base + ri] += col[i]
+            out[base + ri] += blk[j, i]
+
+
+@njit(**_JIT)
+def _form_block(L, R, kind, DL, blk):  # pragma: no cover - compiled
+    """``blk[j, i] = (left^T right)[i, j]`` (columns contiguous) of one element.
+
+    ``kind`` 1: ``R`` is ``right``; 2: ``R`` holds the 3 x 3 middle of each
+    point (``right = middle left``, formed into ``DL``). The usual size, two
+    points of two layers (6 rows, 24 columns), has its own loops of fixed
+    length, which the compiler unrolls and vectorises.
+    """
+    nr, m = L.shape
+    if kind == 2:
+        for r in range(nr):
+            p = (r // 3) * 3
+            d0, d1, d2 = R[r, 0], R[r, 1], R[r, 2]
+            dl = DL[r]
+            l0, l1, l2 = L[p], L[p + 1], L[p + 2]
+            for j in range(m):
+                dl[j] = d0 * l0[j] + d1 * l1[j] + d2 * l2[j]
+        RR = DL
+    else:
+        RR = R
+    if nr == 6 and m == 24:
+        for j in range(24):
+            for i in range(24):
+                acc = 0.0
+                for r in range(6):
+                    acc += L[r, i] * RR[r, j]
+                blk[j, i] = acc
+    else:  # three rows (one point) at a time: a column is stored once per point
+        for j in range(m):
+            b = blk[j]
+            for i in range(m):
+                b[i] = 0.0
+            for r in range(0, nr, 3):
+                w0, w1, w2 = RR[r, j], RR[r + 1, j], RR[r + 2, j]
+                l0, l1, l2 = L[r], L[r + 1], L[r + 2]
+                for i in range(m):
+                    b[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
 
 
 @njit(**_JIT)
 def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts, rights,
                 mmax, k, ldab, out, c0, c1):  # pragma: no cover - compiled
     """Zero and sum the columns ``[c0, c1)`` of the band (see :func:`band_assemble`)."""
-    col = np.empty(mmax)  # one column of an element matrix, contiguous
+    blk = np.empty((mmax, mmax))  # the element matrix, by columns
+    rmax = 3
+    for a in lefts:
+        rmax = max(rmax, a.shape[1])
+    DL = np.empty((rmax, mmax))  # right = middle left of a block of kind 2
     rs = np.empty(mmax // 6 + 1, dtype=np.int64)
     rd = np.empty(mmax // 6 + 1, dtype=np.int64)
     t0 = np.searchsorted(sched_first, c0 - k)
@@ -827,33 +871,17 @@ def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, le
         kind = kinds[g]
         factored = kind != 0
         ef = e if factored else 0  # the other kind's array is a placeholder
-        L = lefts[g][ef]
-        R = rights[g][ef]
         src = mats[g][e - ef]
+        if factored:  # the block, formed here (in cache)
+            _form_block(lefts[g][ef], rights[g][ef], kind, DL, blk)
         for j in range(m):
             cj = le[j]
             if cj < c0 or cj >= c1:
                 continue
-            if factored:  # column j of left^T right, formed here
-                # three rows (one point) at a time: col is loaded and stored once
-                # per point, not per row (the rows of the factors are 3 per point)
+            if not factored:
                 for i in range(m):
-                    col[i] = 0.0
-                for r in range(0, L.shape[0], 3):
-                    if kind == 1:
-                        w0, w1, w2 = R[r, j], R[r + 1, j], R[r + 2, j]
-                    else:  # right = middle left, the 3 x 3 middle of each point in R
-                        lj0, lj1, lj2 = L[r, j], L[r + 1, j], L[r + 2, j]
-                        w0 = R[r, 0] * lj0 + R[r, 1] * lj1 + R[r, 2] * lj2
-                        w1 = R[r + 1, 0] * lj0 + R[r + 1, 1] * lj1 + R[r + 1, 2] * lj2
-                        w2 = R[r + 2, 0] * lj0 + R[r + 2, 1] * lj1 + R[r + 2, 2] * lj2
-                    l0, l1, l2 = L[r], L[r + 1], L[r + 2]
-                    for i in range(m):
-                        col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
-            else:
-                for i in range(m):
-                    col[i] = src[i, j]
-            _add_column(out, cj * ldab + 2 * k - cj, col, le, rs, rd, nb, m)
+                    blk[j, i] = src[i, j]
+            _add_column(out, cj * ldab + 2 * k - cj, blk, j, le, rs, rd, nb, m)
     for s in range(done * ldab, c1 * ldab):
         out[s] = 0.0
 
@@ -1206,7 +1234,11 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     lw = np.zeros(max(kpad, 1))  # multipliers of column j (zeros past k)
     lw1 = np.zeros(max(kpad, 1))  # of column j + 1
     lws = np.zeros(max(kpad, 1))  # of column j, shifted one row
-    col = np.empty(mmax)
+    blk = np.empty((mmax, mmax))  # the element matrix, by columns
+    rmax = 3
+    for a in lefts:
+        rmax = max(rmax, a.shape[1])
+    DL = np.empty((rmax, mmax))  # right = middle left of a block of kind 2
     rs = np.empty(mmax // 6 + 1, dtype=np.int64)
     rd = np.empty(mmax // 6 + 1, dtype=np.int64)
     nrhs = b.shape[0]
@@ -1237,42 +1269,26 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             kind = kinds[g]
             factored = kind != 0
             ef = e if factored else 0  # the other kind's array is a placeholder
-            L = lefts[g][ef]
-            R = rights[g][ef]
             src = mats[g][e - ef]
+            if factored:  # the block, formed here (in cache)
+                _form_block(lefts[g][ef], rights[g][ef], kind, DL, blk)
             for jj in range(m):
                 c = le[jj]
                 if c < 0 or c >= nlim:
                     continue
-                if factored:  # column jj of left^T right, formed here
-                    # three rows (one point) at a time: col is loaded and stored once
-                    # per point, not per row (the rows of the factors are 3 per point)
+                if not factored:
                     for i in range(m):
-                        col[i] = 0.0
-                    for r in range(0, L.shape[0], 3):
-                        if kind == 1:
-                            w0, w1, w2 = R[r, jj], R[r + 1, jj], R[r + 2, jj]
-                        else:  # right = middle left, the 3 x 3 middle of each point in R
-                            lj0, lj1, lj2 = L[r, jj], L[r + 1, jj], L[r + 2, jj]
-                            w0 = R[r, 0] * lj0 + R[r, 1] * lj1 + R[r, 2] * lj2
-                            w1 = R[r + 1, 0] * lj0 + R[r + 1, 1] * lj1 + R[r + 1, 2] * lj2
-                            w2 = R[r + 2, 0] * lj0 + R[r + 2, 1] * lj1 + R[r + 2, 2] * lj2
-                        l0, l1, l2 = L[r], L[r + 1], L[r + 2]
-                        for i in range(m):
-                            col[i] += l0[i] * w0 + l1[i] * w1 + l2[i] * w2
-                else:
-                    for i in range(m):
-                        col[i] = src[i, jj]
+                        blk[jj, i] = src[i, jj]
                 base = (c & mask) * ldw + kv - c
                 if plain:
-                    _add_column(W, base, col, le, rs, rd, nb, m)
+                    _add_column(W, base, blk, jj, le, rs, rd, nb, m)
                 else:
                     for i in range(m):
                         ri = le[i]
                         if ri < 0 or ri >= nlim or (not own_ss and ri >= nsteps
                                                     and c >= nsteps):
                             continue
-                        W[base + ri] += col[i]
+                        W[base + ri] += blk[jj, i]
             t += 1
         if stop:
             break

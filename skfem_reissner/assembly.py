@@ -333,38 +333,44 @@ class Assembler:
 
     def _two_ended(self) -> tuple | None:
         """The plan of the two-ended sweep of
-        :func:`~skfem_reissner.fast_kernels.band_sweep_solve`, or None (one
-        thread, or too few unknowns for it to pay).
-
-        The separator is the run of whole nodes nearest the middle that is at
-        least the half-bandwidth wide: inside a node the six unknowns are
-        strongly coupled, so a pivot is rarely wanted across its boundary.
-        Built on first use.
-        """
+        :func:`~skfem_reissner.fast_kernels.band_sweep_solve` when numba has
+        more than one thread and there are at least :attr:`TWO_ENDED_MIN`
+        free unknowns, else None."""
         from . import fast_kernels
 
-        if not (fast_kernels.available and fast_kernels.numba.get_num_threads() > 1):
+        if not (fast_kernels.available and fast_kernels.numba.get_num_threads() > 1
+                and self.nfree >= self.TWO_ENDED_MIN):
             return None
+        return self._two_ended_plan()
+
+    def _two_ended_plan(self) -> tuple | None:
+        """``(schedule, locs, s, w)`` on the reversed numbering, or None when
+        no separator fits (built on first use).
+
+        The separator ``[s, s + w)`` is the run of whole nodes nearest the
+        middle that is at least the half-bandwidth wide: inside a node the six
+        unknowns are strongly coupled, so a pivot is rarely wanted across its
+        boundary.
+        """
         if self._reverse is None:
             n, k = self.nfree, self.half_bandwidth
             plan = False
-            if n >= self.TWO_ENDED_MIN:
-                node = self.free_dofs // 6
-                starts = np.append(np.flatnonzero(np.diff(node, prepend=-1)), n)
-                # for each start s, the first start at least k further on
-                ends = starts[np.minimum(np.searchsorted(starts, starts + k), starts.size - 1)]
-                w = ends - starts
-                ok = (starts > 0) & (w >= k) & (w < 2 * k) & (starts + w < n)
-                if np.any(ok):
-                    cand = np.flatnonzero(ok)
-                    bal = np.abs(2 * starts[cand] + w[cand] - n)  # |top - bottom|
-                    i = cand[np.argmin(bal)]
-                    g, e, first, last = self._schedule
-                    rfirst, rlast = n - 1 - last, n - 1 - first
-                    order = np.argsort(rfirst, kind="stable")
-                    sched = (g[order], e[order], rfirst[order], rlast[order])
-                    locs = tuple(np.where(loc >= 0, n - 1 - loc, -1) for loc in self._locs)
-                    plan = (sched, locs, int(starts[i]), int(w[i]))
+            node = self.free_dofs // 6
+            starts = np.append(np.flatnonzero(np.diff(node, prepend=-1)), n)
+            # for each start s, the first start at least k further on
+            ends = starts[np.minimum(np.searchsorted(starts, starts + k), starts.size - 1)]
+            w = ends - starts
+            ok = (starts > 0) & (w >= k) & (w < 2 * k) & (starts + w < n)
+            if np.any(ok):
+                cand = np.flatnonzero(ok)
+                bal = np.abs(2 * starts[cand] + w[cand] - n)  # |top - bottom|
+                i = cand[np.argmin(bal)]
+                g, e, first, last = self._schedule
+                rfirst, rlast = n - 1 - last, n - 1 - first
+                order = np.argsort(rfirst, kind="stable")
+                sched = (g[order], e[order], rfirst[order], rlast[order])
+                locs = tuple(np.where(loc >= 0, n - 1 - loc, -1) for loc in self._locs)
+                plan = (sched, locs, int(starts[i]), int(w[i]))
             self._reverse = plan
         return self._reverse or None
 

@@ -1630,13 +1630,14 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
             # the separator, and the columns where an end stopped before it
             done = np.where(info == 0, nsteps, -info - 1)
             lo, hi = int(done[0]), n - int(done[1])
+            work["dense_separator"] = (lo, hi)  # for inspection
             d = np.arange(lo, hi)
             r, c = np.meshgrid(d, d, indexing="ij")
             # entries held by each end: both indices in its part, within the
-            # band of its storage (k below the diagonal, 2 k above)
-            band = (r - c <= k) & (c - r <= 2 * k)
-            top = band & (r < s + w) & (c < s + w)
-            bot = band & (r >= s) & (c >= s)
+            # band of its storage (k below the diagonal, 2 k above, on the
+            # reversed numbering for the bottom end)
+            top = (r - c <= k) & (c - r <= 2 * k) & (r < s + w) & (c < s + w)
+            bot = (c - r <= k) & (r - c <= 2 * k) & (r >= s) & (c >= s)
             ra, ca = n - 1 - r, n - 1 - c
             mask = nw - 1
             M = (np.where(top, W[0][np.where(top, (c & mask) * ldw + 2 * k + r - c, 0)], 0.0)

@@ -156,3 +156,152 @@ def test_band_sweep_forms_factored_blocks(parallel):
     assert np.allclose(got, want[:-1].reshape(asm.nfree, ldab).T, rtol=0,
                        atol=1e-13 * np.abs(want[:-1]).max())
     assert asm.solve([K, fb], np.ones(asm.nfree)).shape == (asm.nfree,)
+
+
+def _bonded_system(nel, nfixed, diagonal, seed):
+    """Random element matrices on the dof pattern of two bonded chains, the
+    pairs as dense blocks and as both kinds of factors, and the dense free
+    matrix. ``diagonal`` weakens (0) or strengthens the diagonals: weak ones
+    make partial pivoting swap rows on many columns."""
+    from skfem_reissner.assembly import FactoredBlocks
+
+    rng = np.random.default_rng(seed)
+    asm = _two_bonded_chains(nel, nfixed)
+    K = rng.normal(size=(2 * nel, 12, 12)) + diagonal * np.eye(12)
+    left = rng.normal(size=(nel, 6, 24))
+    middle = rng.normal(size=(nel, 2, 3, 3))
+    by_middle = FactoredBlocks(left, middle=middle)
+    right = by_middle.right.copy()
+    by_right = FactoredBlocks(left, right)
+    dense = np.einsum("nri,nrj->nij", left, right)
+    nd = asm.ndofs
+    A = np.zeros((nd, nd))
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * (nel + 1)
+    beams = np.concatenate([chain_a, chain_b])
+    pairs = np.concatenate([chain_a, chain_b], axis=1)
+    for dofs, mats in ((beams, K), (pairs, dense)):
+        for e in range(dofs.shape[0]):
+            A[np.ix_(dofs[e], dofs[e])] += mats[e]
+    f = asm.free_dofs
+    return asm, K, (dense, by_right, by_middle), A[np.ix_(f, f)]
+
+
+@pytest.mark.parametrize("two_ended", [False, True])
+@pytest.mark.parametrize(("diagonal", "tau"), [(30.0, 0.1), (0.0, 0.1), (0.0, 1.0)])
+def test_band_sweep_solve_matches_dense(two_ended, diagonal, tau):
+    """The solve that sums the elements in its elimination sweep, from one end
+    or from both (with the Schur complement of the separator), against a
+    dense solve: the pair group as dense blocks, as left^T right and as
+    left^T middle left; one and two right-hand sides. Strong diagonals take
+    the two-column steps throughout; weak ones make the threshold pivoting
+    swap rows (and an end stop before the separator), with tau = 1 on most
+    columns. The backward error is at round-off (1e-14 of |A| |x|, the
+    growth of partial pivoting on these 600-unknown matrices staying small)."""
+    from skfem_reissner import fast_kernels
+
+    if not fast_kernels.available:
+        pytest.skip("numba is not installed")
+    asm, K, pairs, A = _bonded_system(25, 6, diagonal, seed=int(diagonal) + int(10 * tau))
+    rng = np.random.default_rng(1)
+    b = rng.normal(size=(asm.nfree, 2))
+    plan = asm._two_ended_plan() if two_ended else None
+    assert (plan is not None) is two_ended
+    k = asm.half_bandwidth
+    for blocks in pairs:
+        mats, factors = asm._groups([K, blocks])
+        for rhs in (b, b[:, 0]):
+            work = {}
+            x, info = fast_kernels.band_sweep_solve(asm._schedule, asm._locs, mats, k,
+                                                    asm.nfree, rhs, factors=factors,
+                                                    reverse=plan, tau=tau, work=work)
+            assert info == 0 and x.shape == rhs.shape
+            backward = np.abs(A @ x - rhs).max() / (np.abs(A).max() * np.abs(x).max())
+            assert backward < 1e-14
+            if two_ended:
+                lo, hi = work["dense_separator"]
+                assert hi - lo >= plan[3]
+                if diagonal == 0.0 and tau == 1.0:
+                    assert hi - lo > plan[3]  # an end stopped before the separator
+
+
+def test_band_sweep_solve_reports_a_singular_matrix():
+    """A zero column: the one-ended sweep reports its pivot, the two-ended one
+    falls back to it (and reports the same dof); the checks of the input."""
+    from skfem_reissner import fast_kernels
+
+    if not fast_kernels.available:
+        pytest.skip("numba is not installed")
+    asm, K, pairs, _ = _bonded_system(25, 6, 30.0, seed=3)
+    dense = pairs[0].copy()
+    K = K.copy()
+    col = asm.nfree // 3
+    loc_k, loc_p = asm._locs
+    K[loc_k == col] = 0.0  # row and column of free dof col: zero in every element
+    K.transpose(0, 2, 1)[loc_k == col] = 0.0
+    dense[loc_p == col] = 0.0
+    dense.transpose(0, 2, 1)[loc_p == col] = 0.0
+    k = asm.half_bandwidth
+    for plan in (None, asm._two_ended_plan()):
+        _, info = fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k,
+                                                asm.nfree, np.ones(asm.nfree), reverse=plan)
+        assert info > 0
+    with pytest.raises(ValueError, match="tau"):
+        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+                                      np.ones(asm.nfree), tau=2.0)
+    with pytest.raises(ValueError, match="rhs"):
+        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+                                      np.ones(asm.nfree + 1))
+    sched, locs, s, _ = asm._two_ended_plan()
+    with pytest.raises(ValueError, match="separator"):
+        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+                                      np.ones(asm.nfree), reverse=(sched, locs, s, k - 1))
+
+
+def test_factored_blocks_with_a_middle():
+    """Blocks left^T D left (D one 3 x 3 matrix per three rows): formed,
+    indexed, diagonal, products and copies agree with the explicit blocks."""
+    from skfem_reissner.assembly import FactoredBlocks, block_matvec
+
+    rng = np.random.default_rng(7)
+    left = rng.normal(size=(5, 6, 24))
+    middle = rng.normal(size=(5, 2, 3, 3))
+    fb = FactoredBlocks(left, middle=middle)
+    Dfull = np.zeros((5, 6, 6))
+    Dfull[:, :3, :3], Dfull[:, 3:, 3:] = middle[:, 0], middle[:, 1]
+    want = np.einsum("nri,nrs,nsj->nij", left, Dfull, left)
+    assert fb.shape == (5, 24, 24) and len(fb) == 5
+    assert np.allclose(np.asarray(fb), want, rtol=0, atol=1e-13)
+    for e in (0, 3, -1):
+        assert np.allclose(fb[e], want[e], rtol=0, atol=1e-13)
+    assert np.allclose(fb.diagonal(), np.diagonal(want, axis1=1, axis2=2), atol=1e-13)
+    x = rng.normal(size=(5, 24))
+    assert np.allclose(block_matvec(fb, x), np.einsum("nij,nj->ni", want, x), atol=1e-12)
+    c = fb.copy()
+    c.middle[...] = 0.0
+    assert np.abs(np.asarray(fb)).max() > 0 and np.abs(np.asarray(c)).max() == 0
+    with pytest.raises(ValueError, match="exactly one"):
+        FactoredBlocks(left, left, middle=middle)
+    with pytest.raises(ValueError, match="middle"):
+        FactoredBlocks(left, middle=middle[:, :1])
+
+
+def test_assembler_solves_from_both_ends_on_two_threads(monkeypatch):
+    """Assembler.solve takes the two-ended sweep on large systems when numba
+    has two threads, and gives the solution of the one-ended one."""
+    from skfem_reissner import fast_kernels
+
+    if not fast_kernels.available or fast_kernels.numba.get_num_threads() < 2:
+        pytest.skip("needs numba with two threads")
+    asm, K, pairs, A = _bonded_system(25, 6, 30.0, seed=5)
+    b = np.random.default_rng(2).normal(size=asm.nfree)
+    monkeypatch.setattr(Assembler, "TWO_ENDED_MIN", 10 ** 9)
+    assert asm._two_ended() is None
+    one = asm.solve([K, pairs[2]], b)
+    monkeypatch.setattr(Assembler, "TWO_ENDED_MIN", 0)
+    assert asm._two_ended() is not None
+    both = asm.solve([K, pairs[2]], b)
+    assert asm._work["dense_separator"][1] > asm._work["dense_separator"][0]
+    ref = np.linalg.solve(A, b)
+    for x in (one, both):
+        assert np.allclose(x, ref, rtol=0, atol=1e-10 * np.abs(ref).max())

@@ -20,7 +20,9 @@ of the whole ``solve``) and then times the parts of one iteration on the
 converged state: element kernels (equations + condensation, or the fused
 compiled kernel), assembly (the element matrices summed into LAPACK
 band storage) and the linear solve (the compiled banded LU of
-``fast_kernels.band_lu_solve``, ``dgbsv`` without numba). Each part is the median of
+``fast_kernels.band_lu_solve``, ``dgbsv`` without numba), and what
+``Assembler.solve`` does instead with numba: both in one sweep
+(``fast_kernels.band_sweep_solve``, no band storage). Each part is the median of
 several runs in this process. Results go to ``benchmarks/results/beam.json``
 and ``docs/performance.md``.
 """
@@ -80,7 +82,7 @@ def _median_time(fn, repeats):
 
 
 def _band(asm, K, buffer):
-    """Assembly as Assembler.solve does it: one sweep into reused band storage."""
+    """Assembly into band storage: one sweep into reused storage (``Assembler.band``)."""
     return asm._band_into(K, buffer)
 
 
@@ -143,12 +145,15 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
     else:  # pragma: no cover - chains are banded
         t_asm = float("nan")
         t_solve = _median_time(lambda: asm.solve(K, rhs), part_repeats)
+    # what Assembler.solve does: with numba the elements are summed in the
+    # elimination sweep (fast_kernels.band_sweep_solve), no band storage
+    t_sweep = _median_time(lambda: asm.solve(K, rhs), part_repeats)
     tip = result.positions(beam)[:, -1]
     return {
         "case": case, "nelems": n, "kernel": kernel, "steps": len(its),
         "iterations": its, "iterations_per_step": sum(its) / len(its),
         "newton_total_s": newton, "solve_wall_s": wall, "kernel_s": t_kernel, "assembly_s": t_asm,
-        "solve_s": t_solve, "tip": tip.tolist(),
+        "solve_s": t_solve, "assembler_solve_s": t_sweep, "tip": tip.tolist(),
     }
 
 
@@ -212,15 +217,17 @@ def us(seconds, n):
 
 def table(rows):
     head = ("| case | elements | kernel | it/step | kernel | assembly | solve | "
-            "(kernel+asm)/solve | Newton iteration | solve() wall / it |")
-    lines = [head, "|" + "---|" * 10]
+            "(kernel+asm)/solve | Assembler.solve | Newton iteration | solve() wall / it |")
+    lines = [head, "|" + "---|" * 11]
     for r in rows:
         n = r["nelems"]
         ratio = (r["kernel_s"] + r["assembly_s"]) / r["solve_s"] if r["solve_s"] else float("nan")
         lines.append(
             f"| {r['case']} | {n:g} | {r['kernel']} | {r['iterations_per_step']:.2f} | "
             f"{us(r['kernel_s'], n):.2f} | {us(r['assembly_s'], n):.2f} | "
-            f"{us(r['solve_s'], n):.2f} | {ratio:.2f} | {us(r['newton_total_s'], n):.2f} | "
+            f"{us(r['solve_s'], n):.2f} | {ratio:.2f} | "
+            f"{us(r.get('assembler_solve_s', float('nan')), n):.2f} | "
+            f"{us(r['newton_total_s'], n):.2f} | "
             f"{us(r['solve_wall_s'], n):.2f} |"
         )
     return "\n".join(lines)
@@ -276,10 +283,15 @@ Columns:
   element: `element_equations` + `condense` (numpy) or the fused compiled
   loop of `skfem_reissner.fast_kernels` (numba).
 * *assembly*: the element matrices summed into LAPACK band storage
-  (one compiled sweep along the band, as in `Assembler.solve`).
-* *solve*: the banded LU with partial pivoting of the assembled system and
-  its triangular solves (`fast_kernels.band_lu_solve`, compiled, as
-  `Assembler.solve` uses it; `dgbsv` without numba).
+  (one compiled sweep along the band, `Assembler.band`).
+* *solve*: the banded LU with threshold partial pivoting of the assembled
+  system and its triangular solves (`fast_kernels.band_lu_solve`, compiled;
+  `dgbsv` without numba).
+* *Assembler.solve*: what the solver does instead with numba: assembly and
+  solve in one sweep, each element summed into a ring of band columns just
+  before the elimination reaches it and only U kept, from both ends at once
+  (one thread each) above `Assembler.TWO_ENDED_MIN` unknowns
+  (`fast_kernels.band_sweep_solve`); without numba, assembly then `dgbsv`.
 * *Newton iteration*: time spent in the Newton loops (`solver._newton`)
   divided by the number of iterations: the parts above plus the residual
   checks, the right-hand side, the recovery of the element unknowns and the

@@ -13,9 +13,10 @@ layers
     element) or left unbonded, with a tip force on the upper layer. One
     Newton iteration (``_linearize`` + ``_increment`` + ``_recover``) is
     timed on the state after one iteration from the initial state, median of
-    21 runs in this process, free and bonded alternated; the parts of the
-    iteration (``contribute`` of the interface alone among them) are medians
-    of 5.
+    31 runs in this process, free and bonded alternated; the parts of the
+    iteration (``contribute`` of the interface alone among them, and the
+    solve of ``Assembler.solve`` with, for reference, its one-ended sweep)
+    are medians of 5.
 shear
     The adhesive shear test, ``ShearTest(nelems=200, max_arc_length=0.7)``
     (>= 300 path steps): total wall time and steps.
@@ -39,6 +40,7 @@ import numpy as np
 
 import skfem_reissner as sr
 from skfem_reissner import fast_kernels
+from skfem_reissner.assembly import Assembler
 from skfem_reissner.laws import Linear
 from skfem_reissner.shear_test import ShearTest, run_shear_test
 from skfem_reissner.solver import _Compiled, _increment, _linearize, _recover
@@ -47,7 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "interface.json"
 BIG = 1e9
 REPEATS = 5
-REPEATS_ITERATION = 21  # the timed iterations of free and bonded layers, alternated
+REPEATS_ITERATION = 31  # the timed iterations of free and bonded layers, alternated
 
 
 def layers(n, bonded):
@@ -80,29 +82,22 @@ def _iteration(comp, state, fast):
 
 def _parts(comp, state, fast):
     """Median times of the parts of one iteration on ``state``."""
-    from scipy.linalg import lapack
-
     out = {"element_s": _median_time(partial(comp.element_system, state, 1.0, "auto"))}
     lin = _linearize(comp, state, 1.0, fast)
     mats = [m for _, m in lin.groups]
-    mats = mats if len(mats) > 1 else mats[0]
     asm = comp.assembler
-    buf = np.empty(asm._nslots + 1)
-    out["band_s"] = _median_time(partial(asm._band_into, mats, buf))
-    ab = asm._band_into(mats, buf).copy(order="F")
-    k = asm.half_bandwidth
     rhs = np.ones(asm.nfree)
-    work = ab.copy(order="F")
-
-    def lu():  # the banded LU that Assembler.solve uses
-        work[...] = ab
-        if fast_kernels.available:
-            fast_kernels.band_lu_solve(work, k, rhs)
-        else:
-            lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
-
-    out["lu_s"] = _median_time(lu) - _median_time(partial(work.__setitem__, Ellipsis, ab))
-    out["half_bandwidth"] = k
+    # the solve of Assembler.solve: elements summed in the elimination sweep,
+    # from both ends at once above Assembler.TWO_ENDED_MIN unknowns
+    out["solve_s"] = _median_time(partial(asm.solve, mats if len(mats) > 1 else mats[0], rhs))
+    out["two_ended"] = asm._two_ended() is not None
+    if fast_kernels.available:  # the same from one end (one thread), for reference
+        groups, factors = asm._groups(mats)
+        work = {}
+        out["solve_one_end_s"] = _median_time(partial(
+            fast_kernels.band_sweep_solve, asm._schedule, asm._locs, groups,
+            asm.half_bandwidth, asm.nfree, rhs, factors=factors, work=work))
+    out["half_bandwidth"] = asm.half_bandwidth
     if comp.interfaces:
         itf = comp.interfaces[0]
         _, K, _, X = comp.element_system(state, 1.0, "auto")
@@ -167,16 +162,18 @@ def tables(rows, shear) -> list[str]:
                  f"{1e3 * r['bonded_s']:.2f} | {r['ratio']:.2f} | {qs} |")
     L += ["", "Parts of one iteration (ms, medians, timed one at a time):", "",
           ("| elements per layer | layers | half-bandwidth | element kernel | interface terms "
-          "(of which point kinematics) | band assembly | banded LU |"),
+          "(of which point kinematics) | assembly and solve | the same from one end |"),
           "|---|---|---|---|---|---|---|"]
     for r in rows:
         for key in ("free", "bonded"):
             p = r[key]
             itf = (f"{1e3 * p['interface_s']:.2f} ({1e3 * p['interface_kinematics_s']:.2f})"
                    if "interface_s" in p else "-")
+            how = " (both ends)" if p.get("two_ended") else ""
+            one = f"{1e3 * p['solve_one_end_s']:.2f}" if "solve_one_end_s" in p else "-"
             L.append(f"| {r['nelems']} | {key} | {p['half_bandwidth']} | "
-                     f"{1e3 * p['element_s']:.2f} | {itf} | {1e3 * p['band_s']:.2f} | "
-                     f"{1e3 * p['lu_s']:.2f} |")
+                     f"{1e3 * p['element_s']:.2f} | {itf} | {1e3 * p['solve_s']:.2f}{how} | "
+                     f"{one} |")
     if shear is not None:
         L += ["", ("| shear test | path steps | Newton iterations | wall (s) | ms / step | "
               "peak force |"), "|---|---|---|---|---|---|",
@@ -192,18 +189,18 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
     fr, bo = big["free"], big["bonded"]
     extra = {
         "interface terms": bo.get("interface_s", 0.0),
-        "banded LU": bo["lu_s"] - fr["lu_s"],
-        "band assembly": bo["band_s"] - fr["band_s"],
+        "assembly and solve": bo["solve_s"] - fr["solve_s"],
     }
     added = big["bonded_s"] - big["free_s"]
     small_row = min(rows, key=lambda r: r["nelems"])
     rest = added - sum(extra.values())
-    room = big["free_s"] - extra["banded LU"] - extra["band assembly"] - rest
+    room = big["free_s"] - extra["assembly and solve"] - rest
 
     def per_point(r):  # µs of interface terms per point
         return 1e6 * r["bonded"].get("interface_s", 0.0) / r["npoints"]
 
     met = "met" if big["ratio"] <= 2.0 else f"not met (by a factor {big['ratio'] / 2:.2f})"
+    q = big.get("ratio_quartiles", [big["ratio"]] * 2)
     L = [SECTION, "",
          ("`python benchmarks/bench_interface.py` (raw numbers in "
          "`benchmarks/results/interface.json`): two cantilevered layers bonded along their "
@@ -217,32 +214,30 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
     L += tables(rows, shear)
     L += ["",
           f"Target: an interface along two {big['nelems']:g}-element layers at most doubles "
-          f"the iteration of the free layers: **{met}**, ratio {big['ratio']:.2f}. Of the "
-          f"{1e3 * added:.0f} ms it adds, " + ", ".join(
+          f"the iteration of the free layers: **{met}** in this run, ratio "
+          f"{big['ratio']:.2f} (quartiles of the paired ratios {q[0]:.2f} to {q[1]:.2f}). "
+          f"Of the {1e3 * added:.0f} ms it adds, " + ", ".join(
               f"{k} {1e3 * v:.0f} ms" for k, v in extra.items()) + ".",
           "",
           "What bounds it:",
           "",
-          ("* *Banded LU.* Bonding couples each node with the facing nodes of the other "
+          ("* *The solve.* Bonding couples each node with the facing nodes of the other "
           f"layer: the half-bandwidth grows from {fr['half_bandwidth']} to "
           f"{bo['half_bandwidth']}, the least possible for two interleaved chains (each "
-          "node has five coupled neighbours), and the band storage from "
-          f"{fr['half_bandwidth'] * 3 + 1} to {bo['half_bandwidth'] * 3 + 1} rows. The "
-          "factorisation does about four times the arithmetic per row; it takes "
-          f"{1e3 * bo['lu_s']:.1f} ms against {1e3 * fr['lu_s']:.1f} ms (ratio "
-          f"{bo['lu_s'] / fr['lu_s']:.2f}). Threshold pivoting keeps the bonded LU free "
-          "of row interchanges (LAPACK's partial pivoting swaps about every other row "
-          "here and takes longer still). The band assembly grows with the storage and "
-          "with the pair blocks it forms and sums: "
-          f"{1e3 * bo['band_s']:.1f} ms against {1e3 * fr['band_s']:.1f} ms (ratio "
-          f"{bo['band_s'] / fr['band_s']:.2f})."),
+          "node has five coupled neighbours); the elimination does about four times the "
+          "arithmetic per unknown, and the pair blocks (kept as factors, about 3500 "
+          "multiply-adds each for two points) are formed as they are summed. "
+          "`Assembler.solve` sums each element into a ring of band columns just before "
+          "the elimination reaches it and keeps only U, so no band storage is written "
+          "and read back, and above "
+          f"{Assembler.TWO_ENDED_MIN} unknowns it eliminates from both ends at once, one "
+          "thread each (`fast_kernels.band_sweep_solve`): "
+          f"{1e3 * bo['solve_s']:.1f} ms bonded against {1e3 * fr['solve_s']:.1f} ms free "
+          f"(ratio {bo['solve_s'] / fr['solve_s']:.2f})."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
           "depends on the element's strains, which are condensed: its force reaches the "
           "nodes through the condensation matrices, which makes each facing element pair "
-          "a dense 24 x 24 block (kept as the factors PcS^T DPS over the stacked rows of "
-          "its points and formed by the band assembly as it sums them: about 3500 "
-          "multiply-adds for two points), plus, per element, the geometric "
-          "tangent of the point "
+          "a dense 24 x 24 block, plus, per element, the geometric tangent of the point "
           "forces and of the end-force shift projected on the nodal unknowns (about as "
           "much work as the beam element itself). All of it runs in compiled passes "
           "(`skfem_reissner.interface_kernels`) into arrays kept between iterations. "
@@ -250,11 +245,10 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           f"{per_point(small_row):.2f} µs at {small_row['nelems']} elements per layer, "
           f"{per_point(big):.2f} µs at {big['nelems']}."),
           (f"* For a ratio of 2 the added time ({1e3 * added:.0f} ms) must stay below the "
-           f"free iteration ({1e3 * big['free_s']:.0f} ms). The LU and the band assembly "
-           f"add {1e3 * (extra['banded LU'] + extra['band assembly']):.0f} ms and the rest "
-           f"of the iteration {1e3 * rest:.0f} ms, which leaves {1e3 * room:.0f} ms for the "
-           f"interface terms of {big['npoints']} points, against "
-           f"{1e3 * extra['interface terms']:.0f} ms now "
+           f"free iteration ({1e3 * big['free_s']:.0f} ms). The solve adds "
+           f"{1e3 * extra['assembly and solve']:.0f} ms and the rest of the iteration "
+           f"{1e3 * rest:.0f} ms, which leaves {1e3 * room:.0f} ms for the interface terms "
+           f"of {big['npoints']} points, against {1e3 * extra['interface terms']:.0f} ms "
            f"({1e6 * extra['interface terms'] / big['npoints']:.1f} µs per point, "
            "two threads): "
            + (f"{1e3 * (extra['interface terms'] - room):.1f} ms too many."

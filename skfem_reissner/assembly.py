@@ -172,8 +172,11 @@ class Assembler:
     """
 
     #: fewest free unknowns for which the solve eliminates from both ends
-    #: at once (one thread each) when numba has two threads
-    TWO_ENDED_MIN = 2000
+    #: at once (one thread each) when numba has two threads: below it the
+    #: fixed costs (two thread launches, the separator solve) ate the gain on
+    #: the 2-core machines measured (two beam layers: no gain at 12000
+    #: unknowns, 1.5 to 1.7 times faster at 24000)
+    TWO_ENDED_MIN = 20000
 
     def __init__(
         self,

@@ -3,14 +3,16 @@
 The sparsity pattern of a beam model does not change between Newton
 iterations, so the map from element-matrix entries to storage slots is built
 once (:class:`Assembler`) and every iteration only sums values into slots with
-:func:`numpy.bincount`. Two storages are kept:
+:func:`numpy.bincount` (or a compiled sweep). Two ways to solve:
 
-* LAPACK band storage for a banded LU with partial pivoting when the
-  bandwidth of the free dofs is small (a chain of beam elements numbered
-  along the chain has a half-bandwidth of 11), which is several times faster
-  than a general sparse LU on these problems: the compiled
-  :func:`~skfem_reissner.fast_kernels.band_lu_solve` (the algorithm of
-  LAPACK's ``dgbsv``) when numba is available, ``dgbsv`` otherwise;
+* banded solves when the bandwidth of the free dofs is small (a chain of
+  beam elements numbered along the chain has a half-bandwidth of 11), which
+  is several times faster than a general sparse LU on these problems: with
+  numba, :func:`~skfem_reissner.fast_kernels.band_sweep_solve` sums each
+  element into a ring of band columns just before its LU (threshold
+  partial pivoting) reaches it and keeps only U, from both ends at once on
+  two threads for large systems; without numba, LAPACK band storage
+  (:meth:`Assembler.band`) and ``dgbsv``;
 * CSR for SuperLU otherwise.
 """
 

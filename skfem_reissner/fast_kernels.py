@@ -47,7 +47,8 @@ import numpy as np
 
 from .rotations import _SERIES
 
-__all__ = ["available", "band_assemble", "band_lu_solve", "element_system"]
+__all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_solve",
+           "element_system"]
 
 try:  # pragma: no cover - depends on the environment
     import numba

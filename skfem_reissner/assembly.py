@@ -104,12 +104,13 @@ class FactoredBlocks:
 
     def __getitem__(self, e: int) -> np.ndarray:
         """Block ``e``, formed."""
+        e = range(len(self))[e]  # a non-negative index (IndexError past the end)
         if self._right is not None:
             return self.left[e].T @ self._right[e]
         from .fast_kernels import _factor_right
 
-        one = slice(e, e + 1) if e != -1 else slice(-1, None)
-        return self.left[e].T @ _factor_right((self.left[one], None, self.middle[one]))[0]
+        right = _factor_right((self.left[e : e + 1], None, self.middle[e : e + 1]))[0]
+        return self.left[e].T @ right
 
     def __len__(self) -> int:
         return self.left.shape[0]

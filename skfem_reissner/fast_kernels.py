@@ -1214,9 +1214,9 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     the index space of ``locs``; entries of other rows or columns are skipped,
     and with ``own_ss`` False so are those whose row and column both lie in
     ``[nsteps, nlim)``, the separator). Columns live in a ring ``W`` of ``nw``
-    (a power of two > 2 k) band columns of ``3 k + 1`` rows (LAPACK layout):
-    an element is summed into it when the sweep comes within ``k`` columns of
-    its first one, a column is eliminated (threshold partial pivoting over the
+    (a power of two, at least ``2 k + 2``) band columns of ``3 k + 1`` rows
+    (LAPACK layout): an element is summed into it when the sweep comes within
+    ``k + 1`` columns of its first one, a column is eliminated (threshold partial pivoting over the
     rows below ``nsteps``, the algorithm of ``_band_lu_solve``) and the
     right-hand sides ``b`` (nrhs, nlim) are forward-substituted with its
     multipliers, which are then dropped; its ``U`` part goes to ``U`` (column
@@ -1604,7 +1604,9 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     mmax = max([loc.shape[1] for loc in locs] + [1])
     k = int(k)
     ldw = 3 * k + 1
-    nw = 1 << (3 * k).bit_length()  # a power of two > 3 k (see _sweep_factor)
+    # ring slots: a power of two, at least 3 k + 1 (what a stopped end keeps,
+    # see _sweep_factor) and 2 k + 2 (the columns the sweep has open)
+    nw = 1 << (max(3 * k + 1, 2 * k + 2) - 1).bit_length()
     xt = np.array(rhs.reshape(n, -1).T, order="C")  # one right-hand side per row
     nrhs = xt.shape[0]
     if reverse is not None:

@@ -305,3 +305,31 @@ def test_assembler_solves_from_both_ends_on_two_threads(monkeypatch):
     ref = np.linalg.solve(A, b)
     for x in (one, both):
         assert np.allclose(x, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 7])
+def test_band_sweep_solve_on_the_smallest_systems(n):
+    """Half-bandwidths 0 (a diagonal) and 1 (a chain of 2-dof elements) and a
+    handful of unknowns, with partial pivoting on random blocks: the ring of
+    columns and the two-column steps at their least sizes, against dense."""
+    from skfem_reissner import fast_kernels
+
+    if not fast_kernels.available:
+        pytest.skip("numba is not installed")
+    rng = np.random.default_rng(n)
+    diag = np.arange(n)[:, None]
+    chain = np.array([[i, i + 1] for i in range(n - 1)]).reshape(-1, 2)
+    for loc, K in ((diag, rng.normal(size=(n, 1, 1)) + 3.0),
+                   (chain, rng.normal(size=(n - 1, 2, 2)))):
+        if loc.shape[0] == 0:
+            continue
+        sched = (np.zeros(len(loc), dtype=np.int64), np.arange(len(loc)), loc.min(axis=1),
+                 loc.max(axis=1))
+        A = np.zeros((n, n))
+        for e in range(len(loc)):
+            A[np.ix_(loc[e], loc[e])] += K[e]
+        b = rng.normal(size=n)
+        x, info = fast_kernels.band_sweep_solve(sched, (loc,), (K,), loc.shape[1] - 1, n, b,
+                                                tau=1.0)
+        assert info == 0
+        assert np.allclose(A @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())

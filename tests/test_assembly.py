@@ -156,6 +156,14 @@ def test_band_sweep_forms_factored_blocks(parallel):
     assert np.allclose(got, want[:-1].reshape(asm.nfree, ldab).T, rtol=0,
                        atol=1e-13 * np.abs(want[:-1]).max())
     assert asm.solve([K, fb], np.ones(asm.nfree)).shape == (asm.nfree,)
+    # factors of a number of rows that is not a multiple of three (padded for
+    # the kernels, which form three rows at a time): the same solution as the
+    # formed blocks
+    fb4 = FactoredBlocks(rng.normal(size=(nel, 4, 24)), rng.normal(size=(nel, 4, 24)))
+    K4 = K + 40.0 * np.eye(12)
+    b = rng.normal(size=asm.nfree)
+    want = asm.solve([K4, np.asarray(fb4)], b)
+    assert np.allclose(asm.solve([K4, fb4], b), want, rtol=0, atol=1e-12 * np.abs(want).max())
 
 
 def _bonded_system(nel, nfixed, diagonal, seed):

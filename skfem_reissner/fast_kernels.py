@@ -1347,7 +1347,8 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
         # away from the ends and the separator, columns j and j + 1 are
         # eliminated together (one pass over the columns they update, with
         # both multiplier vectors), unless column j + 1 wants a row interchange
-        two = km == k and j + 1 + k <= nsteps - 1 and j + 1 + k <= nlim - 1
+        paired = km == k and j + 1 + k <= nsteps - 1 and j + 1 + k <= nlim - 1
+        two = paired  # column j + 1 is then updated by column j first
         if two:
             s0 = ((j + 1) & mask) * ldw + kv
             u = W[s0 - 1]
@@ -1369,8 +1370,7 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             # rank-1 update; away from the end over kpad rows (the multipliers
             # past km are zero, the rows they meet lie inside each column's slot)
             kr = kpad if km == k else km
-            for c in range(j + 1 + (1 if km == k and j + 1 + k <= nsteps - 1
-                                    and j + 1 + k <= nlim - 1 else 0), ju + 1):
+            for c in range(j + 2 if paired else j + 1, ju + 1):
                 s0 = (c & mask) * ldw + kv + j - c + 1
                 u = W[s0 - 1]
                 wc = W[s0 : s0 + kr]

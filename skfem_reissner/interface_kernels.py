@@ -21,38 +21,54 @@ both); the rotation helpers are those of :mod:`~skfem_reissner.fast_kernels`.
 
 from __future__ import annotations
 
+import types
+
 import numpy as np
 
+from . import fast_kernels
 from .assembly import FactoredBlocks
-from .fast_kernels import (
-    _COEF,
-    _JIT,
-    _XS,
-    _closure_mismatch,
-    _coefficients,
-    _lu_solve,
-    _madd,
-    _mm,
-    _msc,
-    _msub,
-    _mtv,
-    _mv,
-    _skew,
-    _spin,
-    _tangent_derivative,
-    _tangent_second_derivative,
-    _to_matrix,
-    _tr,
-    available,
-    njit,
-    prange,
-)
+from .fast_kernels import _COEF, _JIT, _XS, _coefficients, _lu_solve, available, njit, prange
 
 __all__ = ["element_terms", "pair_terms", "point_kinematics"]
 
 # fused multiply-adds (one rounding instead of two; no other fast-math
-# assumption) in the per-element pass, whose small products dominate it
+# assumption) in the passes, whose small products dominate them
 _JITC = dict(_JIT, fastmath={"contract"})
+
+# The 3-vector and 3 x 3 tuple helpers of fast_kernels, inlined into the
+# passes (numba IR) so that they are compiled with the passes' flags: called
+# as compiled functions they keep their own (no contraction), and their
+# products and sums stay apart (measured: the per-element projection takes
+# twice as long). Each is rebuilt on a namespace where the helpers it calls
+# are the inlined ones too. The element kernel keeps its own flags.
+_HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
+            "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
+            "_tangent_derivative", "_tangent_second_derivative", "_get")
+
+
+def _inlined(names: tuple[str, ...]) -> dict:
+    """Inlined, contracting copies of the helpers ``names`` of fast_kernels."""
+    if not available:  # pragma: no cover - depends on the environment
+        return {name: getattr(fast_kernels, name) for name in names}
+    ns = dict(vars(fast_kernels))
+    out = {}
+    for name in names:
+        f = getattr(fast_kernels, name).py_func
+        g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)
+        out[name] = ns[name] = njit(inline="always", **_JITC)(g)
+    return out
+
+
+_h = _inlined(_HELPERS)
+_closure_mismatch, _cross, _get, _madd, _mm = (_h["_closure_mismatch"], _h["_cross"],
+                                               _h["_get"], _h["_madd"], _h["_mm"])
+_msc, _msub, _mtv, _mv, _skew, _spin = (_h["_msc"], _h["_msub"], _h["_mtv"], _h["_mv"],
+                                        _h["_skew"], _h["_spin"])
+_tangent_derivative = _h["_tangent_derivative"]
+_tangent_second_derivative = _h["_tangent_second_derivative"]
+_to_matrix, _tr, _vadd, _vneg, _vsub = (_h["_to_matrix"], _h["_tr"], _h["_vadd"],
+                                        _h["_vneg"], _h["_vsub"])
+del _h
 
 # smallest singular value of T(phi) below which the closure blocks are solved
 # by LU instead of their closed-form inverses (beam_kernels.closure_rank_loss)
@@ -230,31 +246,33 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 # ---------------------------------------------------------------------------
 
 
-@njit(inline="always", **_JITC)
-def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, cf,
-                      Sf, Sp, A, B, C, E, Nn):  # pragma: no cover - compiled
-    """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from ``Q``.
+@njit(**_JITC)
+def _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force,
+                      cf):  # pragma: no cover - compiled
+    """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from
+    ``Q`` and add ``P_s^T force[n]`` to ``v``.
 
     ``Q`` (12 x 12) is the block of the unknowns ``theta_a, theta_b, Gamma,
     kappa`` (compact indices 0, 3, 6, 9) of the tangent of
     :func:`~skfem_reissner.beam_kernels.interior_point_load`: the rows and
-    columns of ``r_a`` and ``r_b`` are zero.
+    columns of ``r_a`` and ``r_b`` are zero. The point's derivatives are
+    formed from its kinematics (what :func:`point_kinematics` writes into
+    ``Jp``): ``dp/dtheta_a = -[arm]``, ``dp/dGamma = x R_a T_x`` and
+    ``dp/dkappa = x^2 R_a D_x - x [p_s] R_a T_x``, ``arm = x R_a T_x a +
+    p_s``.
     """
     xn = x[n]
     x2 = xn * xn
-    f0, f1, f2 = force[n, 0], force[n, 1], force[n, 2]
-    p0, p1, p2 = ps[n, 0], ps[n, 1], ps[n, 2]
-    Sf[0, 1], Sf[0, 2], Sf[1, 0], Sf[1, 2], Sf[2, 0], Sf[2, 1] = -f2, f1, f2, -f0, -f1, f0
-    Sp[0, 1], Sp[0, 2], Sp[1, 0], Sp[1, 2], Sp[2, 0], Sp[2, 1] = -p2, p1, p2, -p0, -p1, p0
-    Sf[0, 0] = Sf[1, 1] = Sf[2, 2] = 0.0
-    Sp[0, 0] = Sp[1, 1] = Sp[2, 2] = 0.0
-    nu = (p1 * f2 - p2 * f1, p2 * f0 - p0 * f2, p0 * f1 - p1 * f0)
-    yf = (Ra[n, 0, 0] * f0 + Ra[n, 1, 0] * f1 + Ra[n, 2, 0] * f2,
-          Ra[n, 0, 1] * f0 + Ra[n, 1, 1] * f1 + Ra[n, 2, 1] * f2,
-          Ra[n, 0, 2] * f0 + Ra[n, 1, 2] * f1 + Ra[n, 2, 2] * f2)
-    ynu = (Ra[n, 0, 0] * nu[0] + Ra[n, 1, 0] * nu[1] + Ra[n, 2, 0] * nu[2],
-           Ra[n, 0, 1] * nu[0] + Ra[n, 1, 1] * nu[1] + Ra[n, 2, 1] * nu[2],
-           Ra[n, 0, 2] * nu[0] + Ra[n, 1, 2] * nu[1] + Ra[n, 2, 2] * nu[2])
+    f = (force[n, 0], force[n, 1], force[n, 2])
+    psn = (ps[n, 0], ps[n, 1], ps[n, 2])
+    Sf = _skew(f)
+    Sp = _skew(psn)
+    nu = _cross(psn, f)
+    Ran = _get(Ra[n], 0, 0)
+    RTn = _get(RTx[n], 0, 0)
+    RD = _mm(Ran, _get(Dx[n], 0, 0))
+    yf = _mtv(Ran, f)
+    ynu = _mtv(Ran, nu)
     phi = (phix[n, 0], phix[n, 1], phix[n, 2])
     mphi = (-phi[0], -phi[1], -phi[2])
     av = (a[n, 0], a[n, 1], a[n, 2])
@@ -263,65 +281,33 @@ def _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, cf,
     Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
     Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
     H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
-    # RD[r, i] = (Ra Dx)[r, i], each once
-    RD = _mm((Ra[n, 0, 0], Ra[n, 0, 1], Ra[n, 0, 2], Ra[n, 1, 0], Ra[n, 1, 1], Ra[n, 1, 2],
-              Ra[n, 2, 0], Ra[n, 2, 1], Ra[n, 2, 2]),
-             (Dx[n, 0, 0], Dx[n, 0, 1], Dx[n, 0, 2], Dx[n, 1, 0], Dx[n, 1, 1], Dx[n, 1, 2],
-              Dx[n, 2, 0], Dx[n, 2, 1], Dx[n, 2, 2]))
+    B = _mm(Sf, Sp)
+    BRT = _mm(B, RTn)
+    wx = _mv(RTn, av)
+    arm = (xn * wx[0] + psn[0], xn * wx[1] + psn[1], xn * wx[2] + psn[2])
+    SfRT = _mm(Sf, RTn)
+    # theta_a row: -[f] dp/d(theta_a, Gamma, kappa) (dp/dtheta_b is zero)
+    _add3(Q, 0, 0, 1.0, _mm(Sf, _skew(arm)))
+    _add3(Q, 0, 6, -xn, SfRT)
+    _add3(Q, 0, 9, -1.0, _msub(_msc(x2, _mm(Sf, RD)), _msc(xn, BRT)))
+    RTt = _tr(RTn)
+    _add3(Q, 6, 9, -x2, Dmf)
+    _add3(Q, 6, 0, xn, _mm(RTt, Sf))
+    _add3(Q, 9, 9, 1.0, _madd(_msc(xn * x2, H), _msc(x2, _msub(_mm(RTt, BRT), Dmn))))
+    _add3(Q, 9, 6, -x2, _tr(Dmf))
+    _add3(Q, 9, 0, 1.0, _madd(_msc(x2, _mm(_tr(RD), Sf)),
+                              _msc(xn, _mm(RTt, _madd(B, _skew(nu))))))
+    # P_s^T f: dp/dGamma^T f = x (R_a T_x)^T f, dp/dkappa^T f = x^2 (R_a D_x)^T f
+    # + x (R_a T_x)^T (p_s x f)
+    vG = _mtv(RTn, f)
+    vk = _mtv(RD, f)
+    vn = _mtv(RTn, nu)
     for i in range(3):
-        for j in range(3):
-            sa = 0.0
-            sb = 0.0
-            se = 0.0
-            for r in range(3):
-                sb += Sf[i, r] * Sp[r, j]
-                sa += RTx[n, r, i] * Sf[r, j]
-                se += RD[3 * r + i] * Sf[r, j]
-            A[i, j] = sa
-            B[i, j] = sb
-            E[i, j] = se
-    for i in range(3):
-        for j in range(3):
-            Nn[i, j] = B[i, j]
-    Nn[0, 1] -= nu[2]
-    Nn[0, 2] += nu[1]
-    Nn[1, 0] += nu[2]
-    Nn[1, 2] -= nu[0]
-    Nn[2, 0] -= nu[1]
-    Nn[2, 1] += nu[0]
-    for i in range(3):
-        for j in range(3):
-            sc = 0.0
-            for r in range(3):
-                sc += RTx[n, r, i] * Nn[r, j]
-            C[i, j] = sc
-    # theta_a row: [f] dp/d(theta_a, Gamma, kappa) (dp/dtheta_b is zero)
-    for i in range(3):
-        for j in range(3):
-            Q[i, j] -= Sf[i, 0] * Jp[n, 0, 3 + j] + Sf[i, 1] * Jp[n, 1, 3 + j] \
-                + Sf[i, 2] * Jp[n, 2, 3 + j]
-        for j in range(6):
-            Q[i, 6 + j] -= Sf[i, 0] * Jp[n, 0, 12 + j] + Sf[i, 1] * Jp[n, 1, 12 + j] \
-                + Sf[i, 2] * Jp[n, 2, 12 + j]
-    for r in range(3):  # Nn is free again (C is formed): it holds B RTx
-        for j in range(3):
-            br = 0.0
-            for s in range(3):
-                br += B[r, s] * RTx[n, s, j]
-            Nn[r, j] = br
-    for i in range(3):
-        for j in range(3):
-            sk = 0.0
-            for r in range(3):
-                sk += RTx[n, r, i] * Nn[r, j]
-            Q[6 + i, 9 + j] -= x2 * Dmf[3 * i + j]
-            Q[6 + i, j] += xn * A[i, j]
-            Q[9 + i, 9 + j] -= -(xn * x2 * H[3 * i + j]) + x2 * Dmn[3 * i + j] - x2 * sk
-            Q[9 + i, 6 + j] -= x2 * Dmf[3 * j + i]
-            Q[9 + i, j] += x2 * E[i, j] + xn * C[i, j]
+        v[i] += xn * vG[i]
+        v[3 + i] += x2 * vk[i] + xn * vn[i]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JITC)
 def _add3(Q, r0, c0, s, B):
     """``Q[r0:r0+3, c0:c0+3] += s * B`` (B a 3x3 tuple)."""
     for i in range(3):
@@ -428,24 +414,88 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     _add3(Q, sk, tb, L, TtRaTY)
 
 
+@njit(**_JITC)
+def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
+    """``Ke -= W^T Q W`` and ``cel = W^T Q[:, strains] X0``, by 3 x 3 blocks.
+
+    ``Q`` is the compact 12 x 12 block (rows and columns ``theta_a, theta_b,
+    Gamma, kappa``), ``W = [E; -X1]`` maps the nodal unknowns ``r_a, theta_a,
+    r_b, theta_b`` on them (``E`` picks the nodal rotations; ``X1`` are the
+    strain rows 0..5 of ``Xe``, ``X0`` its column 12). The strains depend on
+    ``r_b - r_a`` only (``X1[:, r_a] = -X1[:, r_b]``), so the blocks of
+    ``r_a`` are minus those of ``r_b``. The blocks ``(theta_b, Gamma)``,
+    ``(Gamma, Gamma)`` and ``(Gamma, theta_b)`` of ``Q`` are zero (neither
+    the point forces nor ``G(mu)`` have them) and are not read.
+    """
+    # Q blocks: compact 0 theta_a, 3 theta_b, 6 Gamma, 9 kappa
+    q_aa, q_ab, q_aG, q_ak = _get(Q, 0, 0), _get(Q, 0, 3), _get(Q, 0, 6), _get(Q, 0, 9)
+    q_ba, q_bb, q_bk = _get(Q, 3, 0), _get(Q, 3, 3), _get(Q, 3, 9)
+    q_Ga, q_Gk = _get(Q, 6, 0), _get(Q, 6, 9)
+    q_ka, q_kb, q_kG, q_kk = _get(Q, 9, 0), _get(Q, 9, 3), _get(Q, 9, 6), _get(Q, 9, 9)
+    # strain rows of X: Gamma (0..2), kappa (3..5) by nodal column block
+    xG_a, xG_r, xG_b = _get(Xe, 0, 3), _get(Xe, 0, 6), _get(Xe, 0, 9)
+    xk_a, xk_r, xk_b = _get(Xe, 3, 3), _get(Xe, 3, 6), _get(Xe, 3, 9)
+    x0G = (Xe[0, 12], Xe[1, 12], Xe[2, 12])
+    x0k = (Xe[3, 12], Xe[4, 12], Xe[5, 12])
+    # cel = W^T v, v = Q[:, strains] X0
+    v_a = _vadd(_mv(q_aG, x0G), _mv(q_ak, x0k))
+    v_b = _mv(q_bk, x0k)
+    v_G = _mv(q_Gk, x0k)
+    v_k = _vadd(_mv(q_kG, x0G), _mv(q_kk, x0k))
+    c_a = _vsub(v_a, _vadd(_mtv(xG_a, v_G), _mtv(xk_a, v_k)))
+    c_r = _vneg(_vadd(_mtv(xG_r, v_G), _mtv(xk_r, v_k)))
+    c_b = _vsub(v_b, _vadd(_mtv(xG_b, v_G), _mtv(xk_b, v_k)))
+    for i in range(3):
+        cel[i] = -c_r[i]
+        cel[3 + i] = c_a[i]
+        cel[6 + i] = c_r[i]
+        cel[9 + i] = c_b[i]
+    # one nodal column block c at a time: M = Q W[:, c] (its four row blocks),
+    # then the row blocks (W^T M)[n] for n = theta_a, r_b, theta_b
+    for c in range(3):
+        if c == 0:  # r_b
+            xG, xk = xG_r, xk_r
+            m_a = _msc(-1.0, _madd(_mm(q_aG, xG), _mm(q_ak, xk)))
+            m_b = _msc(-1.0, _mm(q_bk, xk))
+            m_G = _msc(-1.0, _mm(q_Gk, xk))
+            m_k = _msc(-1.0, _madd(_mm(q_kG, xG), _mm(q_kk, xk)))
+        elif c == 1:  # theta_a
+            xG, xk = xG_a, xk_a
+            m_a = _msub(q_aa, _madd(_mm(q_aG, xG), _mm(q_ak, xk)))
+            m_b = _msub(q_ba, _mm(q_bk, xk))
+            m_G = _msub(q_Ga, _mm(q_Gk, xk))
+            m_k = _msub(q_ka, _madd(_mm(q_kG, xG), _mm(q_kk, xk)))
+        else:  # theta_b
+            xG, xk = xG_b, xk_b
+            m_a = _msub(q_ab, _madd(_mm(q_aG, xG), _mm(q_ak, xk)))
+            m_b = _msub(q_bb, _mm(q_bk, xk))
+            m_G = _msc(-1.0, _mm(q_Gk, xk))
+            m_k = _msub(q_kb, _madd(_mm(q_kG, xG), _mm(q_kk, xk)))
+        b_a = _msub(m_a, _madd(_mm(_tr(xG_a), m_G), _mm(_tr(xk_a), m_k)))
+        b_r = _msc(-1.0, _madd(_mm(_tr(xG_r), m_G), _mm(_tr(xk_r), m_k)))
+        b_b = _msub(m_b, _madd(_mm(_tr(xG_b), m_G), _mm(_tr(xk_b), m_k)))
+        c0 = 6 if c == 0 else (3 if c == 1 else 9)
+        for i in range(3):
+            for j in range(3):
+                t = 3 * i + j
+                Ke[i, c0 + j] += b_r[t]  # row r_a = -row r_b
+                Ke[3 + i, c0 + j] -= b_a[t]
+                Ke[6 + i, c0 + j] -= b_r[t]
+                Ke[9 + i, c0 + j] -= b_b[t]
+                if c == 0:  # column r_a = -column r_b
+                    Ke[i, j] -= b_r[t]
+                    Ke[3 + i, j] += b_a[t]
+                    Ke[6 + i, j] += b_r[t]
+                    Ke[9 + i, j] += b_b[t]
+
+
 @njit(parallel=True, **_JITC)
 def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L, K0, cho, ea,
                   eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out,
                   nchunks):  # pragma: no cover - compiled
     k = uel.shape[0]
-    # compact index of Q -> nodal column (theta_a, theta_b) of X / K
     for c in prange(nchunks):
         Q = np.empty((12, 12))
-        QW = np.empty((12, 12))
-        vq = np.empty(12)
-        vq2 = np.empty(12)
-        Sf = np.empty((3, 3))
-        Sp = np.empty((3, 3))
-        A = np.empty((3, 3))
-        B = np.empty((3, 3))
-        C = np.empty((3, 3))
-        E = np.empty((3, 3))
-        Nn = np.empty((3, 3))
         Bs = np.empty((6, 6))
         rhs = np.empty((6, 1))
         mu = np.empty((6, 1))
@@ -459,70 +509,11 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L
                 v[i] = 0.0
             for t in range(ptr[kk], ptr[kk + 1]):
                 n = order[t]
-                _sub_load_tangent(Q, n, x, phix, a, Ra, Dx, ps, RTx, Jp, force, cf,
-                                  Sf, Sp, A, B, C, E, Nn)
-                for j in range(6):
-                    v[j] += Jp[n, 0, 12 + j] * force[n, 0] + Jp[n, 1, 12 + j] * force[n, 1] \
-                        + Jp[n, 2, 12 + j] * force[n, 2]
+                _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force, cf)
             # Q = -d(P^T f) - G(mu): the element's share of the point forces
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
-            # K += -W^T Q W and cel = W^T Q[:, strains] X0 with W = [I; -X1]
-            # (rows and columns of Q: theta_a, theta_b, then the six strains).
-            # The strains depend on r_b - r_a only (X1[:, r_a] = -X1[:, r_b]):
-            # the r_a rows and columns of the result are minus those of r_b,
-            # so only the nodal columns and rows 3..11 are summed
-            Xe = X[e]
-            Ke = K[e]
-            for i in range(12):
-                acc = 0.0
-                for s in range(6):
-                    acc += Q[i, 6 + s] * Xe[s, 12]
-                vq[i] = acc
-                row = QW[i]
-                for j in range(9):
-                    row[3 + j] = 0.0
-                for s in range(6):
-                    qs = Q[i, 6 + s]
-                    for j in range(9):
-                        row[3 + j] -= qs * Xe[s, 3 + j]
-                for j in range(3):
-                    row[3 + j] += Q[i, j]
-                    row[9 + j] += Q[i, 3 + j]
-                for j in range(3):
-                    row[j] = -row[6 + j]
-            for i in range(3, 12):
-                # nodal row i: theta rows of Q at compact 0..2 (i = 3..5), 3..5 (i = 9..11)
-                acc = 0.0
-                for s in range(6):
-                    acc -= Xe[s, i] * vq[6 + s]
-                if 3 <= i < 6:
-                    acc += vq[i - 3]
-                elif i >= 9:
-                    acc += vq[i - 6]
-                cel[kk, i] = acc
-                for j in range(9):
-                    vq2[3 + j] = 0.0
-                for s in range(6):
-                    xs_ = Xe[s, i]
-                    for j in range(9):
-                        vq2[3 + j] += xs_ * QW[6 + s, 3 + j]
-                if 3 <= i < 6:
-                    for j in range(9):
-                        vq2[3 + j] -= QW[i - 3, 3 + j]
-                elif i >= 9:
-                    for j in range(9):
-                        vq2[3 + j] -= QW[i - 6, 3 + j]
-                for j in range(3):
-                    vq2[j] = -vq2[6 + j]
-                krow = Ke[i]
-                for j in range(12):
-                    krow[j] += vq2[j]
-                if 6 <= i < 9:  # row r_a = -row r_b
-                    cel[kk, i - 6] = -acc
-                    krow = Ke[i - 6]
-                    for j in range(12):
-                        krow[j] -= vq2[j]
+            _project(Q, X[e], K[e], cel[kk])
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,

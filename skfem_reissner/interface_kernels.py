@@ -29,7 +29,7 @@ from . import fast_kernels
 from .assembly import FactoredBlocks
 from .fast_kernels import _COEF, _JIT, _XS, _coefficients, _lu_solve, available, njit, prange
 
-__all__ = ["element_terms", "pair_terms", "point_kinematics"]
+__all__ = ["element_terms", "pair_rows", "pair_terms", "point_kinematics"]
 
 # fused multiply-adds (one rounding instead of two; no other fast-math
 # assumption) in the passes, whose small products dominate them
@@ -133,10 +133,10 @@ def _put3(A, B):
             A[i, j] = B[3 * i + j]
 
 
-@njit(parallel=True, **_JIT)
+@njit(parallel=True, **_JITC)
 def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatures, coef, xs,
                      p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
-                     cf_out, nchunks):  # pragma: no cover - compiled
+                     cf_out, with_jp, nchunks):  # pragma: no cover - compiled
     m = elems.shape[0]
     for c in prange(nchunks):
         for n in range((m * c) // nchunks, (m * (c + 1)) // nchunks):
@@ -169,6 +169,8 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             _put3(Ra_out[n], Ra)
             _put3(Dx_out[n], Dx)
             _put3(RTx_out[n], RTx)
+            if not with_jp:
+                continue
             # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
             J = Jp[n]  # its columns r_a (I) and r_b, theta_b (0) are set once
             Sarm = _skew(arm)
@@ -183,7 +185,8 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
 
 
 def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
-                     offsets: np.ndarray, store: dict | None = None) -> dict[str, np.ndarray]:
+                     offsets: np.ndarray, store: dict | None = None,
+                     jacobian: bool = True) -> dict[str, np.ndarray]:
     """Kinematics of interior points of material-basis elements, compiled.
 
     Same keys and values as
@@ -206,6 +209,10 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
         Element, position along it (0 to 1) and section offset of each point.
     store : dict, optional
         Arrays kept between calls (the result lives in them).
+    jacobian : bool
+        Whether to form ``Jp``. The compiled passes do not read it (they form
+        the derivatives they need from the other keys), so the interfaces
+        leave it out.
 
     Returns
     -------
@@ -227,17 +234,20 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     m = elems.shape[0]
     out = {
         "p": _buffer(store, "p", (m, 3)), "Rx": _buffer(store, "Rx", (m, 3, 3)),
-        "Jp": _jp_buffer(store, m), "x": _buffer(store, "x", (m,)),
+        "x": _buffer(store, "x", (m,)),
         "phix": _buffer(store, "phix", (m, 3)), "a": _buffer(store, "a", (m, 3)),
         "Ra": _buffer(store, "Ra", (m, 3, 3)), "Dx": _buffer(store, "Dx", (m, 3, 3)),
         "ps": _buffer(store, "ps", (m, 3)), "RaT_x": _buffer(store, "RaT_x", (m, 3, 3)),
         "coefficients": _buffer(store, "coefficients", (m, 6)),
     }
+    Jp = _jp_buffer(store, m) if jacobian else np.zeros((1, 3, 18))
     _kinematics_loop(
         elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, ea,
         state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
-        out["p"], out["Rx"], out["Jp"], out["x"], out["phix"], out["a"], out["Ra"],
-        out["Dx"], out["ps"], out["RaT_x"], out["coefficients"], _chunks(m))
+        out["p"], out["Rx"], Jp, out["x"], out["phix"], out["a"], out["Ra"],
+        out["Dx"], out["ps"], out["RaT_x"], out["coefficients"], jacobian, _chunks(m))
+    if jacobian:
+        out["Jp"] = Jp
     return out
 
 
@@ -489,10 +499,51 @@ def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
                     Ke[9 + i, j] += b_b[t]
 
 
+@njit(inline="always", **_JITC)
+def _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
+               m):  # pragma: no cover - compiled
+    """Rows ``Pc`` of point ``n`` (side A below ``m``, B from ``m``) in the
+    factor ``left`` of its pair, and the constant part ``cp[n]`` of its
+    displacement.
+
+    ``Pt = P_x - P_s X1`` (3 x 12, the nodal columns of the element ``Xe``
+    belongs to) and ``cp = -P_s X0``; side A's rows hold ``Pt`` in the
+    columns 0..11, side B's ``-Pt`` in 12..23. ``P_x`` and ``P_s`` are
+    formed from the kinematics as in :func:`_sub_load_tangent`.
+    """
+    side = 1 if n >= m else 0
+    pt = n - side * m
+    row = left[point_pair[pt]]
+    r0 = 3 * point_slot[pt]
+    c0 = 12 * side
+    sg = -1.0 if side else 1.0
+    xn = x[n]
+    psn = (ps[n, 0], ps[n, 1], ps[n, 2])
+    RTn = _get(RTx[n], 0, 0)
+    wx = _mv(RTn, (a[n, 0], a[n, 1], a[n, 2]))
+    arm = (xn * wx[0] + psn[0], xn * wx[1] + psn[1], xn * wx[2] + psn[2])
+    JG = _msc(xn, RTn)
+    Jk = _msub(_msc(xn * xn, _mm(_get(Ra[n], 0, 0), _get(Dx[n], 0, 0))),
+               _msc(xn, _mm(_skew(psn), RTn)))
+    for cb in range(4):  # nodal column blocks r_a, theta_a, r_b, theta_b
+        P = _msc(-1.0, _madd(_mm(JG, _get(Xe, 0, 3 * cb)), _mm(Jk, _get(Xe, 3, 3 * cb))))
+        if cb == 0:
+            P = _madd(P, (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0))
+        elif cb == 1:
+            P = _msub(P, _skew(arm))
+        for i in range(3):
+            for j in range(3):
+                row[r0 + i, c0 + 3 * cb + j] = sg * P[3 * i + j]
+    c = _vadd(_mv(JG, (Xe[0, 12], Xe[1, 12], Xe[2, 12])),
+              _mv(Jk, (Xe[3, 12], Xe[4, 12], Xe[5, 12])))
+    for i in range(3):
+        cp[n, i] = -c[i]
+
+
 @njit(parallel=True, **_JITC)
-def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L, K0, cho, ea,
-                  eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out,
-                  nchunks):  # pragma: no cover - compiled
+def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, cf, force, L, K0, cho, ea,
+                  eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out, rows, left, cp,
+                  point_pair, point_slot, m, nchunks):  # pragma: no cover - compiled
     k = uel.shape[0]
     for c in prange(nchunks):
         Q = np.empty((12, 12))
@@ -502,6 +553,7 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L
         v = np.empty(6)
         for kk in range((k * c) // nchunks, (k * (c + 1)) // nchunks):
             e = uel[kk]
+            Xe = X[e]
             for i in range(12):
                 for j in range(12):
                     Q[i, j] = 0.0
@@ -510,15 +562,71 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, Jp, cf, force, L
             for t in range(ptr[kk], ptr[kk + 1]):
                 n = order[t]
                 _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force, cf)
+                if rows:
+                    _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
+                               m)
             # Q = -d(P^T f) - G(mu): the element's share of the point forces
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
-            _project(Q, X[e], K[e], cel[kk])
+            _project(Q, Xe, K[e], cel[kk])
+
+
+def pair_rows(ptr: np.ndarray, order: np.ndarray, two_sided: bool,
+              store: dict | None = None) -> dict[str, np.ndarray]:
+    """Arrays that :func:`element_terms` fills for :func:`pair_terms`.
+
+    Parameters
+    ----------
+    ptr, order : ndarray of int
+        The points of pair ``q`` are ``order[ptr[q]:ptr[q + 1]]`` (indices
+        into side A's points).
+    two_sided : bool
+        Pairs of two layers (24 columns) or of a foundation (12).
+    store : dict, optional
+        Arrays kept between calls.
+
+    Returns
+    -------
+    dict
+        ``left`` (npairs, 3 maxpts, nc): the rows ``Pc`` of each pair's
+        points, three per point (zeros past a pair's points, written once);
+        ``cp`` (npoints of both sides, 3): constant part of each point's
+        displacement; ``point_pair`` and ``point_slot``: the pair of each
+        point of side A and its place in it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rows = pair_rows(np.array([0, 2, 3]), np.array([2, 0, 1]), True)
+    >>> rows["left"].shape, rows["point_pair"].tolist(), rows["point_slot"].tolist()
+    ((2, 6, 24), [0, 1, 0], [1, 0, 0])
+    """
+    store = {} if store is None else store
+    npairs = ptr.shape[0] - 1
+    counts = np.diff(ptr)
+    maxpts = int(np.max(counts, initial=0))
+    nc = 24 if two_sided else 12
+    shape = (npairs, 3 * max(maxpts, 1), nc)
+    if store.get("pair_left") is None or store["pair_left"].shape != shape:
+        # zeros once: the rows past a pair's points are never written
+        store["pair_left"] = np.zeros(shape)
+        store.pop("pair_right", None)
+        store.pop("pair_middle", None)
+        npts = order.shape[0]
+        pp = np.empty(npts, dtype=np.int64)
+        sl = np.empty(npts, dtype=np.int64)
+        pp[order] = np.repeat(np.arange(npairs), counts)
+        sl[order] = np.arange(npts) - np.repeat(ptr[:-1], counts)
+        store["point_pair"], store["point_slot"] = pp, sl
+    npts = order.shape[0] * (2 if two_sided else 1)
+    return {"left": store["pair_left"], "cp": _buffer(store, "pair_cp", (npts, 3)),
+            "point_pair": store["point_pair"], "point_slot": store["point_slot"]}
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,
                   uel: np.ndarray, geometry, ea: np.ndarray, eb: np.ndarray, state,
-                  X: np.ndarray, K: np.ndarray, store: dict | None = None):
+                  X: np.ndarray, K: np.ndarray, store: dict | None = None,
+                  rows: dict | None = None):
     """Geometric tangent (added to ``K``), constants and end-force corrections.
 
     Parameters
@@ -540,6 +648,10 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
         is added in place.
     store : dict, optional
         Arrays kept between calls.
+    rows : dict, optional
+        :func:`pair_rows` of the interface: the rows ``Pc`` of every point
+        and the constants ``cp`` are written into it while the element's
+        condensation matrices are at hand (``pair_terms`` reads them).
 
     Returns
     -------
@@ -572,12 +684,18 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
         raise ValueError("K must be a C-contiguous float64 array (it is updated in place)")
     cel = _buffer(store, "cel", (k, 12))
     mu = _buffer(store, "mu", (k, 6))
+    if rows is None:
+        left, cp = np.zeros((1, 3, 12)), np.zeros((1, 3))
+        pp = sl = np.zeros(1, dtype=np.int64)
+        m = 0
+    else:
+        left, cp, pp, sl = rows["left"], rows["cp"], rows["point_pair"], rows["point_slot"]
+        m = pp.shape[0]
     _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["Ra"], kin["Dx"],
-                  kin["ps"], kin["RaT_x"], kin["Jp"], kin["coefficients"],
-                  np.ascontiguousarray(force),
+                  kin["ps"], kin["RaT_x"], kin["coefficients"], np.ascontiguousarray(force),
                   geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
                   state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
-                  K, cel, mu, _chunks(k))
+                  K, cel, mu, rows is not None, left, cp, pp, sl, m, _chunks(k))
     return cel, mu
 
 
@@ -586,21 +704,18 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 # ---------------------------------------------------------------------------
 
 
-@njit(parallel=True, **_JIT)
-def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
+@njit(parallel=True, **_JITC)
+def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left, cp,
                right, middle, res, const, nchunks):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
-    nside = 2 if two_sided else 1
-    n12 = nc // nside  # 12, at run time: the loops over it vectorise
     npairs = ptr.shape[0] - 1
     for c in prange(nchunks):
         dd = np.empty(3)
         rhs = np.empty(3)
         for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
-            # Pc of the pair's points, three rows per point (the rows of
-            # missing points stay zero), and D of each point (global frame:
-            # the block is Pc^T D Pc) or DP (interface frame: D Pc - [Cth St,
-            # 0]; the block is left^T right)
+            # the rows Pc of the pair's points (from the per-element pass), and
+            # D of each point (global frame: the block is Pc^T D Pc) or DP
+            # (interface frame: D Pc - [Cth St, 0]; the block is left^T right)
             PcS = left[q]
             for i in range(nc):
                 res[q, i] = 0.0
@@ -608,32 +723,8 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, l
             for t in range(ptr[q], ptr[q + 1]):
                 n = order[t]
                 Pc = PcS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
-                for i in range(3):
-                    dd[i] = 0.0
-                for side in range(nside):
-                    kp = n + side * m
-                    Xe = X[elems[kp]]
-                    Jk = Jp[kp]
-                    off = side * 12
-                    for i in range(3):
-                        cc = 0.0
-                        for s in range(6):
-                            cc -= Jk[i, 12 + s] * Xe[s, 12]
-                        # Pc row: dp/dx - dp/dy X1 (innermost loop along rows: vectorises)
-                        prow = Pc[i]
-                        for j in range(n12):
-                            prow[off + j] = Jk[i, j]
-                        for s in range(6):
-                            js = Jk[i, 12 + s]
-                            xr = Xe[s]
-                            for j in range(n12):
-                                prow[off + j] -= js * xr[j]
-                        if side == 0:
-                            dd[i] -= cc
-                        else:
-                            dd[i] += cc
-                            for j in range(n12):
-                                prow[off + j] = -prow[off + j]
+                for i in range(3):  # Delta varies by -Pc dx + dd
+                    dd[i] = cp[n + m, i] - cp[n, i] if two_sided else -cp[n, i]
                 for i in range(3):
                     rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
                 if not local:
@@ -667,28 +758,52 @@ def _pair_loop(Jp, X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, l
                                 ct -= RxT[n, r, s] * X[e, 3 + s, 12]
                             acc += Cth[n, i, r] * ct
                         rhs[i] += acc
+                f0, f1, f2 = fA[n, 0], fA[n, 1], fA[n, 2]
                 for i in range(nc):
                     p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
-                    res[q, i] -= p0 * fA[n, 0] + p1 * fA[n, 1] + p2 * fA[n, 2]
+                    res[q, i] -= p0 * f0 + p1 * f1 + p2 * f2
                     const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
 
 
-def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
+def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
                D: np.ndarray, fA: np.ndarray, RxT: np.ndarray | None, Cth: np.ndarray | None,
                ptr: np.ndarray, order: np.ndarray, store: dict | None = None):
     """Force stiffness, residual and constants of every element pair.
 
-    Per point: ``Pt = P_x - P_s X1`` on each side, ``Pc = [PtA, -PtB]``,
-    ``pair = Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const =
-    -Pc^T (D dd + Cth cth)`` (the frame terms with ``RxT`` and ``Cth``, the
-    interface frame only), summed over the points ``order[ptr[q]:ptr[q + 1]]``
-    of pair ``q``. The blocks are returned as their factors: ``pair[q] =
-    PcS^T DPS`` over the stacked rows ``Pc`` and ``D Pc - [Cth St, 0]`` of
-    the pair's points, which the band assembly multiplies out while it sums
-    them (half the data of the blocks for two points per pair). In the global
-    frame ``DPS`` is ``D Pc``: ``D`` of each point is kept instead (a
-    ``FactoredBlocks`` with a ``middle``, an eighth of the data of ``DPS``),
-    and the band assembly multiplies it in.
+    Per point: ``Pc = [PtA, -PtB]`` with ``Pt = P_x - P_s X1`` on each side
+    (the rows that :func:`element_terms` wrote into ``rows``), ``pair =
+    Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const = -Pc^T (D
+    dd + Cth cth)`` with ``dd = cp_B - cp_A`` (the frame terms with ``RxT``
+    and ``Cth``, the interface frame only), summed over the points
+    ``order[ptr[q]:ptr[q + 1]]`` of pair ``q``. The blocks are returned as
+    their factors: ``pair[q] = PcS^T DPS`` over the stacked rows ``Pc`` and
+    ``D Pc - [Cth St, 0]`` of the pair's points, which the band assembly
+    multiplies out while it sums them (half the data of the blocks for two
+    points per pair). In the global frame ``DPS`` is ``D Pc``: ``D`` of each
+    point is kept instead (a ``FactoredBlocks`` with a ``middle``, an eighth
+    of the data of ``DPS``), and the band assembly multiplies it in.
+
+    Parameters
+    ----------
+    rows : dict
+        :func:`pair_rows` of ``ptr, order``, filled by :func:`element_terms`.
+    X : ndarray, shape (nelems, 12, 13)
+        Condensation output of all elements (the interface frame reads it).
+    elems : ndarray of int
+        Element of each point (side A, then side B).
+    m : int
+        Number of points of side A.
+    two_sided : bool
+        Two layers, or a foundation.
+    D, fA : ndarray, shapes (m, 3, 3), (m, 3)
+        Force stiffness and force on side A of each point (global basis,
+        quadrature weight included).
+    RxT, Cth : ndarray (m, 3, 3) or None
+        The frame terms (interface frame), else None.
+    ptr, order : ndarray of int
+        The points of pair ``q``.
+    store : dict, optional
+        Arrays kept between calls.
 
     Returns
     -------
@@ -708,12 +823,15 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     >>> from skfem_reissner.solver import _Compiled
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 1), sr.Section(1, 1, 1, 1, 1, 1))
     >>> comp = _Compiled(sr.Model([beam]))
-    >>> _, _, _, X = comp.element_system(comp.initial, 1.0)
-    >>> e, xi = np.array([0]), np.array([0.5])
+    >>> _, K, _, X = comp.element_system(comp.initial, 1.0)
+    >>> K, X = K.copy(), np.ascontiguousarray(X)
+    >>> e, xi, ptr = np.array([0]), np.array([0.5]), np.array([0, 1])
     >>> kin = point_kinematics(comp.geometry, comp.ea, comp.initial, e, xi, np.zeros((1, 3)))
-    >>> pair, res, const = pair_terms(kin["Jp"], np.ascontiguousarray(X), e, 1, False,
-    ...                               np.eye(3)[None], np.zeros((1, 3)), None, None,
-    ...                               np.array([0, 1]), np.array([0]))
+    >>> rows = pair_rows(ptr, np.array([0]), False)
+    >>> _ = element_terms(kin, np.zeros((1, 3)), ptr, np.array([0]), e, comp.geometry,
+    ...                   comp.ea, comp.eb, comp.initial, X, K, rows=rows)
+    >>> pair, res, const = pair_terms(rows, X, e, 1, False, np.eye(3)[None], np.zeros((1, 3)),
+    ...                               None, None, ptr, np.array([0]))
     >>> P = np.asarray(pair)[0]
     >>> bool(np.allclose(P[:3, :3], np.eye(3) / 4) and np.allclose(P[:3, 6:9], np.eye(3) / 4))
     True
@@ -721,31 +839,24 @@ def pair_terms(Jp: np.ndarray, X: np.ndarray, elems: np.ndarray, m: int, two_sid
     store = {} if store is None else store
     npairs = ptr.shape[0] - 1
     nc = 24 if two_sided else 12
-    maxpts = int(np.max(np.diff(ptr), initial=0))
-    shape = (npairs, 3 * max(maxpts, 1), nc)
+    left = rows["left"]
+    maxpts = left.shape[1] // 3
     local = RxT is not None
-    if store.get("pair_left") is None or store["pair_left"].shape != shape:
-        # zeros once: the rows past a pair's points are never written
-        store["pair_left"] = np.zeros(shape)
-        store.pop("pair_right", None)
-        store.pop("pair_middle", None)
     # the interface frame needs DP (its block is not Pc^T D Pc); the global
     # frame keeps D of each point, 1/8 of the data of DP
-    name, rshape = ("pair_right", shape) if local else \
-        ("pair_middle", (npairs, max(maxpts, 1), 3, 3))
-    if store.get(name) is None:
+    name, rshape = ("pair_right", left.shape) if local else \
+        ("pair_middle", (npairs, maxpts, 3, 3))
+    if store.get(name) is None or store[name].shape != rshape:
         store[name] = np.zeros(rshape)
-    left = store["pair_left"]
     right = store[name] if local else np.zeros((1, 3, nc))
     middle = store[name] if not local else np.zeros((1, 1, 3, 3))
     res = _buffer(store, "res", (npairs, nc))
     const = _buffer(store, "const", (npairs, nc))
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
-    D = np.ascontiguousarray(D)
-    _pair_loop(Jp, X, elems, m, two_sided, D, np.ascontiguousarray(fA), local,
-               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left, right,
-               middle, res, const, _chunks(npairs))
+    _pair_loop(X, elems, m, two_sided, np.ascontiguousarray(D), np.ascontiguousarray(fA),
+               local, np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left,
+               rows["cp"], right, middle, res, const, _chunks(npairs))
     if local:
         return FactoredBlocks(left, right), res, const
     return FactoredBlocks(left, middle=middle), res, const

@@ -411,8 +411,9 @@ class CompiledInterface:
         if _compiled():
             if not hasattr(self, "_store"):
                 self._store = {}
+            # the compiled passes form the derivatives they need themselves
             return interface_kernels.point_kinematics(
-                comp.geometry, comp.ea, state, elems, xi, offset, self._store)
+                comp.geometry, comp.ea, state, elems, xi, offset, self._store, jacobian=False)
         r, q = state.positions, state.quaternions
         ea = comp.ea[elems]
         return interior_point_kinematics(
@@ -589,12 +590,15 @@ class CompiledInterface:
         if _compiled():
             X = np.ascontiguousarray(X, dtype=float)
             Kt = np.zeros((comp.model.nelems, 12, 12)) if K is None else K
+            # the per-element pass also writes the rows of the pair blocks
+            rows = interface_kernels.pair_rows(self._pairing.ptr, self._pairing.order,
+                                               not self.foundation, self._store)
             cel, mu = interface_kernels.element_terms(
                 kin, f, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
-                state, X, Kt, self._store)
+                state, X, Kt, self._store, rows=rows)
             geo = [(uel, Kt[uel])] if K is None else []
             pair, res, const = interface_kernels.pair_terms(
-                kin["Jp"], X, elems, m, not self.foundation, D, fA, RxT, Cth,
+                rows, X, elems, m, not self.foundation, D, fA, RxT, Cth,
                 self._pairing.ptr, self._pairing.order, self._store)
         else:
             Jp = kin["Jp"]

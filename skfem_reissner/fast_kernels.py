@@ -1206,8 +1206,8 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts, rights,
-                  mmax, k, nsteps, nlim, own_ss, b, tau, W, nw, U, uptr,
-                  uext):  # pragma: no cover - compiled
+                  mmax, k, nsteps, nlim, own_ss, b, tau, W, nw, U, uptr, uext,
+                  env):  # pragma: no cover - compiled
     """Assemble, factorise and forward-substitute the first ``nsteps`` columns.
 
     The matrix is that of rows and columns ``[0, nlim)`` of the elements (in
@@ -1227,6 +1227,16 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     ``-(j + 1)`` when the pivot of column ``j`` would be a separator row: the
     sweep then stops before column ``j`` (the ring holds columns ``j`` to
     ``nlim - 1``, all elements summed; ``W`` needs ``nw >= nlim - j``).
+
+    ``env[j]`` (non-decreasing, ``j <= env[j] <= j + k``) bounds the rows of
+    column ``j`` and the columns of row ``j`` (the structure is symmetric):
+    rows below ``env[j]`` of column ``j`` stay zero through the elimination
+    (they meet no earlier pivot row), so column ``j`` is eliminated over rows
+    ``j + 1 .. env[j]`` only, and the columns each pivot row updates end at
+    its extent, tracked per row (``rx``: the extent of a row grows to that of
+    each pivot row that updates it, and moves with it in an interchange).
+    In a band of blocks (the unknowns of the nodes coupled to the next node)
+    this skips the zero corners of the band, about a third of the work.
     """
     kv = 2 * k
     ldw = 3 * k + 1
@@ -1242,6 +1252,8 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     DL = np.empty((rmax, mmax))  # right = middle left of a block of kind 2
     rs = np.empty(mmax // 6 + 1, dtype=np.int64)
     rd = np.empty(mmax // 6 + 1, dtype=np.int64)
+    rx = np.empty(nw, dtype=np.int64)  # extent (last column) of the open rows
+    rnext = 0  # the next row to open
     nrhs = b.shape[0]
     for i in range(nw * ldw):
         W[i] = 0.0
@@ -1296,7 +1308,10 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
         if j == nsteps:
             stop = True
             continue
-        km = min(k, nlim - 1 - j)  # rows below the diagonal
+        while rnext <= min(j + k + 1, nlim - 1):
+            rx[rnext & mask] = env[rnext]
+            rnext += 1
+        km = min(env[j] - j, nlim - 1 - j)  # rows below the diagonal
         kp = min(km, nsteps - 1 - j)  # of which pivot candidates
         sj = (j & mask) * ldw
         cj = sj + kv
@@ -1321,13 +1336,22 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             return j + 1
         if p != 0 and abs(W[cj]) >= tau * big:
             p = 0  # threshold pivoting: keep the diagonal while it is not too small
-        jn = min(j + k + p, nlim - 1)
+        e0 = rx[j & mask]
+        if p != 0:
+            ep = rx[(j + p) & mask]
+            rx[(j + p) & mask] = e0
+            rx[j & mask] = ep
+            jn = min(max(e0, ep), nlim - 1)  # the columns both rows reach
+            e0 = ep
+        else:
+            jn = min(e0, nlim - 1)
+        e0 = min(e0, nlim - 1)  # the extent of pivot row j
         if jn > ju:
             for c in range(max(ju + 1, j), jn + 1):
                 uext[c] = c - j  # rows j .. c - 1 of column c belong to U
             ju = jn
         if p != 0:
-            for c in range(j, ju + 1):
+            for c in range(j, jn + 1):
                 s0 = (c & mask) * ldw + kv + j - c
                 tt = W[s0 + p]
                 W[s0 + p] = W[s0]
@@ -1336,29 +1360,39 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
                 tt = b[r, j + p]
                 b[r, j + p] = b[r, j]
                 b[r, j] = tt
+        # rows updated by column j: j + 1 .. j + kr (whole 4-wide vectors where
+        # the slots have room; the multipliers past km are zero)
+        kr = min(-(-km // 4) * 4, kpad)
+        if j + kr > nlim - 1:
+            kr = km
         inv = 1.0 / W[cj]
         for i in range(km):
             lw[i] = W[cj + 1 + i] * inv
+        for i in range(km, kr):
+            lw[i] = 0.0
         for r in range(nrhs):
             bj = b[r, j]
             bs = b[r, j + 1 : j + 1 + km]
             for i in range(km):
                 bs[i] -= lw[i] * bj
+        for i in range(j + 1, j + km + 1):  # the rows pivot row j updates
+            rx[i & mask] = max(rx[i & mask], e0)
         # away from the ends and the separator, columns j and j + 1 are
         # eliminated together (one pass over the columns they update, with
         # both multiplier vectors), unless column j + 1 wants a row interchange
-        paired = km == k and j + 1 + k <= nsteps - 1 and j + 1 + k <= nlim - 1
+        km1 = min(env[j + 1] - j - 1, nlim - 2 - j) if j + 1 < nlim else 0
+        paired = km >= 1 and km1 >= 1 and j + 1 + km1 <= nsteps - 1
         two = paired  # column j + 1 is then updated by column j first
         if two:
             s0 = ((j + 1) & mask) * ldw + kv
             u = W[s0 - 1]
-            wc = W[s0 : s0 + kpad]
-            for i in range(kpad):
+            wc = W[s0 : s0 + kr]
+            for i in range(kr):
                 wc[i] -= lw[i] * u  # column j + 1 by column j
             c1 = s0  # its diagonal
             big1 = abs(W[c1])
             p1 = 0
-            for i in range(1, k + 1):
+            for i in range(1, km1 + 1):
                 v = abs(W[c1 + i])
                 if v > big1:
                     big1 = v
@@ -1367,10 +1401,8 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
                 two = False  # column j + 1 takes the general step (after this one)
         ndone = 1
         if not two:
-            # rank-1 update; away from the end over kpad rows (the multipliers
-            # past km are zero, the rows they meet lie inside each column's slot)
-            kr = kpad if km == k else km
-            for c in range(j + 2 if paired else j + 1, ju + 1):
+            # rank-1 update of the columns row j reaches
+            for c in range(j + 2 if paired else j + 1, e0 + 1):
                 s0 = (c & mask) * ldw + kv + j - c + 1
                 u = W[s0 - 1]
                 wc = W[s0 : s0 + kr]
@@ -1378,29 +1410,34 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
                     wc[i] -= lw[i] * u
         else:
             ndone = 2
+            kr1 = min(-(-km1 // 4) * 4, kpad)  # rows j + 2 .. j + 1 + kr1
             inv = 1.0 / W[c1]
-            for i in range(k):
+            for i in range(km1):
                 lw1[i] = W[c1 + 1 + i] * inv
+            for i in range(km1, kr1):
+                lw1[i] = 0.0
             for r in range(nrhs):
                 bj = b[r, j + 1]
-                bs = b[r, j + 2 : j + 2 + k]
-                for i in range(k):
+                bs = b[r, j + 2 : j + 2 + km1]
+                for i in range(km1):
                     bs[i] -= lw1[i] * bj
-            jn = j + 1 + k
-            if jn > ju:
-                for c in range(ju + 1, jn + 1):
+            e1 = min(max(rx[(j + 1) & mask], e0), nlim - 1)  # row j + 1, updated by row j
+            if e1 > ju:
+                for c in range(ju + 1, e1 + 1):
                     uext[c] = c - j - 1
-                ju = jn
+                ju = e1
+            for i in range(j + 2, j + km1 + 2):  # the rows pivot row j + 1 updates
+                rx[i & mask] = max(rx[i & mask], e1)
             l00 = lw[0]
-            for i in range(k - 1):
-                lws[i] = lw[i + 1]  # column j's multipliers on the rows j + 2 ..
-            for c in range(j + 2, ju + 1):
+            for i in range(kr1):  # column j's multipliers on the rows j + 2 ..
+                lws[i] = lw[i + 1] if i + 1 < km else 0.0
+            for c in range(j + 2, e1 + 1):
                 s0 = (c & mask) * ldw + kv + j - c  # row j of column c
                 u0 = W[s0]
                 u1 = W[s0 + 1] - l00 * u0
                 W[s0 + 1] = u1
-                wc = W[s0 + 2 : s0 + 2 + kpad]
-                for i in range(kpad):
+                wc = W[s0 + 2 : s0 + 2 + kr1]
+                for i in range(kr1):
                     wc[i] -= lws[i] * u0 + lw1[i] * u1
         for jc in range(j, j + ndone):
             # column jc of U is final: kept with at least kpad rows above the
@@ -1451,16 +1488,17 @@ def _sweep_back(k, nsteps, nlim, b, W, nw, U, uptr, uext):  # pragma: no cover -
 
 @njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def _sweep_factor_two(sa, sb, locs_a, locs_b, mats, kinds, lefts, rights, mmax, k, nsteps,
-                      nlim, ba, bb, tau, W, nw, U, uptr, uext, info):  # pragma: no cover
+                      nlim, ba, bb, tau, W, nw, U, uptr, uext, env_a, env_b,
+                      info):  # pragma: no cover
     for c in prange(2):
         if c == 0:
             info[0] = _sweep_factor(sa[0], sa[1], sa[2], sa[3], locs_a, mats, kinds, lefts,
                                     rights, mmax, k, nsteps[0], nlim[0], True, ba, tau, W[0],
-                                    nw, U[0], uptr[0], uext[0])
+                                    nw, U[0], uptr[0], uext[0], env_a)
         else:
             info[1] = _sweep_factor(sb[0], sb[1], sb[2], sb[3], locs_b, mats, kinds, lefts,
                                     rights, mmax, k, nsteps[1], nlim[1], False, bb, tau, W[1],
-                                    nw, U[1], uptr[1], uext[1])
+                                    nw, U[1], uptr[1], uext[1], env_b)
 
 
 @njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
@@ -1470,6 +1508,26 @@ def _sweep_back_two(k, nsteps, nlim, ba, bb, W, nw, U, uptr, uext):  # pragma: n
             _sweep_back(k, nsteps[0], nlim[0], ba, W[0], nw, U[0], uptr[0], uext[0])
         else:
             _sweep_back(k, nsteps[1], nlim[1], bb, W[1], nw, U[1], uptr[1], uext[1])
+
+
+def _envelope(schedule: tuple, n: int, work: dict, name: str) -> np.ndarray:
+    """``env[j]``: the last row reached by an element with a column at or
+    before ``j`` (at least ``j``, non-decreasing): a bound on the rows of
+    column ``j`` and the columns of row ``j`` of the matrix (kept in ``work``
+    for the same schedule arrays)."""
+    first, last = schedule[2], schedule[3]
+    kept = work.get(name)
+    if kept is not None and kept[0] is first and kept[1] is last and kept[2].shape == (n,):
+        return kept[2]
+    env = np.arange(n, dtype=np.int64)
+    if first.size:
+        reach = np.maximum.accumulate(np.asarray(last, dtype=np.int64))
+        idx = np.searchsorted(first, np.arange(n), side="right") - 1
+        has = idx >= 0
+        env[has] = np.maximum(env[has], reach[idx[has]])
+    env = np.minimum(env, n - 1)
+    work[name] = (first, last, env)
+    return env
 
 
 def _factor_right(fac: tuple) -> np.ndarray:
@@ -1545,7 +1603,11 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     sides are forward-substituted with its multipliers, and only ``U`` is
     kept for the back substitution. This removes the memory traffic of
     zeroing, summing and re-reading a band storage (which dominates the band
-    assembly and the LU at these half-bandwidths).
+    assembly and the LU at these half-bandwidths). Each column is eliminated
+    over the rows its envelope reaches (the last row of any element with a
+    column at or before it), and each pivot row updates only the columns it
+    reaches: the zero corners of the band, which partial pivoting cannot
+    fill, are skipped.
 
     With ``reverse`` the two ends are eliminated at the same time, one per
     thread: columns ``[0, s)`` from the first one down, ``[s + w, n)`` from
@@ -1627,7 +1689,8 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         info = np.zeros(2, dtype=np.int64)
         _sweep_factor_two(tuple(schedule), tuple(sched_b), tuple(locs), tuple(locs_b), mats,
                           kinds, lefts, rights, mmax, k, nsteps, nlim, ba, bb, float(tau), W,
-                          nw, U, uptr, uext, info)
+                          nw, U, uptr, uext, _envelope(schedule, n, work, "env"),
+                          _envelope(sched_b, n, work, "env_reverse"), info)
         if np.all(info <= 0):  # else an exactly zero pivot: the one-ended sweep reports it
             # the columns each end eliminated; the rest [lo, hi) is solved densely:
             # the separator, and the columns where an end stopped before it
@@ -1668,7 +1731,8 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     uptr = _work(work, "uptr", (n + 1,), np.int64)
     uext = _work(work, "uext", (n,), np.int64)
     info = _sweep_factor(*schedule, tuple(locs), mats, kinds, lefts, rights, mmax, k, n, n,
-                         True, xt, float(tau), W, nw, U, uptr, uext)
+                         True, xt, float(tau), W, nw, U, uptr, uext,
+                         _envelope(schedule, n, work, "env"))
     if info == 0:
         _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
     return xt.T.reshape(rhs.shape), int(info)

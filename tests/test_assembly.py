@@ -233,6 +233,27 @@ def test_band_sweep_solve_matches_dense(two_ended, diagonal, tau):
                     assert hi - lo > plan[3]  # an end stopped before the separator
 
 
+def test_sweep_envelope_bounds_the_structure_tightly():
+    """The envelope the sweep eliminates over (``env[j]``: last row of column
+    ``j``, running maximum) is that of the assembled matrix: every nonzero of
+    column ``j`` lies at or above ``env[j]``, and the bound is reached, so the
+    corners of the band it skips are exactly the structural zeros."""
+    from skfem_reissner import fast_kernels
+
+    asm, K, pairs, A = _bonded_system(8, 6, 5.0, seed=3)
+    n = asm.nfree
+    env = fast_kernels._envelope(asm._schedule, n, {}, "env")
+    rows, cols = np.nonzero(A)
+    last = np.full(n, -1)
+    np.maximum.at(last, cols, rows)
+    want = np.maximum.accumulate(last)
+    assert np.array_equal(env, want)
+    assert np.all(env - np.arange(n) <= asm.half_bandwidth)
+    # the bonded pattern (nodes of 6 unknowns coupled to the next ones of
+    # both chains): the envelope is well inside the band for most columns
+    assert np.mean(env - np.arange(n)) < 0.8 * asm.half_bandwidth
+
+
 def test_band_sweep_solve_reports_a_singular_matrix():
     """A zero column: the one-ended sweep reports its pivot, the two-ended one
     falls back to it (and reports the same dof); the checks of the input."""

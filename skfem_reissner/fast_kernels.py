@@ -981,6 +981,15 @@ def _add_at(out, dofs, values):  # pragma: no cover - compiled
             out[dofs[e, i]] += values[e, i]
 
 
+@njit(**_JIT)
+def _add_at_two(out_a, out_b, dofs, values_a, values_b):  # pragma: no cover - compiled
+    for e in range(dofs.shape[0]):
+        for i in range(dofs.shape[1]):
+            d = dofs[e, i]
+            out_a[d] += values_a[e, i]
+            out_b[d] += values_b[e, i]
+
+
 def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray,
            check: bool = True) -> np.ndarray:
     """``out[dofs] += values`` with repeated indices summed, in place.
@@ -1022,6 +1031,35 @@ def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray,
     else:
         np.add.at(out, dofs, values)
     return out
+
+
+def add_at_two(out_a: np.ndarray, out_b: np.ndarray, dofs: np.ndarray, values_a: np.ndarray,
+               values_b: np.ndarray) -> None:
+    """``out_a[dofs] += values_a`` and ``out_b[dofs] += values_b`` in one pass
+    (see :func:`add_at`; ``dofs`` are not checked).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> a, b = np.zeros(2), np.zeros(2)
+    >>> add_at_two(a, b, np.array([[0, 1], [1, 1]]), np.ones((2, 2)), np.full((2, 2), 2.0))
+    >>> a.tolist(), b.tolist()
+    ([1.0, 3.0], [2.0, 6.0])
+    """
+    if not available:
+        np.add.at(out_a, dofs, values_a)
+        np.add.at(out_b, dofs, values_b)
+        return
+    for out in (out_a, out_b):
+        if not (out.dtype == np.float64 and out.ndim == 1):
+            raise ValueError("out_a and out_b must be 1-D float64 arrays")
+    dofs = np.ascontiguousarray(dofs, dtype=np.int64)
+    va = np.ascontiguousarray(values_a, dtype=float)
+    vb = np.ascontiguousarray(values_b, dtype=float)
+    if not (dofs.ndim == 2 and va.shape == dofs.shape == vb.shape):
+        raise ValueError(f"dofs {dofs.shape}, values {va.shape} and {vb.shape} must be "
+                         "equal 2-D shapes")
+    _add_at_two(out_a, out_b, dofs, va, vb)
 
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")

@@ -419,14 +419,14 @@ class _Compiled:
         mu = np.zeros((self.model.nelems, 6)) if self.interfaces else None
         for itf in self.interfaces:
             out = itf.contribute(self, state, X, J, K)
-            fast_kernels.add_at(R, itf.pair_dofs, out["res"], check=False)
-            fast_kernels.add_at(const, itf.pair_dofs, out["pair_const"], check=False)
+            fast_kernels.add_at_two(R, const, itf.pair_dofs, out["res"], out["pair_const"])
             for el, kg in out["geo"]:
                 K[el] += kg  # unique elements
             for _, c in out["const_elem"]:  # on the interface's own elements
                 fast_kernels.add_at(const, itf.unique_dofs, c, check=False)
-            for el, m in out["mu"]:
-                mu[el] += m
+            for el, m in out["mu"]:  # rows el of mu, as one compiled pass
+                fast_kernels.add_at(mu.reshape(-1), el[:, None] * 6 + np.arange(6), m,
+                                    check=False)
             groups.append((itf.pair_dofs, out["pair"]))
         return groups, const, mu
 

@@ -3,20 +3,25 @@
 :class:`~skfem_reissner.interfaces.CompiledInterface` evaluates, in every
 Newton iteration,
 
-1. the kinematics of its points (position, frame and their derivative with
-   respect to the element unknowns), :func:`point_kinematics`;
+1. the kinematics of its points (position, frame and, on request, their
+   derivative with respect to the element unknowns), :func:`point_kinematics`;
 2. per element of either layer, the tangent of the point forces, the end-force
    correction ``mu = B_s^{-T} P_s^T f`` with its geometric tangent ``G(mu)``,
    and their projection on the nodal unknowns through the condensation,
-   :func:`element_terms`;
+   :func:`element_terms`; while the element's condensation matrices are at
+   hand, the same pass writes the rows ``Pc`` of its points into the factors
+   of the pair blocks (:func:`pair_rows`);
 3. per pair of facing elements, the force stiffness (as the factors of its
    blocks, formed by the band assembly while it sums them), residual and
    constants, :func:`pair_terms`.
 
 Each pass is one compiled loop, split into chunks over the two threads, that
-writes into arrays kept between iterations. They compute exactly what the
-numpy versions in :mod:`~skfem_reissner.interfaces` compute (the tests compare
-both); the rotation helpers are those of :mod:`~skfem_reissner.fast_kernels`.
+writes into arrays kept between iterations. They compute what the numpy
+versions in :mod:`~skfem_reissner.interfaces` compute, to round-off (the tests
+compare both). The derivatives of a point are formed where they are used, from
+its kinematics, not read from a stored ``Jp``. The 3 x 3 helpers are those of
+:mod:`~skfem_reissner.fast_kernels`, inlined so that they compile with fused
+multiply-adds; the per-element projection works on 3 x 3 blocks.
 """
 
 from __future__ import annotations

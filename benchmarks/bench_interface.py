@@ -194,6 +194,8 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
     added = big["bonded_s"] - big["free_s"]
     small_row = min(rows, key=lambda r: r["nelems"])
     rest = added - sum(extra.values())
+    # what the free iteration spends outside the element kernel and the solve
+    shared = max(big["free_s"] - fr["element_s"] - fr["solve_s"], 0.0)
     room = big["free_s"] - extra["assembly and solve"] - rest
 
     def per_point(r):  # µs of interface terms per point
@@ -255,6 +257,14 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
               if extra["interface terms"] > room else "within that budget.")
            + " The parts are timed one at a time and the iteration as a whole, so on a "
            "busy machine the two disagree by a few ms."),
+          (f"* *What the ratio is a ratio of.* Of the free iteration "
+           f"({1e3 * big['free_s']:.0f} ms), the element kernel and the solve take "
+           f"{1e3 * (fr['element_s'] + fr['solve_s']):.0f} ms; the other "
+           f"{1e3 * shared:.0f} ms (the right-hand side, the recovery of the element "
+           "unknowns and the update of the state, in numpy) are the same in both cases. "
+           "Were that part compiled too, the same added time would give a ratio of "
+           f"{(big['bonded_s'] - shared) / (big['free_s'] - shared):.2f}: the target is "
+           "met with the free iteration as it is, not with a faster one."),
           ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     if SECTION in text:

@@ -141,7 +141,7 @@ def _put3(A, B):
 @njit(parallel=True, **_JITC)
 def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatures, coef, xs,
                      p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
-                     cf_out, with_jp, nchunks):  # pragma: no cover - compiled
+                     cf_out, with_jp, frames, nchunks):  # pragma: no cover - compiled
     m = elems.shape[0]
     for c in prange(nchunks):
         for n in range((m * c) // nchunks, (m * (c + 1)) // nchunks):
@@ -153,6 +153,7 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             sinc, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
             cf = cf_out[n]
             cf[0], cf[1], cf[2], cf[3], cf[4], cf[5] = alpha, beta, a1, b1, a2, b2
+            cf[6] = sinc
             Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
             Tx = _spin(sinc, alpha, beta, phix)
             Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
@@ -170,10 +171,11 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
                 phix_out[n, i] = phix[i]
                 a_out[n, i] = a[i]
                 ps_out[n, i] = ps[i]
-            _put3(Rx[n], R)
-            _put3(Ra_out[n], Ra)
-            _put3(Dx_out[n], Dx)
-            _put3(RTx_out[n], RTx)
+            if frames:
+                _put3(Rx[n], R)
+                _put3(Ra_out[n], Ra)
+                _put3(Dx_out[n], Dx)
+                _put3(RTx_out[n], RTx)
             if not with_jp:
                 continue
             # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
@@ -191,7 +193,7 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
 
 def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
                      offsets: np.ndarray, store: dict | None = None,
-                     jacobian: bool = True) -> dict[str, np.ndarray]:
+                     jacobian: bool = True, frames: bool = True) -> dict[str, np.ndarray]:
     """Kinematics of interior points of material-basis elements, compiled.
 
     Same keys and values as
@@ -199,8 +201,8 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     ones the interfaces use (``p``, ``Rx``, ``Jp``, ``x``, ``phix``, ``a``,
     ``Ra``, ``Dx``, ``ps``, ``RaT_x``), with ``Jp`` of shape (m, 3, 18): the
     multiplier columns, which are zero, are left out. One more key,
-    ``coefficients`` (m, 6), keeps ``alpha, beta, a1, b1, a2, b2`` of
-    ``|x Omega|^2`` for the load tangent of the per-element pass.
+    ``coefficients`` (m, 7), keeps ``alpha, beta, a1, b1, a2, b2, sinc`` of
+    ``|x Omega|^2`` for the per-element pass.
 
     Parameters
     ----------
@@ -218,6 +220,12 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
         Whether to form ``Jp``. The compiled passes do not read it (they form
         the derivatives they need from the other keys), so the interfaces
         leave it out.
+    frames : bool
+        Whether to keep the 3 x 3 matrices ``Rx``, ``Ra``, ``Dx`` and
+        ``RaT_x``. The per-element pass forms ``Ra``, ``T_x`` and ``D_x``
+        again from the quaternions, ``phix``, ``a`` and ``coefficients``
+        (cheaper than writing and reading them back), so interfaces in the
+        global frame, which need no point frame, leave them out.
 
     Returns
     -------
@@ -238,19 +246,21 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     store = {} if store is None else store
     m = elems.shape[0]
     out = {
-        "p": _buffer(store, "p", (m, 3)), "Rx": _buffer(store, "Rx", (m, 3, 3)),
-        "x": _buffer(store, "x", (m,)),
+        "p": _buffer(store, "p", (m, 3)), "x": _buffer(store, "x", (m,)),
         "phix": _buffer(store, "phix", (m, 3)), "a": _buffer(store, "a", (m, 3)),
-        "Ra": _buffer(store, "Ra", (m, 3, 3)), "Dx": _buffer(store, "Dx", (m, 3, 3)),
-        "ps": _buffer(store, "ps", (m, 3)), "RaT_x": _buffer(store, "RaT_x", (m, 3, 3)),
-        "coefficients": _buffer(store, "coefficients", (m, 6)),
+        "ps": _buffer(store, "ps", (m, 3)),
+        "coefficients": _buffer(store, "coefficients", (m, 7)),
     }
+    names = ("Rx", "Ra", "Dx", "RaT_x")
+    if frames:
+        out.update({name: _buffer(store, name, (m, 3, 3)) for name in names})
+    mats = [out[name] if frames else np.zeros((1, 3, 3)) for name in names]
     Jp = _jp_buffer(store, m) if jacobian else np.zeros((1, 3, 18))
     _kinematics_loop(
         elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, ea,
         state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
-        out["p"], out["Rx"], Jp, out["x"], out["phix"], out["a"], out["Ra"],
-        out["Dx"], out["ps"], out["RaT_x"], out["coefficients"], jacobian, _chunks(m))
+        out["p"], mats[0], Jp, out["x"], out["phix"], out["a"], mats[1], mats[2], out["ps"],
+        mats[3], out["coefficients"], jacobian, frames, _chunks(m))
     if jacobian:
         out["Jp"] = Jp
     return out
@@ -262,7 +272,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 
 
 @njit(**_JITC)
-def _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force,
+def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force,
                       cf):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from
     ``Q`` and add ``P_s^T force[n]`` to ``v``.
@@ -274,7 +284,8 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force,
     formed from its kinematics (what :func:`point_kinematics` writes into
     ``Jp``): ``dp/dtheta_a = -[arm]``, ``dp/dGamma = x R_a T_x`` and
     ``dp/dkappa = x^2 R_a D_x - x [p_s] R_a T_x``, ``arm = x R_a T_x a +
-    p_s``.
+    p_s``; ``Ran``, ``RTn`` and ``RD`` are ``R_a``, ``R_a T_x`` and ``R_a D_x``
+    of the point.
     """
     xn = x[n]
     x2 = xn * xn
@@ -283,9 +294,6 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force,
     Sf = _skew(f)
     Sp = _skew(psn)
     nu = _cross(psn, f)
-    Ran = _get(Ra[n], 0, 0)
-    RTn = _get(RTx[n], 0, 0)
-    RD = _mm(Ran, _get(Dx[n], 0, 0))
     yf = _mtv(Ran, f)
     ynu = _mtv(Ran, nu)
     phi = (phix[n, 0], phix[n, 1], phix[n, 2])
@@ -505,7 +513,7 @@ def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
 
 
 @njit(inline="always", **_JITC)
-def _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
+def _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot,
                m):  # pragma: no cover - compiled
     """Rows ``Pc`` of point ``n`` (side A below ``m``, B from ``m``) in the
     factor ``left`` of its pair, and the constant part ``cp[n]`` of its
@@ -524,12 +532,10 @@ def _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
     sg = -1.0 if side else 1.0
     xn = x[n]
     psn = (ps[n, 0], ps[n, 1], ps[n, 2])
-    RTn = _get(RTx[n], 0, 0)
     wx = _mv(RTn, (a[n, 0], a[n, 1], a[n, 2]))
     arm = (xn * wx[0] + psn[0], xn * wx[1] + psn[1], xn * wx[2] + psn[2])
     JG = _msc(xn, RTn)
-    Jk = _msub(_msc(xn * xn, _mm(_get(Ra[n], 0, 0), _get(Dx[n], 0, 0))),
-               _msc(xn, _mm(_skew(psn), RTn)))
+    Jk = _msub(_msc(xn * xn, RD), _msc(xn, _mm(_skew(psn), RTn)))
     for cb in range(4):  # nodal column blocks r_a, theta_a, r_b, theta_b
         P = _msc(-1.0, _madd(_mm(JG, _get(Xe, 0, 3 * cb)), _mm(Jk, _get(Xe, 3, 3 * cb))))
         if cb == 0:
@@ -546,9 +552,9 @@ def _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
 
 
 @njit(parallel=True, **_JITC)
-def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, cf, force, L, K0, cho, ea,
-                  eb, q, strains, curvatures, X, coef, xs, K, cel, mu_out, rows, left, cp,
-                  point_pair, point_slot, m, nchunks):  # pragma: no cover - compiled
+def _element_loop(uel, ptr, order, x, phix, a, ps, cf, force, L, K0, cho, ea, eb, q, strains,
+                  curvatures, X, coef, xs, K, cel, mu_out, rows, left, cp, point_pair,
+                  point_slot, m, nchunks):  # pragma: no cover - compiled
     k = uel.shape[0]
     for c in prange(nchunks):
         Q = np.empty((12, 12))
@@ -564,12 +570,20 @@ def _element_loop(uel, ptr, order, x, phix, a, Ra, Dx, ps, RTx, cf, force, L, K0
                     Q[i, j] = 0.0
             for i in range(6):
                 v[i] = 0.0
+            na = ea[e]
+            Ran = _to_matrix((q[0, na], q[1, na], q[2, na], q[3, na]))
             for t in range(ptr[kk], ptr[kk + 1]):
                 n = order[t]
-                _sub_load_tangent(Q, v, n, x, phix, a, Ra, Dx, ps, RTx, force, cf)
+                # T_x and D_x of the point (what point_kinematics forms) from its
+                # phix, a and coefficients
+                phi = (phix[n, 0], phix[n, 1], phix[n, 2])
+                alpha, beta = cf[n, 0], cf[n, 1]
+                RTn = _mm(Ran, _spin(cf[n, 6], alpha, beta, phi))
+                RD = _mm(Ran, _tangent_derivative(phi, (a[n, 0], a[n, 1], a[n, 2]), alpha,
+                                                  beta, cf[n, 2], cf[n, 3]))
+                _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force, cf)
                 if rows:
-                    _pair_rows(n, Xe, x, a, Ra, Dx, ps, RTx, left, cp, point_pair, point_slot,
-                               m)
+                    _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot, m)
             # Q = -d(P^T f) - G(mu): the element's share of the point forces
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
@@ -696,8 +710,8 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
     else:
         left, cp, pp, sl = rows["left"], rows["cp"], rows["point_pair"], rows["point_slot"]
         m = pp.shape[0]
-    _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["Ra"], kin["Dx"],
-                  kin["ps"], kin["RaT_x"], kin["coefficients"], np.ascontiguousarray(force),
+    _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["ps"],
+                  kin["coefficients"], np.ascontiguousarray(force),
                   geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
                   state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
                   K, cel, mu, rows is not None, left, cp, pp, sl, m, _chunks(k))

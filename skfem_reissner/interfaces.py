@@ -411,9 +411,11 @@ class CompiledInterface:
         if _compiled():
             if not hasattr(self, "_store"):
                 self._store = {}
-            # the compiled passes form the derivatives they need themselves
+            # the compiled passes form the derivatives they need themselves, and
+            # the point frames only in the interface frame
             return interface_kernels.point_kinematics(
-                comp.geometry, comp.ea, state, elems, xi, offset, self._store, jacobian=False)
+                comp.geometry, comp.ea, state, elems, xi, offset, self._store, jacobian=False,
+                frames=self.local)
         r, q = state.positions, state.quaternions
         ea = comp.ea[elems]
         return interior_point_kinematics(

@@ -238,6 +238,7 @@ class Assembler:
             self._buffer = None  # band storage of the dgbsv path, reused
             self._work = {}  # arrays of the compiled band solve, reused
             self._reverse = None  # plan of the two-ended solve, on first use
+            self._absorb = self._absorb_plan()
             return
         rows, cols = [], []
         for loc in locs:
@@ -337,6 +338,59 @@ class Assembler:
                                    factors=factors)
         return summed[: self._nslots].reshape(self.nfree, self._ldab).T
 
+    def _absorb_plan(self) -> dict | None:
+        """Elements of group 0 whose dofs are a slot of an element of a larger
+        group (a beam element of each layer in its pair block): the sweep
+        can sum them within that block, when it is factored, instead of on
+        their own. None when there are none (built once).
+
+        Returns ``{"groups": {g: (nelems_g, nslots) arrays}, "schedule":
+        ...}``, the schedule without the absorbed elements of group 0.
+        """
+        locs = self._locs
+        if len(locs) < 2 or locs[0].shape[0] == 0:
+            return None
+        base = locs[0]
+        n0, m0 = base.shape
+        arrays, taken = {}, np.zeros(n0, dtype=bool)
+        for g in range(1, len(locs)):
+            nel, m = locs[g].shape
+            if nel == 0 or m <= m0 or m % m0:
+                continue
+            slots = locs[g].reshape(nel * (m // m0), m0)
+            rows, inv = np.unique(np.concatenate([base, slots]), axis=0, return_inverse=True)
+            inv = inv.ravel()
+            first = np.full(rows.shape[0], -1, dtype=np.int64)
+            first[inv[:n0][::-1]] = np.arange(n0)[::-1]  # the lowest element of each row
+            cand = first[inv[n0:]]
+            cand[cand >= 0] = np.where(taken[cand[cand >= 0]], -1, cand[cand >= 0])
+            # each element once: the first slot that matches it
+            ok = np.flatnonzero(cand >= 0)
+            _, keep = np.unique(cand[ok], return_index=True)
+            a = np.full(slots.shape[0], -1, dtype=np.int64)
+            a[ok[keep]] = cand[ok[keep]]
+            if np.any(a >= 0):
+                taken[a[a >= 0]] = True
+                arrays[g] = a.reshape(nel, m // m0)
+        if not arrays:
+            return None
+        g, e = self._schedule[0], self._schedule[1]
+        keep = ~((g == 0) & taken[np.where(g == 0, e, 0)])
+        return {"groups": arrays, "schedule": tuple(v[keep] for v in self._schedule)}
+
+    def _sweep_plan(self, factors: list) -> tuple:
+        """``(schedule, reverse, absorb)`` of the sweep for these factors: the
+        element blocks of group 0 are summed within the blocks that take them
+        in (:meth:`_absorb_plan`) when those are factored and group 0 is not."""
+        plan = self._absorb
+        use = (plan is not None and factors[0] is None
+               and all(factors[g] is not None for g in plan["groups"]))
+        two = self._two_ended() is not None
+        if not use:
+            return self._schedule, self._reversed(False) if two else None, None
+        arrays = tuple(plan["groups"].get(g) for g in range(len(self._locs)))
+        return plan["schedule"], self._reversed(True) if two else None, (0, arrays)
+
     def _two_ended(self) -> tuple | None:
         """The plan of the two-ended sweep of
         :func:`~skfem_reissner.fast_kernels.band_sweep_solve` when numba has
@@ -358,27 +412,39 @@ class Assembler:
         unknowns are strongly coupled, so a pivot is rarely wanted across its
         boundary.
         """
+        return self._reversed(merged=False)
+
+    def _reversed(self, merged: bool) -> tuple | None:
+        """The two-ended plan for the schedule with (``merged``) or without
+        the absorbed elements (see :meth:`_two_ended_plan`)."""
         if self._reverse is None:
-            n, k = self.nfree, self.half_bandwidth
-            plan = False
-            node = self.free_dofs // 6
-            starts = np.append(np.flatnonzero(np.diff(node, prepend=-1)), n)
-            # for each start s, the first start at least k further on
-            ends = starts[np.minimum(np.searchsorted(starts, starts + k), starts.size - 1)]
-            w = ends - starts
-            ok = (starts > 0) & (w >= k) & (w < 2 * k) & (starts + w < n)
-            if np.any(ok):
-                cand = np.flatnonzero(ok)
-                bal = np.abs(2 * starts[cand] + w[cand] - n)  # |top - bottom|
-                i = cand[np.argmin(bal)]
-                g, e, first, last = self._schedule
-                rfirst, rlast = n - 1 - last, n - 1 - first
-                order = np.argsort(rfirst, kind="stable")
-                sched = (g[order], e[order], rfirst[order], rlast[order])
-                locs = tuple(np.where(loc >= 0, n - 1 - loc, -1) for loc in self._locs)
-                plan = (sched, locs, int(starts[i]), int(w[i]))
-            self._reverse = plan
-        return self._reverse or None
+            self._reverse = {}
+        if merged not in self._reverse:
+            self._reverse[merged] = self._plan(
+                self._absorb["schedule"] if merged else self._schedule)
+        return self._reverse[merged] or None
+
+    def _plan(self, schedule: tuple) -> tuple | bool:
+        """The two-ended plan of :meth:`_two_ended_plan` on ``schedule``."""
+        n, k = self.nfree, self.half_bandwidth
+        plan = False
+        node = self.free_dofs // 6
+        starts = np.append(np.flatnonzero(np.diff(node, prepend=-1)), n)
+        # for each start s, the first start at least k further on
+        ends = starts[np.minimum(np.searchsorted(starts, starts + k), starts.size - 1)]
+        w = ends - starts
+        ok = (starts > 0) & (w >= k) & (w < 2 * k) & (starts + w < n)
+        if np.any(ok):
+            cand = np.flatnonzero(ok)
+            bal = np.abs(2 * starts[cand] + w[cand] - n)  # |top - bottom|
+            i = cand[np.argmin(bal)]
+            g, e, first, last = schedule
+            rfirst, rlast = n - 1 - last, n - 1 - first
+            order = np.argsort(rfirst, kind="stable")
+            sched = (g[order], e[order], rfirst[order], rlast[order])
+            locs = tuple(np.where(loc >= 0, n - 1 - loc, -1) for loc in self._locs)
+            plan = (sched, locs, int(starts[i]), int(w[i]))
+        return plan
 
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
         """Assemble the free-dof matrix and solve ``K x = rhs``.
@@ -408,9 +474,10 @@ class Assembler:
             k = self.half_bandwidth
             if fast_kernels.available:
                 mats, factors = self._groups(element_matrices)
+                schedule, reverse, absorb = self._sweep_plan(factors)
                 x, info = fast_kernels.band_sweep_solve(
-                    self._schedule, self._locs, mats, k, self.nfree, rhs_free,
-                    factors=factors, reverse=self._two_ended(), work=self._work)
+                    schedule, self._locs, mats, k, self.nfree, rhs_free, factors=factors,
+                    reverse=reverse, work=self._work, absorb=absorb)
             else:
                 # the band storage is reused across calls (no fresh pages for
                 # every Newton iteration); dgbsv overwrites it with the factors

@@ -1244,8 +1244,8 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
 
 @njit(cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts, rights,
-                  mmax, k, nsteps, nlim, own_ss, b, tau, W, nw, U, uptr, uext,
-                  env):  # pragma: no cover - compiled
+                  mmax, k, nsteps, nlim, own_ss, b, tau, W, nw, U, uptr, uext, env,
+                  g0, absorbs, absorb):  # pragma: no cover - compiled
     """Assemble, factorise and forward-substitute the first ``nsteps`` columns.
 
     The matrix is that of rows and columns ``[0, nlim)`` of the elements (in
@@ -1275,6 +1275,13 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
     each pivot row that updates it, and moves with it in an interchange).
     In a band of blocks (the unknowns of the nodes coupled to the next node)
     this skips the zero corners of the band, about a third of the work.
+
+    A factored group ``g`` with ``absorbs[g]`` takes in matrices of the
+    (dense) group ``g0``: ``absorb[g][e, s] >= 0`` is an element of ``g0``
+    whose dofs are those of slot ``s`` (``m0`` columns from ``s m0``) of
+    element ``e`` of ``g``; it is added to that block once formed, and the
+    schedule holds no entry of its own for it (one sum into the band instead
+    of two).
     """
     kv = 2 * k
     ldw = 3 * k + 1
@@ -1323,6 +1330,18 @@ def _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, 
             src = mats[g][e - ef]
             if factored:  # the block, formed here (in cache)
                 _form_block(lefts[g][ef], rights[g][ef], kind, DL, blk)
+                if absorbs[g]:  # with the element blocks it takes in
+                    ab = absorb[g]
+                    m0 = mats[g0].shape[1]
+                    for sl in range(ab.shape[1]):
+                        ea = ab[e, sl]
+                        if ea >= 0:
+                            K0 = mats[g0][ea]
+                            o = sl * m0
+                            for jj in range(m0):
+                                bj = blk[o + jj]
+                                for i in range(m0):
+                                    bj[o + i] += K0[i, jj]
             for jj in range(m):
                 c = le[jj]
                 if c < 0 or c >= nlim:
@@ -1526,17 +1545,17 @@ def _sweep_back(k, nsteps, nlim, b, W, nw, U, uptr, uext):  # pragma: no cover -
 
 @njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
 def _sweep_factor_two(sa, sb, locs_a, locs_b, mats, kinds, lefts, rights, mmax, k, nsteps,
-                      nlim, ba, bb, tau, W, nw, U, uptr, uext, env_a, env_b,
-                      info):  # pragma: no cover
+                      nlim, ba, bb, tau, W, nw, U, uptr, uext, env_a, env_b, g0, absorbs,
+                      absorb, info):  # pragma: no cover
     for c in prange(2):
         if c == 0:
             info[0] = _sweep_factor(sa[0], sa[1], sa[2], sa[3], locs_a, mats, kinds, lefts,
                                     rights, mmax, k, nsteps[0], nlim[0], True, ba, tau, W[0],
-                                    nw, U[0], uptr[0], uext[0], env_a)
+                                    nw, U[0], uptr[0], uext[0], env_a, g0, absorbs, absorb)
         else:
             info[1] = _sweep_factor(sb[0], sb[1], sb[2], sb[3], locs_b, mats, kinds, lefts,
                                     rights, mmax, k, nsteps[1], nlim[1], False, bb, tau, W[1],
-                                    nw, U[1], uptr[1], uext[1], env_b)
+                                    nw, U[1], uptr[1], uext[1], env_b, g0, absorbs, absorb)
 
 
 @njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
@@ -1546,6 +1565,34 @@ def _sweep_back_two(k, nsteps, nlim, ba, bb, W, nw, U, uptr, uext):  # pragma: n
             _sweep_back(k, nsteps[0], nlim[0], ba, W[0], nw, U[0], uptr[0], uext[0])
         else:
             _sweep_back(k, nsteps[1], nlim[1], bb, W[1], nw, U[1], uptr[1], uext[1])
+
+
+def _absorb_arguments(absorb: tuple | None, locs: tuple, kinds: np.ndarray):
+    """``(g0, absorbs, arrays)`` of the kernels for ``absorb`` of
+    :func:`band_sweep_solve` (checked), or the arguments that absorb nothing."""
+    none = np.full((1, 1), -1, dtype=np.int64)
+    if absorb is None:
+        return 0, np.zeros(len(locs), dtype=np.bool_), tuple(none for _ in locs)
+    g0, arrays = absorb
+    g0 = int(g0)
+    if not (0 <= g0 < len(locs)) or kinds[g0] != 0 or len(arrays) != len(locs):
+        raise ValueError("absorb needs a dense group g0 and one entry per group")
+    m0 = locs[g0].shape[1]
+    flags, out = [], []
+    for g, a in enumerate(arrays):
+        if a is None:
+            flags.append(False)
+            out.append(none)
+            continue
+        a = np.ascontiguousarray(a, dtype=np.int64)
+        nel, m = locs[g].shape
+        if kinds[g] == 0 or a.shape != (nel, m // m0) or m % m0 or a.max(initial=-1) >= \
+                locs[g0].shape[0]:
+            raise ValueError(f"absorb of group {g}: a factored group and an array of "
+                             f"shape ({nel}, {m // max(m0, 1)}) of elements of group {g0}")
+        flags.append(True)
+        out.append(a)
+    return g0, np.array(flags, dtype=np.bool_), tuple(out)
 
 
 def _envelope(schedule: tuple, n: int, work: dict, name: str) -> np.ndarray:
@@ -1630,7 +1677,8 @@ def _work(work: dict, name: str, shape: tuple[int, ...], dtype=np.float64) -> np
 def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: int,
                      rhs: np.ndarray, factors: tuple | None = None,
                      reverse: tuple | None = None, tau: float = 0.1,
-                     work: dict | None = None) -> tuple[np.ndarray, int]:
+                     work: dict | None = None,
+                     absorb: tuple | None = None) -> tuple[np.ndarray, int]:
     """Assemble and solve ``A x = rhs`` in one sweep along the band.
 
     The matrix of :func:`band_assemble` (same ``schedule``, ``locs``,
@@ -1673,6 +1721,14 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         Pivoting threshold in (0, 1].
     work : dict, optional
         Arrays kept between calls.
+    absorb : tuple, optional
+        ``(g0, arrays)``: the matrices of the dense group ``g0`` that factored
+        groups take in, ``arrays[g]`` (``None`` for a group that takes none)
+        of shape ``(nelems_g, nslots)``, ``arrays[g][e, s]`` the element of
+        ``g0`` whose dofs (``locs[g0][e0]``) are ``locs[g][e, s m0 : (s + 1)
+        m0]``, or -1. The schedules (``schedule`` and that of ``reverse``) must
+        then leave those elements of ``g0`` out: each is summed once, within
+        the block that takes it in.
 
     Returns
     -------
@@ -1702,6 +1758,7 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         raise ValueError(f"rhs must have shape ({n},) or ({n}, nrhs), got {rhs.shape}")
     kinds, lefts, rights, mats = _split_factors(mats, factors)
     mmax = max([loc.shape[1] for loc in locs] + [1])
+    g0, absorbs, absorb_arrays = _absorb_arguments(absorb, locs, kinds)
     k = int(k)
     ldw = 3 * k + 1
     # ring slots: a power of two, at least 3 k + 1 (what a stopped end keeps,
@@ -1728,7 +1785,8 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         _sweep_factor_two(tuple(schedule), tuple(sched_b), tuple(locs), tuple(locs_b), mats,
                           kinds, lefts, rights, mmax, k, nsteps, nlim, ba, bb, float(tau), W,
                           nw, U, uptr, uext, _envelope(schedule, n, work, "env"),
-                          _envelope(sched_b, n, work, "env_reverse"), info)
+                          _envelope(sched_b, n, work, "env_reverse"), g0, absorbs,
+                          absorb_arrays, info)
         if np.all(info <= 0):  # else an exactly zero pivot: the one-ended sweep reports it
             # the columns each end eliminated; the rest [lo, hi) is solved densely:
             # the separator, and the columns where an end stopped before it
@@ -1770,7 +1828,7 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     uext = _work(work, "uext", (n,), np.int64)
     info = _sweep_factor(*schedule, tuple(locs), mats, kinds, lefts, rights, mmax, k, n, n,
                          True, xt, float(tau), W, nw, U, uptr, uext,
-                         _envelope(schedule, n, work, "env"))
+                         _envelope(schedule, n, work, "env"), g0, absorbs, absorb_arrays)
     if info == 0:
         _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
     return xt.T.reshape(rhs.shape), int(info)

@@ -240,7 +240,7 @@ def test_sweep_envelope_bounds_the_structure_tightly():
     corners of the band it skips are exactly the structural zeros."""
     from skfem_reissner import fast_kernels
 
-    asm, K, pairs, A = _bonded_system(8, 6, 5.0, seed=3)
+    asm, _, _, A = _bonded_system(8, 6, 5.0, seed=3)
     n = asm.nfree
     env = fast_kernels._envelope(asm._schedule, n, {}, "env")
     rows, cols = np.nonzero(A)
@@ -362,3 +362,63 @@ def test_band_sweep_solve_on_the_smallest_systems(n):
                                                 tau=1.0)
         assert info == 0
         assert np.allclose(A @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("bonded", ["all", "part"])
+@pytest.mark.parametrize("two_ended", [False, True])
+def test_sweep_sums_beam_blocks_within_the_pair_blocks(bonded, two_ended, monkeypatch):
+    """Beam elements whose dofs are one half of a factored pair block are
+    summed within that block (once, and left out of the schedule); elements
+    outside the bonded part keep their own entry. The solve equals the dense
+    one, from one end and from both, with pivoting; dense pair blocks take
+    the plain schedule."""
+    from skfem_reissner import fast_kernels
+    from skfem_reissner.assembly import FactoredBlocks
+
+    if not fast_kernels.available:
+        pytest.skip("numba is not installed")
+    if two_ended and fast_kernels.numba.get_num_threads() < 2:
+        pytest.skip("needs numba with two threads")
+    nel = 30
+    nn = nel + 1
+    nd = 12 * nn
+    chain_a = np.array([np.r_[6 * e : 6 * e + 12] for e in range(nel)])
+    chain_b = chain_a + 6 * nn
+    bond = np.arange(nel) if bonded == "all" else np.arange(5, 21)
+    groups = [np.concatenate([chain_a, chain_b]),
+              np.concatenate([chain_a[bond], chain_b[bond]], axis=1)]
+    free = np.ones(nd, dtype=bool)
+    free[:6] = False
+    free[6 * nn : 6 * nn + 6] = False
+    asm = Assembler(groups, nd, free)
+    plan = asm._absorb
+    assert plan is not None
+    absorbed = plan["groups"][1]
+    # each bonded element of either chain, in its own slot, and nothing else
+    assert absorbed.tolist() == [[e, nel + e] for e in bond]
+    assert plan["schedule"][0].size == asm._schedule[0].size - 2 * bond.size
+    rng = np.random.default_rng(7)
+    K = rng.normal(size=(2 * nel, 12, 12)) + 2.0 * np.eye(12)  # weak: rows swap
+    pairs = FactoredBlocks(rng.normal(size=(bond.size, 6, 24)),
+                           middle=rng.normal(size=(bond.size, 2, 3, 3)))
+    A = np.zeros((nd, nd))
+    for dofs, mats in zip(groups, (K, np.asarray(pairs))):
+        for e in range(dofs.shape[0]):
+            A[np.ix_(dofs[e], dofs[e])] += mats[e]
+    f = asm.free_dofs
+    A = A[np.ix_(f, f)]
+    b = rng.normal(size=asm.nfree)
+    monkeypatch.setattr(Assembler, "TWO_ENDED_MIN", 0 if two_ended else 10 ** 9)
+    assert (asm._two_ended() is not None) is two_ended
+    factors = asm._groups([K, pairs])[1]
+    schedule, _, absorb = asm._sweep_plan(factors)
+    assert absorb is not None and schedule is plan["schedule"]
+    assert asm._sweep_plan(asm._groups([K, np.asarray(pairs)])[1])[2] is None
+    for mats in ([K, pairs], [K, np.asarray(pairs)]):
+        x = asm.solve(mats, b)
+        backward = np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max())
+        assert backward < 1e-14
+    with pytest.raises(ValueError, match="absorb"):
+        fast_kernels.band_sweep_solve(schedule, asm._locs, *asm._groups([K, pairs])[:1],
+                                      asm.half_bandwidth, asm.nfree, b, factors=factors,
+                                      absorb=(0, (None, absorbed[:, :1])))

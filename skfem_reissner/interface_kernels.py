@@ -45,7 +45,11 @@ _JITC = dict(_JIT, fastmath={"contract"})
 # as compiled functions they keep their own (no contraction), and their
 # products and sums stay apart (measured: the per-element projection takes
 # twice as long). Each is rebuilt on a namespace where the helpers it calls
-# are the inlined ones too. The element kernel keeps its own flags.
+# are the inlined ones too. The element kernel keeps its own flags. The larger
+# routines of the per-element pass (_sub_load_tangent, _end_force, _pair_rows,
+# _project) are functions of their own: inlined as well into the parallel
+# loop, they made the first compilation of a bonded model take 2.5 times as
+# long (93 s against 37 s) for no measurable gain.
 _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
             "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
             "_tangent_derivative", "_tangent_second_derivative", "_get")
@@ -338,7 +342,7 @@ def _add3(Q, r0, c0, s, B):
             Q[r0 + i, c0 + j] += s * B[3 * i + j]
 
 
-@njit(inline="always", **_JITC)
+@njit(**_JITC)
 def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs, rhs,
                mu, mu_out):  # pragma: no cover - compiled
     """``mu = B_s^{-T} v`` into ``mu_out`` and ``Q -= G(mu)`` (see ``_end_force_terms``).
@@ -512,7 +516,7 @@ def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
                     Ke[9 + i, j] += b_b[t]
 
 
-@njit(inline="always", **_JITC)
+@njit(**_JITC)
 def _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot,
                m):  # pragma: no cover - compiled
     """Rows ``Pc`` of point ``n`` (side A below ``m``, B from ``m``) in the

@@ -49,7 +49,7 @@ _JITC = dict(_JIT, fastmath={"contract"})
 # routines of the per-element pass (_sub_load_tangent, _end_force, _pair_rows,
 # _project) are functions of their own: inlined as well into the parallel
 # loop, they made the first compilation of a bonded model take 2.5 times as
-# long (93 s against 37 s) for no measurable gain.
+# long (93 s against 40 s) for no measurable gain.
 _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
             "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
             "_tangent_derivative", "_tangent_second_derivative", "_get")

@@ -363,7 +363,7 @@ class Assembler:
             first = np.full(rows.shape[0], -1, dtype=np.int64)
             first[inv[:n0][::-1]] = np.arange(n0)[::-1]  # the lowest element of each row
             cand = first[inv[n0:]]
-            cand[cand >= 0] = np.where(taken[cand[cand >= 0]], -1, cand[cand >= 0])
+            cand[(cand >= 0) & taken[np.maximum(cand, 0)]] = -1  # taken by a group before
             # each element once: the first slot that matches it
             ok = np.flatnonzero(cand >= 0)
             _, keep = np.unique(cand[ok], return_index=True)

@@ -32,7 +32,17 @@ import numpy as np
 
 from . import fast_kernels
 from .assembly import FactoredBlocks
-from .fast_kernels import _COEF, _JIT, _XS, _coefficients, _lu_solve, available, njit, prange
+from .fast_kernels import (
+    _COEF,
+    _JIT,
+    _XS,
+    _ZERO33,
+    _coefficients,
+    _lu_solve,
+    available,
+    njit,
+    prange,
+)
 
 __all__ = ["element_terms", "pair_rows", "pair_terms", "point_kinematics"]
 
@@ -160,7 +170,9 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             cf[6] = sinc
             Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
             Tx = _spin(sinc, alpha, beta, phix)
-            Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
+            # D_x only where it is kept or used (the interfaces form it again)
+            Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1) if frames or with_jp \
+                else _ZERO33
             Ex = _spin(1.0 - alpha * th2, sinc, alpha, phix)
             R = _mm(Ra, Ex)
             s = (offsets[n, 0], offsets[n, 1], offsets[n, 2])
@@ -275,8 +287,16 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
 # ---------------------------------------------------------------------------
 
 
+@njit(inline="always", **_JITC)
+def _point_arm(n, x, a, ps, RTn):  # pragma: no cover - compiled
+    """``arm = x R_a T_x a + p_s`` of point ``n``: ``p - r_a``."""
+    wx = _mv(RTn, (a[n, 0], a[n, 1], a[n, 2]))
+    xn = x[n]
+    return (xn * wx[0] + ps[n, 0], xn * wx[1] + ps[n, 1], xn * wx[2] + ps[n, 2])
+
+
 @njit(**_JITC)
-def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force,
+def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force,
                       cf):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from
     ``Q`` and add ``P_s^T force[n]`` to ``v``.
@@ -288,8 +308,8 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force,
     formed from its kinematics (what :func:`point_kinematics` writes into
     ``Jp``): ``dp/dtheta_a = -[arm]``, ``dp/dGamma = x R_a T_x`` and
     ``dp/dkappa = x^2 R_a D_x - x [p_s] R_a T_x``, ``arm = x R_a T_x a +
-    p_s``; ``Ran``, ``RTn`` and ``RD`` are ``R_a``, ``R_a T_x`` and ``R_a D_x``
-    of the point.
+    p_s``; ``Ran``, ``RTn``, ``RD`` and ``arm`` are ``R_a``, ``R_a T_x``, ``R_a
+    D_x`` and ``arm`` of the point (:func:`_point_arm`).
     """
     xn = x[n]
     x2 = xn * xn
@@ -310,8 +330,6 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force,
     H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
     B = _mm(Sf, Sp)
     BRT = _mm(B, RTn)
-    wx = _mv(RTn, av)
-    arm = (xn * wx[0] + psn[0], xn * wx[1] + psn[1], xn * wx[2] + psn[2])
     SfRT = _mm(Sf, RTn)
     # theta_a row: -[f] dp/d(theta_a, Gamma, kappa) (dp/dtheta_b is zero)
     _add3(Q, 0, 0, 1.0, _mm(Sf, _skew(arm)))
@@ -517,7 +535,7 @@ def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
 
 
 @njit(**_JITC)
-def _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot,
+def _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
                m):  # pragma: no cover - compiled
     """Rows ``Pc`` of point ``n`` (side A below ``m``, B from ``m``) in the
     factor ``left`` of its pair, and the constant part ``cp[n]`` of its
@@ -536,8 +554,6 @@ def _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot,
     sg = -1.0 if side else 1.0
     xn = x[n]
     psn = (ps[n, 0], ps[n, 1], ps[n, 2])
-    wx = _mv(RTn, (a[n, 0], a[n, 1], a[n, 2]))
-    arm = (xn * wx[0] + psn[0], xn * wx[1] + psn[1], xn * wx[2] + psn[2])
     JG = _msc(xn, RTn)
     Jk = _msub(_msc(xn * xn, RD), _msc(xn, _mm(_skew(psn), RTn)))
     for cb in range(4):  # nodal column blocks r_a, theta_a, r_b, theta_b
@@ -585,9 +601,11 @@ def _element_loop(uel, ptr, order, x, phix, a, ps, cf, force, L, K0, cho, ea, eb
                 RTn = _mm(Ran, _spin(cf[n, 6], alpha, beta, phi))
                 RD = _mm(Ran, _tangent_derivative(phi, (a[n, 0], a[n, 1], a[n, 2]), alpha,
                                                   beta, cf[n, 2], cf[n, 3]))
-                _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force, cf)
+                arm = _point_arm(n, x, a, ps, RTn)
+                _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force, cf)
                 if rows:
-                    _pair_rows(n, Xe, x, a, RTn, RD, ps, left, cp, point_pair, point_slot, m)
+                    _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
+                               m)
             # Q = -d(P^T f) - G(mu): the element's share of the point forces
             _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
                        rhs, mu, mu_out[kk])
@@ -635,14 +653,15 @@ def pair_rows(ptr: np.ndarray, order: np.ndarray, two_sided: bool,
         store["pair_left"] = np.zeros(shape)
         store.pop("pair_right", None)
         store.pop("pair_middle", None)
-        npts = order.shape[0]
-        pp = np.empty(npts, dtype=np.int64)
-        sl = np.empty(npts, dtype=np.int64)
+        m = order.shape[0]
+        pp = np.empty(m, dtype=np.int64)
+        sl = np.empty(m, dtype=np.int64)
         pp[order] = np.repeat(np.arange(npairs), counts)
-        sl[order] = np.arange(npts) - np.repeat(ptr[:-1], counts)
+        sl[order] = np.arange(m) - np.repeat(ptr[:-1], counts)
         store["point_pair"], store["point_slot"] = pp, sl
-    npts = order.shape[0] * (2 if two_sided else 1)
-    return {"left": store["pair_left"], "cp": _buffer(store, "pair_cp", (npts, 3)),
+    nsides = 2 if two_sided else 1
+    return {"left": store["pair_left"],
+            "cp": _buffer(store, "pair_cp", (nsides * order.shape[0], 3)),
             "point_pair": store["point_pair"], "point_slot": store["point_slot"]}
 
 

@@ -20,14 +20,13 @@ from .meshes import (
 )
 from .model import Beam, Model
 from .section import Section, SectionShape
+from .path import ArcLengthSettings, solve_path
 from .solver import (
-    ArcLengthSettings,
     MechanismError,
     NewtonSettings,
     Result,
     State,
     solve,
-    solve_path,
 )
 
 __all__ = [

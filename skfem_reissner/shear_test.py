@@ -25,8 +25,9 @@ import numpy as np
 from .laws import TanhAdhesive, TanhDamage
 from .meshes import line_mesh
 from .model import Beam, Model
+from .path import solve_path
 from .section import Section
-from .solver import Result, solve_path
+from .solver import Result
 
 __all__ = ["ShearTest", "ShearTestResult", "build_shear_test", "run_shear_test",
            "write_shear_test"]

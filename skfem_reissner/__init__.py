@@ -19,8 +19,8 @@ from .meshes import (
     with_end_boundaries,
 )
 from .model import Beam, Model
-from .section import Section, SectionShape
 from .path import ArcLengthSettings, solve_path
+from .section import Section, SectionShape
 from .solver import (
     MechanismError,
     NewtonSettings,

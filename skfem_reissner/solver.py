@@ -897,7 +897,14 @@ def solve(
 __all__ += ["DOF_NAMES"]
 
 
-# path following lives in skfem_reissner.path (re-exported here)
-from .path import ArcLengthSettings, follow_path, solve_path
+_MOVED_TO_PATH = ("ArcLengthSettings", "follow_path", "solve_path")
 
-__all__ += ["ArcLengthSettings", "follow_path", "solve_path"]
+
+def __getattr__(name: str):
+    """Names of path following, kept importable from here (they live in
+    :mod:`skfem_reissner.path`)."""
+    if name in _MOVED_TO_PATH:
+        from . import path
+
+        return getattr(path, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

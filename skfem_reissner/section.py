@@ -17,6 +17,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from . import _checks
 __all__ = ["Section", "SectionShape", "rectangle_torsion_constant"]
 
 _ZETA5 = 1.0369277551433699263  # Riemann zeta(5)
@@ -26,14 +27,11 @@ Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[fl
 
 
 def _positive(value: object, name: str) -> float:
-    """``float(value)``, which must be finite and > 0, else ValueError naming it."""
-    try:
-        v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return v
+    """``float(value)``, which must be a finite number > 0 (not a bool or a string).
+
+    Raises a ValueError naming the parameter (a TypeError as well for a wrong type).
+    """
+    return _checks.real(name, value, positive=True)
 
 
 def _shear_modulus(E: float, G: float | None, nu: float | None) -> tuple[float, float]:
@@ -43,9 +41,9 @@ def _shear_modulus(E: float, G: float | None, nu: float | None) -> tuple[float, 
     E = _positive(E, "E")
     if G is not None:
         return E, _positive(G, "G")
-    nu_f = float(nu)  # type: ignore[arg-type]
-    if not (math.isfinite(nu_f) and -1.0 < nu_f <= 0.5):
-        raise ValueError(f"nu must lie in (-1, 0.5], got {nu!r}")
+    nu_f = _checks.real("nu", nu)
+    if not -1.0 < nu_f <= 0.5:
+        raise _checks.InputError(f"nu must lie in (-1, 0.5], got {nu!r}")
     return E, E / (2.0 * (1.0 + nu_f))
 
 
@@ -127,8 +125,9 @@ class SectionShape:
             "circle": ("radius",),
             "tube": ("radius", "inner_radius"),
         }
-        if self.kind not in required:
-            raise ValueError(f"unknown shape kind {self.kind!r}; use one of {sorted(required)}")
+        if not isinstance(self.kind, str) or self.kind not in required:
+            raise _checks.InputError(
+                f"unknown shape kind {self.kind!r}; use one of {sorted(required)}")
         for name in ("width", "height", "radius", "inner_radius"):
             value = getattr(self, name)
             if name not in required[self.kind]:
@@ -138,9 +137,7 @@ class SectionShape:
             if value is None:
                 raise ValueError(f"a {self.kind} needs {name}")
             if name == "inner_radius":
-                v = float(value)
-                if not (math.isfinite(v) and 0.0 <= v):
-                    raise ValueError(f"inner_radius must be finite and >= 0, got {value!r}")
+                v = _checks.real("inner_radius", value, nonnegative=True)
             else:
                 v = _positive(value, name)
             object.__setattr__(self, name, v)
@@ -152,7 +149,7 @@ class SectionShape:
 
 def _matrix3(value: ArrayLike, name: str) -> np.ndarray:
     """Validate a symmetric positive definite 3x3 stiffness block."""
-    C = np.array(value, dtype=float)
+    C = _checks.real_array(name, value)
     if C.shape != (3, 3):
         raise ValueError(f"{name} must have shape (3, 3), got {C.shape}")
     if not np.all(np.isfinite(C)):

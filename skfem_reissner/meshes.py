@@ -15,12 +15,13 @@ as 1-D and ignores the y and z coordinates; integrate with
 
 from __future__ import annotations
 
-import numbers
 from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from skfem import MeshLine1
+
+from . import _checks
 
 __all__ = [
     "arc_mesh",
@@ -37,37 +38,29 @@ __all__ = [
 #: Relative length below which an element counts as degenerate.
 ZERO_LENGTH_RTOL = 1e-12
 
+#: Sine of the angle between consecutive elements below which an element
+#: running back along the previous one counts as a fold.
+FOLD_RTOL = 1e-8
+
 
 def _vector(value: ArrayLike, name: str, *, nonzero: bool = False) -> NDArray[np.float64]:
     """Return ``value`` as a finite float vector of shape (3,)."""
-    try:
-        v = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"{name} must be a sequence of 3 numbers, got {value!r}") from err
+    v = _checks.real_array(name, value, finite=False, allow_nan=True)
     if v.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got shape {v.shape}")
+        raise _checks.InputError(f"{name} must have shape (3,), got shape {v.shape}")
     if not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} must be finite, got {v.tolist()}")
+        raise _checks.InputError(f"{name} must be finite, got {v.tolist()}")
     if nonzero and not np.linalg.norm(v) > 0.0:
-        raise ValueError(f"{name} must be a non-zero vector")
+        raise _checks.InputError(f"{name} must be a non-zero vector")
     return v
 
 
 def _positive(value: float, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not (np.isfinite(value) and value > 0.0):
-        raise ValueError(f"{name} must be positive and finite, got {value!r}")
-    return value
+    return _checks.real(name, value, positive=True)
 
 
 def _nelems(value: int, name: str = "nelems") -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"{name} must be a positive integer, got {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be a positive integer, got {value!r}")
-    return int(value)
+    return _checks.integer(name, value, minimum=1)
 
 
 def _unit(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -81,7 +74,7 @@ def _in_plane_unit(
     vu = _unit(v)
     w = vu - np.dot(vu, normal) * normal
     if np.linalg.norm(w) <= 1e-8:
-        raise ValueError(f"{vname} must not be parallel to {nname}")
+        raise _checks.InputError(f"{vname} must not be parallel to {nname}")
     return _unit(w)
 
 
@@ -150,7 +143,9 @@ def validate_line_mesh(mesh: MeshLine1, chain: bool = True) -> None:
     connectivity of shape ``(2, nelements)``, no element joining a node to
     itself, the elements forming a single chain that visits every node once
     (the second node of element ``e`` is the first node of element ``e + 1``)
-    and no element of length ``<= 1e-12`` times the mean element length.
+    no element of length ``<= 1e-12`` times the mean element length and no
+    fold: an element running back along the previous one (a turn of 180
+    degrees, where the tangent is undefined).
 
     Parameters
     ----------
@@ -231,6 +226,19 @@ def validate_line_mesh(mesh: MeshLine1, chain: bool = True) -> None:
             f"element {e} (nodes {t[0, e]} -> {t[1, e]}) has zero length: "
             "duplicate consecutive nodes"
         )
+    if chain and t.shape[1] > 1:
+        u = p[:, t[1, :-1]] - p[:, t[0, :-1]]
+        w = p[:, t[1, 1:]] - p[:, t[0, 1:]]
+        cross = np.linalg.norm(np.cross(u.T, w.T), axis=1)
+        folds = np.nonzero((np.sum(u * w, axis=0) < 0.0)
+                           & (cross <= FOLD_RTOL * lengths[:-1] * lengths[1:]))[0]
+        if len(folds) > 0:
+            e = folds[0]
+            raise ValueError(
+                f"the mesh folds back on itself at node {t[1, e]}: element {e + 1} runs back "
+                f"along element {e} (a turn of 180 degrees, the tangent and the frame there "
+                "are undefined)"
+            )
 
 
 def _chain_mesh(
@@ -274,7 +282,7 @@ def line_mesh(start: ArrayLike, end: ArrayLike, nelems: int) -> MeshLine1:
     b = _vector(end, "end")
     n = _nelems(nelems)
     if not np.linalg.norm(b - a) > 0.0:
-        raise ValueError("start and end must differ")
+        raise _checks.InputError(f"start and end must differ, got {a.tolist()} twice")
     s = np.linspace(0.0, 1.0, n + 1)
     p = a[:, None] + (b - a)[:, None] * s[None, :]
     p[:, -1] = b
@@ -398,10 +406,7 @@ def helix_mesh(
     ([1.0, 0.0, 0.0], True)
     """
     r = _positive(radius, "radius")
-    if isinstance(pitch, bool) or not isinstance(pitch, numbers.Real):
-        raise TypeError(f"pitch must be a real number, got {pitch!r}")
-    if not np.isfinite(pitch):
-        raise ValueError(f"pitch must be finite, got {pitch!r}")
+    pitch = _checks.real("pitch", pitch)
     nturns = _positive(turns, "turns")
     n = _nelems(nelems)
     avec = _unit(_vector(axis, "axis", nonzero=True))
@@ -448,10 +453,7 @@ def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:
     >>> float(mesh_length(m)), m.nelements
     (7.0, 2)
     """
-    try:
-        pts = np.asarray(points, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError("points must be a numeric array of shape (npoints, 3)") from err
+    pts = _checks.real_array("points", points, finite=False, allow_nan=True)
     if pts.ndim != 2 or pts.shape[1] != 3:
         hint = " (did you pass the transposed (3, npoints) array?)" if (
             pts.ndim == 2 and pts.shape[0] == 3

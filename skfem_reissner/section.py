@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _checks
+
 __all__ = ["Section", "SectionShape", "rectangle_torsion_constant"]
 
 _ZETA5 = 1.0369277551433699263  # Riemann zeta(5)

@@ -144,6 +144,12 @@ def test_polyline_property(points):
         with pytest.raises(ValueError, match="element"):
             polyline_mesh(pts)
         return
+    d = np.diff(pts, axis=0)
+    turn = np.linalg.norm(np.cross(d[:-1], d[1:]), axis=1)
+    if np.any((np.sum(d[:-1] * d[1:], axis=1) < 0) & (turn <= 1e-8 * seg[:-1] * seg[1:])):
+        with pytest.raises(ValueError, match="folds back on itself at node"):
+            polyline_mesh(pts)
+        return
     m = polyline_mesh(pts)
     assert mesh_length(m) == pytest.approx(seg.sum(), rel=1e-12)
 

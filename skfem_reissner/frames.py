@@ -32,12 +32,11 @@ mesh:
 
 from __future__ import annotations
 
-import numbers
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from skfem import MeshLine1
 
+from . import _checks
 from .meshes import chain_nodes, mesh_length, validate_line_mesh
 
 __all__ = [
@@ -156,7 +155,7 @@ def _default_reference(mesh: MeshLine1) -> NDArray[np.float64]:
 
 
 def _parse_reference(reference: ArrayLike, nnodes: int) -> NDArray[np.float64]:
-    d = np.asarray(reference, dtype=np.float64)
+    d = _checks.real_array("reference", reference, finite=False, allow_nan=True)
     if d.shape == (3,):
         d = np.repeat(d[:, None], nnodes, axis=1)
     elif d.shape != (3, nnodes):
@@ -164,16 +163,19 @@ def _parse_reference(reference: ArrayLike, nnodes: int) -> NDArray[np.float64]:
     bad = np.nonzero(~np.all(np.isfinite(d), axis=0))[0]
     if len(bad) > 0:
         raise ValueError(f"reference direction at node {bad[0]} is not finite")
+    zero = np.nonzero(~(np.linalg.norm(d, axis=0) > 0.0))[0]
+    if len(zero) > 0:
+        raise ValueError(f"reference direction at node {zero[0]} is the zero vector")
     return d
 
 
 def _parse_twist(twist: float | ArrayLike | None, nnodes: int) -> NDArray[np.float64] | None:
     if twist is None:
         return None
-    if isinstance(twist, numbers.Real) and not isinstance(twist, bool):
-        a = np.full(nnodes, float(twist))
+    if _checks.is_real(twist):
+        a = np.full(nnodes, float(twist))  # type: ignore[arg-type]
     else:
-        a = np.asarray(twist, dtype=np.float64)
+        a = _checks.real_array("twist", twist, finite=False, allow_nan=True)
         if a.shape == ():
             a = np.full(nnodes, float(a))
         elif a.shape != (nnodes,):
@@ -324,7 +326,8 @@ def frames_from_matrices(R: ArrayLike, atol: float = 1e-10) -> NDArray[np.float6
            [0.],
            [0.]])
     """
-    M = np.asarray(R, dtype=np.float64)
+    M = _checks.real_array("R", R, finite=False, allow_nan=True)
+    atol = _checks.real("atol", atol, positive=True)
     if M.ndim != 3 or M.shape[:2] != (3, 3):
         raise ValueError(f"R must have shape (3, 3, nnodes), got {M.shape}")
     bad = np.nonzero(~np.all(np.isfinite(M), axis=(0, 1)))[0]

@@ -193,6 +193,7 @@ def element_equations(
     force: np.ndarray,
     moment: np.ndarray,
     tangent: bool = True,
+    locked: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray | None]:
     """Residual and consistent tangent of the element equations.
 
@@ -214,6 +215,11 @@ def element_equations(
         Multipliers ``N, M``: force and moment at end b (global basis).
     tangent : bool
         Also return the tangent.
+    locked : ndarray of bool, shape (n,), optional
+        Elements wound by a multiple of 2 pi (default:
+        :func:`closure_rank_loss`); their ``kappa`` rows normal to ``phi``
+        are the end-moment form of the constitutive law (see
+        :func:`closure_rank_loss`).
 
     Returns
     -------
@@ -276,6 +282,14 @@ def element_equations(
         g[ix, 3:6] += Lc[ix] * gm["v"]
         g[ix, 15:18] += Lc[ix] * _mtv(gm["Smk"], gm["v"])
         g[ix, 18:21] -= Lc[ix] * strain[ix]
+    if locked is None:
+        locked = closure_rank_loss(geometry, curvature)
+    il = np.flatnonzero(locked)
+    if il.size:
+        lk = _locked_rows(L[il], phi[il], np.broadcast_to(C_M, (n, 3, 3))[il], Ra[il],
+                          r_b[il] - r_a[il], curvature[il], force[il], moment[il],
+                          g[il, 15:18])
+        g[il, 15:18] += _mv(lk["P"], lk["e"])
     if not tangent:
         return g, None
 
@@ -357,7 +371,49 @@ def element_equations(
         J[ix, ta, sk] += Li * (GA @ Smk)
         J[ix, sk, ta] += Li * (gm["dSv_ta"] + SmkT @ GA)
         J[ix, sk, sk] += Li * (gm["dSv_k"] + SmkT @ GA @ Smk)
+    if il.size:
+        # kappa rows of locked elements: w + P (s - w), P = I - n n^T
+        Pl = lk["P"]
+        Js = lk["Js"]  # derivative of s, (m, 3, 24)
+        Jw = J[il, sk, :]
+        Jr = Jw + Pl @ (Js - Jw)
+        Jr[:, :, sk] += lk["dP"]
+        J[il, sk, :] = Jr
     return g, J
+
+
+def _locked_rows(L, phi, C_M, Ra, d, kappa, N, M, w):
+    """Constitutive rows of elements wound by a multiple of 2 pi (batch first).
+
+    ``s = L (C_M kappa - R_a^T Mbar)``, ``Mbar = M + (r_b - r_a) x N / 2``:
+    the constitutive law at the end sections (both have the rotation ``R_a``
+    at a full turn) with the mean of the end moments. The rows used are
+    ``w + P (s - w)`` (``w`` the weak rows, ``P = I - n n^T``, ``n = phi /
+    |phi|``); returns ``P``, ``e = s - w``, the derivative ``Js`` of ``s``
+    (m, 3, 24) and ``dP``, the derivative of ``P`` e with respect to kappa.
+    """
+    m = L.size
+    Lm = L[:, None, None]
+    t = np.linalg.norm(phi, axis=1)
+    nv = phi / t[:, None]
+    P = np.eye(3) - nv[:, :, None] * nv[:, None, :]
+    Mbar = M + 0.5 * np.cross(d, N)
+    RaT = _tr(Ra)
+    s = L[:, None] * (_mv(C_M, kappa) - _mtv(Ra, Mbar))
+    e = s - w
+    Js = np.zeros((m, 3, 24))
+    SNh = 0.5 * Lm * (RaT @ skew_b(N))
+    Js[:, :, 0:3] = -SNh
+    Js[:, :, 3:6] = -Lm * (RaT @ skew_b(Mbar))
+    Js[:, :, 6:9] = SNh
+    Js[:, :, 15:18] = Lm * C_M
+    Js[:, :, 18:21] = -0.5 * Lm * (RaT @ skew_b(d))
+    Js[:, :, 21:24] = -Lm * RaT
+    # d(P e) / dkappa at fixed e: dP = -(dn n^T + n dn^T), dn = L/t P dkappa
+    c = np.einsum("ni,ni->n", nv, e)
+    dP = -(L / t)[:, None, None] * (
+        (c[:, None, None] * np.eye(3) + nv[:, :, None] * e[:, None, :]) @ P)
+    return {"P": P, "e": e, "Js": Js, "dP": dP}
 
 
 def _global_strain_terms(L, phi, Ra, gamma, C_N, tangent):

@@ -438,6 +438,52 @@ def _solve_col(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
 
 
 @njit(**_JIT)
+def _lock_block(A, c0, S, P):
+    """Rows 3:6 of column block ``c0`` of ``A``: ``W + P (S - W)`` (``W`` the block)."""
+    W = _get(A, 3, c0)
+    _put(A, 3, c0, _madd(W, _mm(P, _msub(S, W))))
+
+
+@njit(**_JIT)
+def _locked_rows(L, phi, x, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
+    """The kappa rows of a locked element (beam_kernels._locked_rows).
+
+    ``w`` are the weak rows (residual); ``Jyy`` and ``Rs`` hold ``J_yy`` and
+    ``J_yx`` with the weak rows 3:6, replaced here by ``w + P (s - w)``,
+    ``s = L (C_M kappa - R_a^T Mbar)``, ``Mbar = M + d x N / 2``, ``P = I -
+    n n^T``, ``n = phi / |phi|``. Returns the new residual rows.
+    """
+    t = np.sqrt(x)
+    n = (phi[0] / t, phi[1] / t, phi[2] / t)
+    P = _spin(1.0, 0.0, -1.0, n)
+    dN = _cross(d, N)
+    Mbar = (M[0] + 0.5 * dN[0], M[1] + 0.5 * dN[1], M[2] + 0.5 * dN[2])
+    RaTM = _mtv(Ra, Mbar)
+    s = (L * (CMk[0] - RaTM[0]), L * (CMk[1] - RaTM[1]), L * (CMk[2] - RaTM[2]))
+    ev = _vsub(s, w)
+    RaT = _tr(Ra)
+    SNh = _msc(0.5 * L, _mm(RaT, _skew(N)))
+    # columns of J_yy: Gamma, kappa, N, M
+    _lock_block(Jyy, 0, _ZERO33, P)
+    _lock_block(Jyy, 3, _msc(L, CM), P)
+    _lock_block(Jyy, 6, _msc(-0.5 * L, _mm(RaT, _skew(d))), P)
+    _lock_block(Jyy, 9, _msc(-L, RaT), P)
+    # columns of J_yx: r_a, theta_a, r_b, theta_b
+    _lock_block(Rs, 0, _msc(-1.0, SNh), P)
+    _lock_block(Rs, 3, _msc(-L, _mm(RaT, _skew(Mbar))), P)
+    _lock_block(Rs, 6, SNh, P)
+    _lock_block(Rs, 9, _ZERO33, P)
+    # derivative of P at fixed e: -(L/t) (c I + n e^T) P
+    c = _dot(n, ev)
+    ne = (n[0] * ev[0], n[0] * ev[1], n[0] * ev[2], n[1] * ev[0], n[1] * ev[1], n[1] * ev[2],
+          n[2] * ev[0], n[2] * ev[1], n[2] * ev[2])
+    dP = _mm(_msc(-L / t, _madd((c, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, c), ne)), P)
+    _put(Jyy, 3, 3, _madd(_get(Jyy, 3, 3), dP))
+    Pe = _mv(P, ev)
+    return (w[0] + Pe[0], w[1] + Pe[1], w[2] + Pe[2])
+
+
+@njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
              M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, Rs, Jyy):
     L = L_all[e]
@@ -568,9 +614,14 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         _put(Rs, 3, 9, Rk_tb)
         _put(Rs, 9, 9, P)
         _put_col(Rs, 0, 12, gG)
-        _put_col(Rs, 3, 12, gk)
         _put_col(Rs, 6, 12, gN)
         _put_col(Rs, 9, 12, gM)
+        gk = _locked_rows(L, phi, x, CM, CMk, Ra, _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]),
+                                                      (r_a[e, 0], r_a[e, 1], r_a[e, 2])),
+                          N, M, gk, Jyy, Rs)
+        for i in range(3):
+            g[15 + i] = gk[i]
+        _put_col(Rs, 3, 12, gk)
         _lu_solve(Jyy, Rs, X, 12, 13)
     else:
         Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)

@@ -49,7 +49,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
-from . import fast_kernels, interface_kernels
+from . import _checks, fast_kernels, interface_kernels
 from . import rotations as rot
 from .beam_kernels import (
     _E1,
@@ -84,6 +84,9 @@ class Region:
     corners); its element belongs to one of the mesh subdomains ``tags``.
     A delamination is simply a segment left out.
 
+    Interval ends may be infinite (``(0.5, inf)``: from 0.5 to the end);
+    NaN, bools and strings are refused, and so are tags that are not strings.
+
     Examples
     --------
     >>> Region(intervals=((0.0, 1.0), (2.0, 3.0))).intervals
@@ -96,32 +99,86 @@ class Region:
 
     def __post_init__(self) -> None:
         if self.intervals is not None:
-            iv = tuple((float(a), float(b)) for a, b in self.intervals)
-            for a, b in iv:
+            if isinstance(self.intervals, (str, bytes)) or not hasattr(self.intervals, "__len__"):
+                raise _checks.InputTypeError(
+                    f"Region: intervals must be a sequence of (start, end) pairs, got "
+                    f"{self.intervals!r}")
+            iv = []
+            for k, pair in enumerate(self.intervals):
+                if isinstance(pair, (str, bytes)) or not hasattr(pair, "__len__") or len(pair) != 2:
+                    raise _checks.InputError(
+                        f"Region: intervals[{k}] must be a (start, end) pair, got {pair!r}")
+                a = _checks.real(f"Region: intervals[{k}] start", pair[0], finite=False)
+                b = _checks.real(f"Region: intervals[{k}] end", pair[1], finite=False)
                 if not b > a:
-                    raise ValueError(f"interval ({a}, {b}) must have end > start")
-            object.__setattr__(self, "intervals", iv)
+                    raise _checks.InputError(
+                        f"Region: interval ({a}, {b}) must have end > start")
+                iv.append((a, b))
+            if not iv:
+                raise _checks.InputError("Region: intervals is empty (the region selects nothing)")
+            object.__setattr__(self, "intervals", tuple(iv))
         if self.box is not None:
-            lo, hi = (tuple(float(v) for v in c) for c in self.box)
-            if len(lo) != 3 or len(hi) != 3 or any(h < lo_ for lo_, h in zip(lo, hi)):
-                raise ValueError(f"box must be (lower, upper) corners with upper >= lower: {self.box}")
+            if isinstance(self.box, (str, bytes)) or not hasattr(self.box, "__len__") or len(
+                    self.box) != 2:
+                raise _checks.InputError(
+                    f"Region: box must be (lower, upper) corners, got {self.box!r}")
+            lo, hi = (tuple(_checks.vector(f"Region: box {which} corner", c, 3).tolist())
+                      for which, c in zip(("lower", "upper"), self.box))
+            if any(h < lo_ for lo_, h in zip(lo, hi)):
+                raise _checks.InputError(
+                    f"Region: box must be (lower, upper) corners with upper >= lower: {self.box}")
             object.__setattr__(self, "box", (lo, hi))
         if self.tags is not None:
-            object.__setattr__(self, "tags", tuple(str(t) for t in self.tags))
+            tags = (self.tags,) if isinstance(self.tags, str) else tuple(self.tags)
+            for t in tags:
+                if not isinstance(t, str):
+                    raise _checks.InputTypeError(
+                        f"Region: tags must be mesh subdomain names (strings), got {t!r}")
+            if not tags:
+                raise _checks.InputError("Region: tags is empty (the region selects nothing)")
+            object.__setattr__(self, "tags", tags)
 
     @classmethod
-    def coerce(cls, region: Any) -> Region | None:
+    def coerce(cls, region: Any, where: str = "region") -> Region | None:
         """Accept a Region, a tag name, one ``(start, end)`` interval or a list of them."""
         if region is None or isinstance(region, Region):
             return region
         if isinstance(region, str):
             return cls(tags=(region,))
-        if all(isinstance(r, str) for r in region):
-            return cls(tags=tuple(region))
-        arr = np.asarray(region, dtype=object)
-        if arr.ndim == 1 and arr.size == 2 and not isinstance(region[0], (tuple, list)):
-            return cls(intervals=((region[0], region[1]),))
-        return cls(intervals=tuple(tuple(r) for r in region))
+        if isinstance(region, np.ndarray):
+            region = region.tolist()
+        if not isinstance(region, (list, tuple)):
+            raise _checks.InputTypeError(
+                f"{where} must be a Region, a mesh tag, a (start, end) interval or a list of "
+                f"them, got {region!r} ({type(region).__name__})")
+        if not region:
+            raise _checks.InputError(f"{where} is empty (it would select nothing)")
+        try:
+            if all(isinstance(r, str) for r in region):
+                return cls(tags=tuple(region))
+            if len(region) == 2 and not any(isinstance(r, (tuple, list, np.ndarray))
+                                            for r in region):
+                return cls(intervals=((region[0], region[1]),))
+            return cls(intervals=tuple(region))
+        except _checks.InputError as err:
+            raise type(err)(f"{where}: {err}".replace("Region: ", "")) from None
+
+    def check(self, beam, where: str = "region") -> None:
+        """Refuse tags that the beam's mesh does not have and intervals outside the beam."""
+        if self.tags is not None:
+            sub = beam.mesh.subdomains or {}
+            for t in self.tags:
+                if t not in sub:
+                    raise _checks.InputError(
+                        f"{where}: mesh tag {t!r} not found on {beam.label()}; known: "
+                        f"{sorted(sub)}")
+        if self.intervals is not None:
+            length = beam.length
+            for a, b in self.intervals:
+                if b < 0.0 or a > length:
+                    raise _checks.InputError(
+                        f"{where}: interval ({a}, {b}) lies outside {beam.label()}, whose arc "
+                        f"length runs from 0 to {length:.6g}")
 
     def contains(self, beam, elements: np.ndarray, arclength: np.ndarray,
                  positions: np.ndarray) -> np.ndarray:
@@ -168,11 +225,16 @@ class InterfaceSpec:
 def _offset(value, what: str) -> np.ndarray:
     if value is None:
         return np.zeros(3)
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape == (2,):
+    if isinstance(value, (str, bytes)) or _checks.is_real(value) or isinstance(
+            value, (bool, np.bool_)):
+        raise _checks.InputTypeError(
+            f"{what} must be 2 (section plane) or 3 finite values, got {value!r}")
+    v = _checks.real_array(what, value)
+    if v.ndim != 1 or v.size not in (2, 3):
+        raise _checks.InputError(
+            f"{what} must be 2 (section plane) or 3 finite values, got shape {v.shape}: {value!r}")
+    if v.size == 2:
         v = np.array([0.0, v[0], v[1]])
-    if v.shape != (3,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{what} must be 2 (section plane) or 3 finite values, got {value}")
     return v
 
 
@@ -230,6 +292,27 @@ def _closest_points(beam, offset, targets, cutoff):
     if cutoff is not None:
         found &= d <= cutoff
     return found, e, xi, p
+
+
+def _default_cutoff(label: str, spec: InterfaceSpec, pA0: np.ndarray, pB0: np.ndarray,
+                    candidates: np.ndarray) -> np.ndarray:
+    """Pairs within the default cutoff (see ``Model.interface``), as a mask.
+
+    The cutoff is the larger element length of the two beams plus the
+    smallest initial distance of the candidate pairs; if that distance alone
+    is larger than the element length, the layers are not facing each other
+    and an explicit cutoff is needed.
+    """
+    d = np.linalg.norm(pB0 - pA0, axis=1)
+    size = max(float(spec.beam_a.geometry.length.max()), float(spec.beam_b.geometry.length.max()))
+    closest = float(d[candidates].min())
+    if closest > size:
+        raise ValueError(
+            f"{label}: the layers are {closest:.6g} apart at their closest, more than the "
+            f"largest element length {size:.6g}, so the default cutoff bonds no point; give "
+            "offset_a and offset_b that put the bonded faces together, or pass cutoff= to "
+            "bond layers this far apart")
+    return d <= size + closest
 
 
 def _point_load_tangent(kin: dict[str, np.ndarray], force: np.ndarray) -> np.ndarray:
@@ -343,14 +426,18 @@ class CompiledInterface:
         if spec.region is not None:
             mask &= spec.region.contains(beam_a, elems, arclength, pA0)
         self.foundation = spec.beam_b is None
+        index = next(i for i, other in enumerate(model.interfaces) if other is spec)
+        label = f"interface {index}" + (f" ({spec.name!r})" if spec.name else "")
         if not self.foundation:
             if spec.beam_b is beam_a:
-                raise ValueError("an interface needs two different beams")
+                raise ValueError(f"{label}: an interface needs two different beams")
             found, eb, xib, pB0 = _closest_points(spec.beam_b, spec.offset_b, pA0, spec.cutoff)
+            if spec.cutoff is None and np.any(mask & found):
+                found &= _default_cutoff(label, spec, pA0, pB0, mask & found)
             mask &= found
         if not np.any(mask):
             raise ValueError(
-                "the interface has no points: no point of layer A in the region"
+                f"{label}: the interface has no points: no point of layer A in the region"
                 + ("" if self.foundation else " comes within the cutoff of layer B")
             )
         self.npoints = int(mask.sum())

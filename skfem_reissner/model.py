@@ -14,6 +14,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from skfem import MeshLine1
 
+from . import _checks
 from .beam_kernels import ElementGeometry, element_geometry
 from .dofs import BEAM_DOFNAMES
 from .section import Section
@@ -44,7 +45,7 @@ class Beam:
         Passed to :func:`skfem_reissner.node_frames` when ``frames`` is not
         given.
     name : str, optional
-        Label used in messages and output files.
+        Label used in messages and output files (unique within a model).
     strain_basis : {"material", "global"}
         Basis in which the translational strain is constant on each element:
         ``"material"`` (default; ``r' = R(x) (E1 + c + Gamma)``, energy
@@ -81,30 +82,34 @@ class Beam:
         from .frames import node_frames
         from .meshes import validate_line_mesh
 
+        self.name = _checks.name_or_none("Beam: name", name)
+        where = f"Beam {name!r}" if name else "Beam"
         validate_line_mesh(mesh)
         if not isinstance(section, Section):
-            raise TypeError(f"section must be a Section, got {type(section).__name__}")
+            raise _checks.InputTypeError(
+                f"{where}: section must be a Section, got {type(section).__name__}")
         self.mesh = mesh
         self.section = section
-        self.name = name
+        self.strain_basis = _checks.choice(f"{where}: strain_basis", strain_basis,
+                                           ("material", "global"))
         if frames is None:
             frames = node_frames(mesh, reference=reference, twist=twist)
-        frames = np.asarray(frames, dtype=float)
+        elif reference is not None or twist is not None:
+            raise _checks.InputError(
+                f"{where}: give either frames or reference/twist (they would be ignored)")
+        frames = _checks.real_array(f"{where}: frames", frames, finite=False, allow_nan=True)
         if frames.shape != (4, mesh.p.shape[1]):
-            raise ValueError(
-                f"frames must have shape (4, {mesh.p.shape[1]}), got {frames.shape}"
+            raise _checks.InputError(
+                f"{where}: frames must have shape (4, {mesh.p.shape[1]}), got {frames.shape}"
             )
         norms = np.linalg.norm(frames, axis=0)
         bad = np.flatnonzero(~np.isfinite(norms) | (np.abs(norms - 1.0) > 1e-8))
         if bad.size:
-            raise ValueError(f"frame of node {bad[0]} is not a unit quaternion")
+            raise _checks.InputError(
+                f"{where}: frame of node {bad[0]} is not a unit quaternion")
         self.frames = frames / norms
         t = mesh.t
         p = mesh.p
-        if strain_basis not in ("material", "global"):
-            raise ValueError(
-                f"strain_basis must be 'material' or 'global', got {strain_basis!r}")
-        self.strain_basis = strain_basis
         geometry = element_geometry(
             p[:, t[0]].T, p[:, t[1]].T, self.frames[:, t[0]].T, self.frames[:, t[1]].T
         )
@@ -126,8 +131,27 @@ class Beam:
         """Reference length (sum of the element reference lengths)."""
         return float(self.geometry.length.sum())
 
+    def label(self) -> str:
+        """``beam 'name'``, or ``beam`` for a beam without a name (for messages)."""
+        return f"beam {self.name!r}" if self.name else "beam"
+
     def node(self, where: Where) -> int:
         """Node index of a boundary name (``"start"``, ``"end"``) or an index.
+
+        Integer indices count from 0; negative ones count from the end, as in
+        Python (``-1`` is the last node, the same as ``"end"`` on a mesh from
+        :mod:`skfem_reissner.meshes`). Bools, floats and strings of digits
+        are refused.
+
+        Raises
+        ------
+        TypeError
+            If ``where`` is neither a string nor an integer (the error is also
+            a ValueError).
+        IndexError
+            If the index is out of range (also a ValueError).
+        ValueError
+            For an unknown boundary name.
 
         Examples
         --------
@@ -136,27 +160,31 @@ class Beam:
         >>> beam.node("end"), beam.node(-1), beam.node(2)
         (4, 4, 2)
         """
+        return self._node(where, self.label())
+
+    def _node(self, where: Where, context: str) -> int:
         if isinstance(where, str):
             bnd = self.mesh.boundaries or {}
             if where in bnd:
                 facets = np.asarray(bnd[where])
                 nodes = np.unique(self.mesh.facets[0, facets])
                 if nodes.size != 1:
-                    raise ValueError(
-                        f"boundary {where!r} has {nodes.size} nodes; give a node index"
+                    raise _checks.InputError(
+                        f"{context}: boundary {where!r} has {nodes.size} nodes; give a node index"
                     )
                 return int(nodes[0])
             if where == "start":
                 return 0
             if where == "end":
                 return self.nnodes - 1
-            raise ValueError(
-                f"unknown boundary {where!r}; known: {sorted(bnd)} or a node index"
+            raise _checks.InputError(
+                f"{context}: unknown boundary {where!r}; known: "
+                f"{sorted(set(bnd) | {'start', 'end'})} or a node index"
             )
-        index = int(where)
-        if not -self.nnodes <= index < self.nnodes:
-            raise IndexError(f"node {index} out of range for {self.nnodes} nodes")
-        return index % self.nnodes
+        try:
+            return _checks.index("node", where, self.nnodes)
+        except _checks.InputError as err:
+            raise type(err)(f"{context} {err}".replace(" items (", " nodes (")) from None
 
     def element_dofs(self) -> np.ndarray:
         """Local dof numbers of each element, (nelems, 12), numbered by skfem."""
@@ -195,16 +223,31 @@ class _DistributedLoad:
 
 
 def _vector3(value, what: str) -> np.ndarray:
-    v = np.asarray(value, dtype=float).reshape(-1)
-    if v.shape != (3,):
-        raise ValueError(f"{what} must have 3 components, got shape {np.shape(value)}")
-    if not np.all(np.isfinite(v)):
-        raise ValueError(f"{what} must be finite, got {v}")
-    return v
+    return _checks.vector(what, value, 3)
+
+
+def _check_law(law, where: str) -> None:
+    """A traction law has ``traction``, ``initial_history`` and ``updated_history``."""
+    missing = [m for m in ("traction", "initial_history", "updated_history")
+               if not callable(getattr(law, m, None))]
+    if missing or isinstance(law, type):
+        raise _checks.InputTypeError(
+            f"{where}: law must be a traction law (e.g. skfem_reissner.laws.Linear(k)), an "
+            "object with traction(gap, history), initial_history(n) and "
+            f"updated_history(gap, history); got {law!r} ({type(law).__name__}"
+            + (", a class: create an instance" if isinstance(law, type) else
+               f", no {', '.join(missing)}") + ")")
 
 
 class Model:
     """Beams with their supports and loads.
+
+    Every method checks its arguments when it is called and raises a
+    ValueError (a TypeError as well for a wrong type, an IndexError as well
+    for a node or element out of range) whose message names the method, the
+    beam, the node and the parameter. Node indices may be negative (counted
+    from the end, as in Python); dofs held by a support cannot also be
+    prescribed, nor prescribed twice.
 
     Parameters
     ----------
@@ -223,14 +266,33 @@ class Model:
     """
 
     def __init__(self, beams: Sequence[Beam]) -> None:
+        if isinstance(beams, Beam):
+            raise _checks.InputTypeError(
+                "Model: beams must be a sequence of Beam, got a single Beam (write Model([beam]))")
+        if isinstance(beams, (str, bytes)) or not hasattr(beams, "__iter__"):
+            raise _checks.InputTypeError(
+                f"Model: beams must be a sequence of Beam, got {type(beams).__name__}")
         beams = list(beams)
         if not beams:
-            raise ValueError("a model needs at least one beam")
-        for b in beams:
+            raise _checks.InputError("Model: a model needs at least one beam, got none")
+        for i, b in enumerate(beams):
             if not isinstance(b, Beam):
-                raise TypeError(f"expected Beam, got {type(b).__name__}")
-        if len({id(b) for b in beams}) != len(beams):
-            raise ValueError("the same beam is listed twice")
+                raise _checks.InputTypeError(
+                    f"Model: beams[{i}] must be a Beam, got {type(b).__name__}")
+        seen: dict[int, int] = {}
+        names: dict[str, int] = {}
+        for i, b in enumerate(beams):
+            if id(b) in seen:
+                raise _checks.InputError(
+                    f"Model: the same {b.label()} is listed twice (beams[{seen[id(b)]}] and "
+                    f"beams[{i}])")
+            seen[id(b)] = i
+            if b.name is not None:
+                if b.name in names:
+                    raise _checks.InputError(
+                        f"Model: two beams are named {b.name!r} (beams[{names[b.name]}] and "
+                        f"beams[{i}]); names label messages and output files")
+                names[b.name] = i
         self.beams = beams
         offsets = np.cumsum([0] + [b.nnodes for b in beams])
         self._node_offset = {id(b): int(o) for b, o in zip(beams, offsets)}
@@ -249,24 +311,39 @@ class Model:
         """Number of global dofs (6 per node)."""
         return 6 * self.nnodes
 
-    def _check(self, beam: Beam) -> None:
+    def _label(self, beam: Beam) -> str:
+        if beam.name:
+            return beam.label()
+        return f"beam {self.beams.index(beam)}" if id(beam) in self._node_offset else "beam"
+
+    def _check(self, beam: Beam, method: str = "Model", what: str = "beam") -> None:
+        if not isinstance(beam, Beam):
+            raise _checks.InputTypeError(
+                f"{method}: {what} must be a Beam of this model, got {beam!r} "
+                f"({type(beam).__name__})")
         if id(beam) not in self._node_offset:
-            raise ValueError("beam is not part of this model")
+            raise _checks.InputError(
+                f"{method}: {what} {beam.label()} is not part of this model (Model(beams) "
+                "lists its beams)")
+
+    def _node(self, beam: Beam, where: Where, method: str) -> int:
+        self._check(beam, method)
+        return beam._node(where, f"{method}: {self._label(beam)}")
 
     def global_node(self, beam: Beam, where: Where) -> int:
         """Global node index of a beam node."""
-        self._check(beam)
-        return self._node_offset[id(beam)] + beam.node(where)
+        node = self._node(beam, where, "Model.global_node")
+        return self._node_offset[id(beam)] + node
 
     def node_slice(self, beam: Beam) -> slice:
         """Global node indices of a beam, as a slice."""
-        self._check(beam)
+        self._check(beam, "Model.node_slice")
         o = self._node_offset[id(beam)]
         return slice(o, o + beam.nnodes)
 
     def element_slice(self, beam: Beam) -> slice:
         """Global element indices of a beam, as a slice."""
-        self._check(beam)
+        self._check(beam, "Model.element_slice")
         o = self._elem_offset[id(beam)]
         return slice(o, o + beam.nelems)
 
@@ -278,21 +355,42 @@ class Model:
 
     # -- supports --------------------------------------------------------
     @staticmethod
-    def _components(dofs) -> tuple[int, ...]:
+    def _components(dofs, method: str = "Model.fix") -> tuple[int, ...]:
         if isinstance(dofs, str):
             dofs = [dofs]
+        if not isinstance(dofs, Sequence) and not isinstance(dofs, np.ndarray):
+            raise _checks.InputTypeError(
+                f"{method}: dofs must be a dof name or a sequence of names from {DOF_NAMES} "
+                f"(or indices 0..5), got {dofs!r}")
         out = []
         for d in dofs:
             if isinstance(d, str):
                 if d not in DOF_NAMES:
-                    raise ValueError(f"unknown dof {d!r}; use one of {DOF_NAMES}")
+                    raise _checks.InputError(
+                        f"{method}: unknown dof {d!r}; use one of {DOF_NAMES}")
                 out.append(DOF_NAMES.index(d))
             else:
-                i = int(d)
-                if not 0 <= i < 6:
-                    raise ValueError(f"dof index {i} not in 0..5")
-                out.append(i)
+                out.append(_checks.integer(f"{method}: dof index", d, minimum=0, maximum=5))
+        if not out:
+            raise _checks.InputError(f"{method}: no dofs given")
         return tuple(sorted(set(out)))
+
+    def _add_support(self, sup: _Support, method: str) -> None:
+        """Refuse a dof that is prescribed twice, or held and prescribed."""
+        prescribed = sup.displacement is not None or sup.rotation is not None
+        for old in self.supports:
+            if old.beam is not sup.beam or old.node != sup.node:
+                continue
+            both = sorted(set(old.components) & set(sup.components))
+            old_prescribed = old.displacement is not None or old.rotation is not None
+            if both and (prescribed or old_prescribed):
+                what = ("prescribed twice" if prescribed and old_prescribed else
+                        "both held (clamp/pin/fix) and prescribed")
+                raise _checks.InputError(
+                    f"{method}: {self._label(sup.beam)} node {sup.node}: dofs "
+                    f"{[DOF_NAMES[c] for c in both]} would be {what}; give each dof of a "
+                    "node one support")
+        self.supports.append(sup)
 
     def fix(self, beam: Beam, where: Where, dofs) -> None:
         """Hold single dofs of a node at their initial value.
@@ -301,21 +399,25 @@ class Model:
         ----------
         beam : Beam
         where : str or int
-            Boundary name or node index.
+            Boundary name or node index (negative: from the end).
         dofs : str or sequence of str
-            Dof names from ``r^1 r^2 r^3 theta^1 theta^2 theta^3``; a fixed
-            ``theta^i`` keeps the spin component i (global basis) zero.
+            Dof names from ``r^1 r^2 r^3 theta^1 theta^2 theta^3`` (or their
+            indices 0..5); a fixed ``theta^i`` keeps the spin component i
+            (global basis) zero.
         """
-        self._check(beam)
-        self.supports.append(_Support(beam, beam.node(where), self._components(dofs)))
+        self._fix(beam, where, dofs, "Model.fix")
+
+    def _fix(self, beam, where, dofs, method) -> None:
+        node = self._node(beam, where, method)
+        self._add_support(_Support(beam, node, self._components(dofs, method)), method)
 
     def clamp(self, beam: Beam, where: Where) -> None:
         """Hold position and rotation of a node."""
-        self.fix(beam, where, DOF_NAMES)
+        self._fix(beam, where, DOF_NAMES, "Model.clamp")
 
     def pin(self, beam: Beam, where: Where) -> None:
         """Hold the position of a node; the rotation stays free."""
-        self.fix(beam, where, DOF_NAMES[:3])
+        self._fix(beam, where, DOF_NAMES[:3], "Model.pin")
 
     def prescribe(
         self,
@@ -334,27 +436,28 @@ class Model:
         rotation : sequence of 3 floats, optional
             Rotation vector (global basis) at load factor 1, applied on top of
             the initial frame: ``q = exp(lambda * rotation / 2) o q0``.
+
+        Raises
+        ------
+        ValueError
+            For a bad vector, or a dof of the node that is already held or
+            prescribed.
         """
-        self._check(beam)
-        node = beam.node(where)
+        method = "Model.prescribe"
+        node = self._node(beam, where, method)
+        here = f"{method}: {self._label(beam)} node {node}:"
         comps: list[int] = []
         disp = None
         rotv = None
         if displacement is not None:
-            disp = np.array(
-                [np.nan if c is None else float(c) for c in displacement], dtype=float
-            )
-            if disp.shape != (3,):
-                raise ValueError("displacement must have 3 components")
-            if np.any(np.isinf(disp)):
-                raise ValueError("displacement must be finite")
+            disp = _checks.vector(f"{here} displacement", displacement, 3, allow_none=True)
             comps += [i for i in range(3) if np.isfinite(disp[i])]
         if rotation is not None:
-            rotv = _vector3(rotation, "rotation")
+            rotv = _checks.vector(f"{here} rotation", rotation, 3)
             comps += [3, 4, 5]
         if not comps:
-            raise ValueError("prescribe needs a displacement or a rotation")
-        self.supports.append(_Support(beam, node, tuple(comps), disp, rotv))
+            raise _checks.InputError(f"{here} prescribe needs a displacement or a rotation")
+        self._add_support(_Support(beam, node, tuple(comps), disp, rotv), method)
 
     # -- loads -------------------------------------------------------------
     def force(self, beam: Beam, where: Where, vector, follower: bool = False) -> None:
@@ -367,42 +470,81 @@ class Model:
         follower : bool
             If true the force turns with the node: ``F = R(q) R(q0)^T vector``.
         """
-        self._check(beam)
-        self.point_loads.append(
-            _PointLoad(beam, beam.node(where), _vector3(vector, "force"), np.zeros(3),
-                       follower)
-        )
+        method = "Model.force"
+        node = self._node(beam, where, method)
+        here = f"{method}: {self._label(beam)} node {node}:"
+        f = _vector3(vector, f"{here} force")
+        fol = _checks.boolean(f"{here} follower", follower)
+        self.point_loads.append(_PointLoad(beam, node, f, np.zeros(3), fol))
 
     def moment(self, beam: Beam, where: Where, vector) -> None:
         """Dead point moment (global basis) at a node, scaled by the load factor."""
-        self._check(beam)
-        self.point_loads.append(
-            _PointLoad(beam, beam.node(where), np.zeros(3), _vector3(vector, "moment"))
-        )
+        method = "Model.moment"
+        node = self._node(beam, where, method)
+        m = _vector3(vector, f"{method}: {self._label(beam)} node {node}: moment")
+        self.point_loads.append(_PointLoad(beam, node, np.zeros(3), m))
 
     def distributed_force(self, beam: Beam, vector, elements=None) -> None:
         """Dead distributed force per unit reference length (global basis).
 
-        ``elements`` selects elements (indices or a boolean mask); default all.
+        ``elements`` selects elements (indices, negative ones from the end,
+        or a boolean mask of length ``beam.nelems``); default all.
         """
-        self._distributed(beam, _vector3(vector, "force"), np.zeros(3), elements)
+        self._check(beam, "Model.distributed_force")
+        f = _vector3(vector, f"Model.distributed_force: {self._label(beam)}: force")
+        self._distributed(beam, f, np.zeros(3), elements, "Model.distributed_force")
 
     def distributed_moment(self, beam: Beam, vector, elements=None) -> None:
         """Dead distributed moment per unit reference length (global basis)."""
-        self._distributed(beam, np.zeros(3), _vector3(vector, "moment"), elements)
+        self._check(beam, "Model.distributed_moment")
+        m = _vector3(vector, f"Model.distributed_moment: {self._label(beam)}: moment")
+        self._distributed(beam, np.zeros(3), m, elements, "Model.distributed_moment")
 
-    def _distributed(self, beam, f, m, elements) -> None:
-        self._check(beam)
+    def _distributed(self, beam, f, m, elements, method="Model.distributed_force") -> None:
+        here = f"{method}: {self._label(beam)}:"
         if elements is None:
             idx = np.arange(beam.nelems)
         else:
+            if isinstance(elements, (str, bytes)) or _checks.is_real(elements) or isinstance(
+                    elements, (bool, np.bool_)):
+                raise _checks.InputTypeError(
+                    f"{here} elements must be a sequence of element indices or a boolean "
+                    f"mask, got {elements!r}")
             e = np.asarray(elements)
-            idx = np.flatnonzero(e) if e.dtype == bool else e.astype(np.int64)
-            if idx.size and (idx.min() < 0 or idx.max() >= beam.nelems):
-                raise IndexError("element index out of range")
+            if e.dtype == bool:
+                if e.shape != (beam.nelems,):
+                    raise _checks.InputError(
+                        f"{here} a boolean elements mask must have shape ({beam.nelems},), "
+                        f"got {e.shape}")
+                idx = np.flatnonzero(e)
+            else:
+                if e.ndim != 1:
+                    raise _checks.InputError(
+                        f"{here} elements must be a 1-D sequence of indices, got shape {e.shape}")
+                idx = np.array([_checks.index("element", v, beam.nelems)
+                                for v in e.tolist()], dtype=np.int64)
+                idx = idx.reshape(-1)
+                values, counts = np.unique(idx, return_counts=True)
+                if np.any(counts > 1):
+                    raise _checks.InputError(
+                        f"{here} element {values[counts > 1][0]} is listed twice (the load "
+                        "would act twice)")
+            if idx.size == 0:
+                raise _checks.InputError(f"{here} elements selects no element")
         self.distributed_loads.append(_DistributedLoad(beam, f, m, idx))
 
     # -- contact ----------------------------------------------------------
+    def _contact_args(self, method, beam, law, region, order, name):
+        from .interfaces import Region
+
+        _check_law(law, method)
+        order = _checks.integer(f"{method}: order", order, minimum=1, maximum=8)
+        name = _checks.name_or_none(f"{method}: name", name)
+        region = Region.coerce(region, f"{method}: region")
+        if region is not None:
+            region.check(beam, f"{method}: region")
+        return order, name, region
+
     def foundation(self, beam: Beam, law, region=None, offset=None, order: int = 2,
                    name: str | None = None) -> int:
         """Elastic foundation under a beam: each point is tied to its initial position.
@@ -421,19 +563,21 @@ class Model:
             Section offset of the points (material basis, e.g. the bottom
             face ``(0, 0, -h/2)``); default the centroid.
         order : int
-            Gauss points per element.
+            Gauss points per element, 1 to 8.
 
         Returns
         -------
         int
             Index of the interface in ``result.interface(index)``.
         """
-        from .interfaces import InterfaceSpec, Region, _offset
+        from .interfaces import InterfaceSpec, _offset
 
-        self._check(beam)
+        method = "Model.foundation"
+        self._check(beam, method)
+        order, name, region = self._contact_args(method, beam, law, region, order, name)
         self.interfaces.append(InterfaceSpec(
-            beam, None, law, _offset(offset, "offset"), np.zeros(3), Region.coerce(region),
-            "global", None, int(order), name))
+            beam, None, law, _offset(offset, f"{method}: offset"), np.zeros(3), region,
+            "global", None, order, name))
         return len(self.interfaces) - 1
 
     def interface(self, beam_a: Beam, beam_b: Beam, law, offset_a=None, offset_b=None,
@@ -444,12 +588,16 @@ class Model:
         Integration points on ``beam_a`` inside ``region`` are paired with the
         closest material point of ``beam_b`` (at ``offset_b``) in the initial
         configuration; points whose partner is farther than ``cutoff`` are not
-        part of the interface (default cutoff: the larger element length of
-        the two beams plus the smallest initial distance found).
+        part of the interface. Default cutoff: the larger element length of
+        the two beams plus the smallest initial distance found; layers whose
+        points are nowhere closer than that element length (e.g. layers far
+        apart, or offsets that do not put the bonded faces together) need an
+        explicit ``cutoff`` and are refused without one.
 
         Parameters
         ----------
         beam_a, beam_b : Beam
+            Two different beams of the model.
         law : traction law
             Force per unit length on layer A as a function of the gap
             ``p_B - p_A - Delta0``.
@@ -462,23 +610,29 @@ class Model:
             Basis of the gap and of the law: global, or the material frame of
             layer A at the point (tangential, normal 2, normal 3).
         cutoff : float, optional
+            Largest initial distance of a bonded pair (positive).
         order : int
-            Gauss points per element of layer A.
+            Gauss points per element of layer A, 1 to 8.
 
         Returns
         -------
         int
             Index of the interface in ``result.interface(index)``.
         """
-        from .interfaces import InterfaceSpec, Region, _offset
+        from .interfaces import InterfaceSpec, _offset
 
-        self._check(beam_a)
-        self._check(beam_b)
-        if frame not in ("global", "interface"):
-            raise ValueError(f"frame must be 'global' or 'interface', got {frame!r}")
-        if cutoff is not None and not cutoff > 0:
-            raise ValueError(f"cutoff must be positive, got {cutoff}")
+        method = "Model.interface"
+        self._check(beam_a, method, "beam_a")
+        self._check(beam_b, method, "beam_b")
+        if beam_a is beam_b:
+            raise _checks.InputError(
+                f"{method}: beam_a and beam_b are the same {self._label(beam_a)}; an interface "
+                "joins two different beams (use foundation for a single one)")
+        frame = _checks.choice(f"{method}: frame", frame, ("global", "interface"))
+        if cutoff is not None:
+            cutoff = _checks.real(f"{method}: cutoff", cutoff, positive=True)
+        order, name, region = self._contact_args(method, beam_a, law, region, order, name)
         self.interfaces.append(InterfaceSpec(
-            beam_a, beam_b, law, _offset(offset_a, "offset_a"), _offset(offset_b, "offset_b"),
-            Region.coerce(region), frame, cutoff, int(order), name))
+            beam_a, beam_b, law, _offset(offset_a, f"{method}: offset_a"),
+            _offset(offset_b, f"{method}: offset_b"), region, frame, cutoff, order, name))
         return len(self.interfaces) - 1

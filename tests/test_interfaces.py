@@ -264,9 +264,8 @@ def test_linear_law_and_errors():
         sr.solve(m)
     m2 = sr.Model([top])
     m2.clamp(top, "start")
-    m2.foundation(top, Linear(1.0), region="no-such-tag")
-    with pytest.raises(ValueError, match="no-such-tag"):
-        sr.solve(m2)
+    with pytest.raises(ValueError, match="no-such-tag"):  # refused when declared
+        m2.foundation(top, Linear(1.0), region="no-such-tag")
 
 
 def _random_full_state(model, rng):

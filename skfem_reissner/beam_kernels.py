@@ -646,7 +646,7 @@ def interior_point_load(
 
 
 def closure_rank_loss(geometry: ElementGeometry, curvature: np.ndarray,
-                      tol: float = 1e-6) -> np.ndarray:
+                      tol: float = 1e-3) -> np.ndarray:
     """Elements whose closure map loses rank: ``|phi|`` near a multiple of 2 pi.
 
     The smallest singular value of ``T(phi)`` is ``|sin(t/2) / (t/2)|``,

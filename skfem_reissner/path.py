@@ -19,6 +19,7 @@ from .solver import (
     MechanismError,
     NewtonSettings,
     Result,
+    _accept,
     _Compiled,
     _increment,
     _linearize,
@@ -90,11 +91,7 @@ class _ModelPath:
         lin.scaled = scaled
         if not np.isfinite(scaled):
             return lin, None, "non-finite residual"
-        incr_ok = dprev is not None and (
-            dprev[0] <= settings.displacement_tol * comp.size
-            and dprev[1] <= settings.rotation_tol
-        )
-        return lin, bool(tgt_ok and incr_ok and (scaled <= 1.0 or at_floor)), ""
+        return lin, bool(tgt_ok and _accept(comp, scaled, at_floor, dprev, settings)), ""
 
     def solve_ab(self, state, lin):
         """Increment ``a`` at fixed load factor and ``b`` per unit load factor."""

@@ -438,8 +438,17 @@ class _Compiled:
                 F[6 * g : 6 * g + 3] += lam * Fg[:, i]
         return F
 
-    def targets(self, lam: float, state: State) -> np.ndarray:
-        """Prescribed increments that bring supported dofs to their targets."""
+    def targets(self, lam: float, state: State, lam_state: float | None = None) -> np.ndarray:
+        """Prescribed increments that bring supported dofs to their targets.
+
+        A prescribed rotation vector ``theta`` is a path: at load factor
+        ``lam`` the node's rotation is ``exp(lam theta)`` applied to its
+        initial frame, continued through pi, 2 pi, ... With ``lam_state``,
+        the load factor at which ``state`` is on that path, the increment is
+        ``(lam - lam_state) theta`` (whatever its size) plus the shortest
+        correction to the target; without it, the shortest rotation to the
+        target (the corrector iterations, where the node is already there).
+        """
         d = np.zeros(self.model.ndofs)
         p0 = self.initial.positions
         for dof, val in self.disp_dofs:
@@ -447,9 +456,67 @@ class _Compiled:
             d[dof] = p0[c, node] + lam * val - state.positions[c, node]
         for node, rv in self.rot_nodes:
             qt = rot.multiply(rot.from_rotation_vector(lam * rv), self.initial.quaternions[:, node])
-            dq = rot.multiply(qt, rot.conjugate(state.quaternions[:, node]))
-            d[6 * node + 3 : 6 * node + 6] = rot.to_rotation_vector(dq, shortest=True)
+            q = state.quaternions[:, node]
+            step = np.zeros(3)
+            if lam_state is not None and lam != lam_state:
+                step = (lam - lam_state) * rv
+                q = rot.multiply(rot.from_rotation_vector(step), q)
+            dq = rot.multiply(qt, rot.conjugate(q))
+            d[6 * node + 3 : 6 * node + 6] = step + rot.to_rotation_vector(dq, shortest=True)
         return d
+
+    @property
+    def coordinate_scale(self) -> float:
+        """Largest absolute coordinate of the initial nodes (sets the round-off of positions)."""
+        return max(float(np.abs(self.initial.positions).max(initial=0.0)), self.size)
+
+    def describe_residual(self, kind: str, index: int, ratio: float) -> str:
+        """Words for the largest residual: where it is and how far off.
+
+        ``kind`` is ``"force"`` / ``"moment"`` (nodal rows, ``index`` into the
+        (nnodes, 3) components) or an element row kind (``index`` into the
+        (nelems, 3) components).
+        """
+        if index < 0:
+            return ""
+        item, c = divmod(index, 3)
+        model = self.model
+        for beam in model.beams:
+            sl = model.node_slice(beam) if kind in ("force", "moment") else \
+                model.element_slice(beam)
+            if sl.start <= item < sl.stop:
+                break
+        else:  # pragma: no cover - index always inside the model
+            return ""
+        if kind in ("force", "moment"):
+            name = DOF_NAMES[c + (3 if kind == "moment" else 0)]
+            where = f"{beam.label()} node {item - sl.start} ({name})"
+        else:
+            where = f"{beam.label()} element {item - sl.start} (component {c + 1})"
+        return f"{kind} residual at {where}, {ratio:.3g} times its tolerance"
+
+    def conditioning_hint(self) -> str:
+        """A hint when the section stiffnesses span more than double precision resolves.
+
+        The element matrix holds ``EA/L, GA/L`` next to ``EI/L^3, GJ/L^3``
+        (``L`` the element length): their ratio over all components and
+        beams bounds what a solve can resolve (about 1e12 in double
+        precision for a result good to 1e-4).
+        """
+        worst = (1.0, None)
+        for beam in self.model.beams:
+            L = float(beam.geometry.length.min())
+            ev = np.concatenate([np.linalg.eigvalsh(beam.section.C_N) * L * L,
+                                 np.linalg.eigvalsh(beam.section.C_M)])
+            if ev.min() > 0:
+                worst = max(worst, (float(ev.max() / ev.min()), beam), key=lambda w: w[0])
+        ratio, beam = worst
+        if beam is None or ratio < 1e10:
+            return ""
+        return (f"; the section stiffnesses of {beam.label()} span {ratio:.1e} in units of the "
+                f"element length (EA L^2, GA L^2, EI, GJ), near what double precision "
+                f"resolves: check the units of the section, or change the element length "
+                f"(the ratio scales with its square)")
 
     def target_rates(self) -> np.ndarray:
         """Derivative of the prescribed increments with respect to the load factor."""
@@ -627,6 +694,7 @@ class _Linearization:
     groups: list
     const: np.ndarray
     mu: np.ndarray | None
+    worst: str = ""
 
 
 def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
@@ -648,55 +716,162 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
     return _Linearization(g, K, f, X, F, R, groups, const, mu)
 
 
+#: Round-off allowance: a residual counts as at the floor of double precision
+#: below this many machine epsilons times the magnitudes that enter it.
+_ROUNDOFF = 1e3 * np.finfo(float).eps
+
+
+def _max_abs(a: np.ndarray) -> tuple[float, int]:
+    """Largest absolute entry of a flat array and its index (``(0, -1)`` if empty)."""
+    if a.size == 0:
+        return 0.0, -1
+    i = int(np.argmax(np.abs(a)))
+    return float(abs(a[i])), i
+
+
 def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearization,
-                    settings: NewtonSettings):
+                    settings: NewtonSettings, lam_state: float | None = None):
     """Scaled residual, whether it is at the round-off floor, and the targets.
+
+    Every residual is measured in its own units against a scale of the
+    problem in the same units, so that the test does not depend on the
+    units, the stiffness ratios or the anisotropy of the sections:
+
+    * nodal forces at free dofs and the element's constitutive force rows
+      against the force scale ``F_s``: the largest external force, support
+      reaction or element end force (the stress resultants, which the mixed
+      element carries as unknowns);
+    * nodal moments and the constitutive moment rows against the moment
+      scale ``M_s`` (external moments, reaction moments, end moments), with
+      ``M_s >= F_s * size`` and ``F_s >= M_s / size`` (a force at the lever
+      of the model's size);
+    * the closure conditions as strains (position mismatch over the element
+      length) against ``displacement_tol`` and as angles against
+      ``rotation_tol``.
+
+    No stiffness enters a scale: a stiff component cannot widen the
+    tolerance of a compliant one. ``at_floor`` is true when every residual
+    is below the larger of its tolerance and the round-off level of the
+    terms it sums (``_ROUNDOFF`` times the magnitudes: the scales, the
+    penalty forces ``k |x|`` of stiff interfaces, the coordinates), which
+    only matters for tolerances near machine precision or for very stiff
+    interfaces. The worst residual is described in ``lin.worst``.
+
+    Parameters
+    ----------
+    lam_state : float, optional
+        Load factor at which ``state`` converged: the prescribed rotations'
+        increments are then continued along their path (see
+        :meth:`_Compiled.targets`).
 
     Returns (scaled, at_floor, targets, tgt_ok).
     """
     g, F, R, groups = lin.g, lin.F, lin.R, lin.groups
     free = comp.free
-    fscale = max(
-        np.abs(F.reshape(-1, 6)[:, :3]).max(initial=0.0),
-        np.abs(state.forces).max(initial=0.0),
-        comp.C_N_norm * np.abs(state.strains).max(initial=0.0),
-        abs(lam) * comp.dl_force_scale,
-    )
-    mscale = max(
-        np.abs(F.reshape(-1, 6)[:, 3:]).max(initial=0.0),
-        np.abs(state.moments).max(initial=0.0),
-        comp.C_M_norm * np.abs(state.curvatures).max(initial=0.0),
-        abs(lam) * comp.dl_moment_scale,
-    )
-    fscale = max(fscale, mscale / comp.size, 1e-300)
-    mscale = max(mscale, fscale * comp.size)
-    # round-off floor of the residual: eps times the largest stiffness
-    # times the model size (penalty-like stiffness sets it)
-    Rf = R.reshape(-1, 6)
+    F6 = F.reshape(-1, 6)
+    R6 = R.reshape(-1, 6)
     fr = free.reshape(-1, 6)
-    rf = np.abs(np.where(fr[:, :3], Rf[:, :3], 0.0)).max(initial=0.0)
-    rm = np.abs(np.where(fr[:, 3:], Rf[:, 3:], 0.0)).max(initial=0.0)
+    reac_f = np.abs(np.where(fr[:, :3], 0.0, R6[:, :3])).max(initial=0.0)
+    reac_m = np.abs(np.where(fr[:, 3:], 0.0, R6[:, 3:])).max(initial=0.0)
+    fscale = max(np.abs(F6[:, :3]).max(initial=0.0), reac_f,
+                 np.abs(state.forces).max(initial=0.0), abs(lam) * comp.dl_force_scale)
+    mscale = max(np.abs(F6[:, 3:]).max(initial=0.0), reac_m,
+                 np.abs(state.moments).max(initial=0.0), abs(lam) * comp.dl_moment_scale)
+    size = comp.size
+    fscale = max(fscale, mscale / size, 1e-300)
+    mscale = max(mscale, fscale * size)
+    Rfree = np.where(free, R, 0.0)
+    Rfree6 = Rfree.reshape(-1, 6)
+    rf, i_rf = _max_abs(Rfree6[:, :3].ravel())
+    rm, i_rm = _max_abs(Rfree6[:, 3:].ravel())
     Lc = comp.geometry.length[:, None]
-    rcf = np.abs(g[:, 12:15]).max(initial=0.0) / comp.size
-    rcm = np.abs(g[:, 15:18]).max(initial=0.0) / comp.size
-    res_kr = np.abs(g[:, 18:21] / Lc).max(initial=0.0)
-    res_kq = np.abs(g[:, 21:24]).max(initial=0.0)
-    targets = comp.targets(lam, state)
+    rcf, i_cf = _max_abs((g[:, 12:15] / Lc).ravel())
+    rcm, i_cm = _max_abs((g[:, 15:18] / Lc).ravel())
+    res_kr, i_kr = _max_abs((g[:, 18:21] / Lc).ravel())
+    res_kq, i_kq = _max_abs(g[:, 21:24].ravel())
+    targets = comp.targets(lam, state, lam_state)
     t6 = np.abs(targets).reshape(-1, 6)
-    tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * comp.size
+    tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * size
               and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
-    kin = max(res_kr / settings.displacement_tol, res_kq / settings.rotation_tol)
-    scaled = max(rf / (settings.force_tol * fscale), rm / (settings.moment_tol * mscale),
-                 rcf / (settings.force_tol * fscale), rcm / (settings.moment_tol * mscale),
-                 kin)
-    at_floor = False
-    if scaled > 1.0 and kin <= 1.0:  # only then the floor can decide (and it costs a pass)
-        # the stiffness scale from the diagonals (a full scan costs a pass)
-        kmax = max(float(np.abs(mat.diagonal(axis1=1, axis2=2)).max(initial=0.0))
-                   for _, mat in groups)
-        floor = 1e4 * np.finfo(float).eps * kmax * comp.size
-        at_floor = max(rf, rcf) <= floor and max(rm, rcm) <= floor * comp.size
+    tol_f = settings.force_tol * fscale
+    tol_m = settings.moment_tol * mscale
+    parts = [
+        (rf / tol_f, "force", i_rf), (rm / tol_m, "moment", i_rm),
+        (rcf / tol_f, "element force", i_cf), (rcm / tol_m, "element moment", i_cm),
+        (res_kr / settings.displacement_tol, "element position closure", i_kr),
+        (res_kq / settings.rotation_tol, "element rotation closure", i_kq),
+    ]
+    scaled = max(p[0] for p in parts)
+    at_floor = scaled <= 1.0
+    if scaled > 1.0 and np.isfinite(scaled):
+        # round-off levels: the mixed element's rows sum terms of the size of
+        # the scales; penalty-like interfaces add k |x| (x the coordinates)
+        xmax = comp.coordinate_scale
+        kitf = 0.0
+        for dofs, mat in groups[1:]:
+            d = np.abs(mat.diagonal(axis1=1, axis2=2))
+            trans = (dofs % 6) < 3
+            if trans.shape == d.shape:
+                kitf = max(kitf, float(d[trans].max(initial=0.0)))
+        floor_f = _ROUNDOFF * (fscale + kitf * xmax)
+        floor_m = _ROUNDOFF * (mscale + (fscale + kitf * xmax) * xmax)
+        Lmin = float(comp.geometry.length.min())
+        floors = [floor_f, floor_m, floor_f, floor_m, _ROUNDOFF * xmax / Lmin, _ROUNDOFF]
+        at_floor = all(p[0] * tol <= max(tol, fl) for p, tol, fl in zip(
+            parts, [tol_f, tol_m, tol_f, tol_m, settings.displacement_tol,
+                    settings.rotation_tol], floors))
+    worst = max(parts, key=lambda p: p[0])
+    lin.worst = comp.describe_residual(worst[1], worst[2], worst[0])
     return scaled, at_floor, targets, tgt_ok
+
+
+def _increments_small(comp: _Compiled, dprev, settings: NewtonSettings) -> bool:
+    """Whether the last Newton increment is below the increment tolerances
+    (or at the round-off level of the coordinates)."""
+    if dprev is None:
+        return False
+    return bool(dprev[0] <= max(settings.displacement_tol * comp.size,
+                                _ROUNDOFF * comp.coordinate_scale)
+                and dprev[1] <= max(settings.rotation_tol, _ROUNDOFF))
+
+
+#: A residual this far below its tolerance is accepted whatever the last
+#: increment (see :func:`_accept`).
+_RESIDUAL_MARGIN = 1e-3
+
+
+def _accept(comp: _Compiled, scaled: float, at_floor: bool, dprev,
+            settings: NewtonSettings) -> bool:
+    """Whether an iterate (after at least one iteration, supports on target) converged.
+
+    Equilibrium decides: the scaled residual (:func:`_residual_check`) must
+    be at most 1 together with a last increment below the increment
+    tolerances, or the residual at the round-off floor with that increment,
+    or the increment itself at round-off (no iteration can improve the
+    state). A residual ``_RESIDUAL_MARGIN`` below its tolerance is accepted
+    whatever the last increment: at a singular point (a beam closed into
+    full circles with its end rotation prescribed, a bifurcation) the
+    increments along the null space are round-off amplified by the condition
+    number, while the equilibrium holds far inside the tolerance.
+    """
+    if scaled <= _RESIDUAL_MARGIN:
+        return True
+    if _increments_at_roundoff(comp, dprev):
+        return True
+    return _increments_small(comp, dprev, settings) and (scaled <= 1.0 or at_floor)
+
+
+def _increments_at_roundoff(comp: _Compiled, dprev) -> bool:
+    """Whether the last Newton increment is at the round-off level of the
+    coordinates and angles: no further iteration can improve the state.
+
+    Newton's increment is ``K^-1 R``, so an increment this small bounds the
+    error of the nodal unknowns by the precision they are stored to,
+    whatever the residual's scale (a problem without loads or reactions,
+    such as a prescribed rigid motion, has no force scale of its own).
+    """
+    return dprev is not None and bool(dprev[0] <= _ROUNDOFF * comp.coordinate_scale
+                                      and dprev[1] <= _ROUNDOFF)
 
 
 def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
@@ -732,29 +907,34 @@ def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
     return apply_increment(state, d6.T, dy.T), (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
 
 
-def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings):
-    """Newton iterations at a fixed load factor.
+def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
+            lam_from: float | None = None):
+    """Newton iterations at a fixed load factor from a state converged at ``lam_from``.
+
+    A step is accepted only after at least one iteration (the load or the
+    prescribed motions changed), when the residual is below its tolerance
+    (or at the round-off floor, see :func:`_residual_check`), the last
+    increment below the increment tolerances and the supports on target.
 
     Returns (state, iterations, converged, reactions, history, message, mu),
     ``mu`` the end-force corrections of interface elements at the last state.
     """
     history: list[float] = []
     dprev = None
+    lin = None
     fast = comp.use_fast_kernel(settings.kernel)
     for it in range(settings.max_iterations + 1):
         try:
             lin = _linearize(comp, state, lam, fast, settings.kernel)
         except np.linalg.LinAlgError as err:
             return state, it, False, None, history, f"singular element equations ({err})", None
-        scaled, at_floor, targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
+        scaled, at_floor, targets, tgt_ok = _residual_check(
+            comp, state, lam, lin, settings, lam_from if it == 0 else None)
         history.append(float(scaled))
         if not np.isfinite(scaled):
-            return state, it, False, None, history, "non-finite residual", None
-        incr_ok = dprev is not None and (
-            dprev[0] <= settings.displacement_tol * comp.size
-            and dprev[1] <= settings.rotation_tol
-        )
-        if tgt_ok and ((scaled <= 1.0 and (incr_ok or it == 0)) or (incr_ok and at_floor)):
+            return state, it, False, None, history, (
+                f"non-finite residual ({lin.worst})" + comp.conditioning_hint()), None
+        if it > 0 and tgt_ok and _accept(comp, scaled, at_floor, dprev, settings):
             return state, it, True, lin.R, history, "converged", lin.mu
         if it == settings.max_iterations:
             break
@@ -762,10 +942,13 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings)
         try:
             _increment(comp, lin, dx)
         except SingularMatrixError as err:
-            return state, it, False, None, history, f"singular tangent ({err})", None
+            return state, it, False, None, history, (
+                f"singular tangent ({err})" + comp.conditioning_hint()), None
         state, dprev = _recover(comp, state, lin, dx)
+    worst = f"; largest residual: {lin.worst}" if lin is not None and lin.worst else ""
     return state, settings.max_iterations, False, None, history, (
-        f"no convergence in {settings.max_iterations} iterations"
+        f"no convergence in {settings.max_iterations} iterations{worst}"
+        + comp.conditioning_hint()
     ), None
 
 
@@ -868,7 +1051,7 @@ def solve(
                                   f"factor {lam}")
                 break
             target = lam + direction * min(dlam, abs(goal - lam))
-            new, its, ok, R, hist, msg, mu = _newton(comp, state, target, settings)
+            new, its, ok, R, hist, msg, mu = _newton(comp, state, target, settings, lam)
             if ok:
                 state = new
                 lam = target

@@ -133,7 +133,10 @@ def test_newton_converges_quadratically_on_the_bend(basis):
     result = sr.solve(model, steps=4, force_tol=1e-14, moment_tol=1e-14)
     hist = np.array(result.residual_history[-1]) * 1e-14  # scaled residual
     # in the last iterations above the round-off floor: e_{k+1} ~ C e_k^2
-    tail = hist[(hist > 1e-13) & (hist < 1e-2)]
+    # (the residual is relative to the force and moment scales of the loads,
+    # reactions and stress resultants: the first iterations of a step sit
+    # near the relative load increment)
+    tail = hist[(hist > 1e-13) & (hist < 1e-1)]
     assert tail.size >= 3
     # quadratic: e_{k+1} <= C e_k^2 with one moderate C over the whole tail
     # (linear convergence would make e_{k+1} / e_k^2 grow like 1 / e_k)

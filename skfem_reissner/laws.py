@@ -25,6 +25,8 @@ from typing import Protocol
 import numpy as np
 from scipy.special import expit
 
+from . import _checks
+
 __all__ = ["Law", "Linear", "TanhAdhesive", "TanhDamage", "Unilateral"]
 
 
@@ -47,13 +49,16 @@ class Law(Protocol):
 
 
 def _stiffness(k, name: str = "k") -> np.ndarray:
-    arr = np.asarray(k, dtype=float)
+    if isinstance(k, (str, bytes)) or k is None:
+        raise _checks.InputTypeError(
+            f"{name} must be a number or three numbers (finite and non-negative), got {k!r}")
+    arr = _checks.real_array(name, k, finite=False, allow_nan=True)
     if arr.ndim == 0:
         arr = np.full(3, float(arr))
     if arr.shape != (3,):
-        raise ValueError(f"{name} must be a scalar or three values, got shape {arr.shape}")
+        raise _checks.InputError(f"{name} must be a scalar or three values, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)) or np.any(arr < 0):
-        raise ValueError(f"{name} must be finite and non-negative, got {arr}")
+        raise _checks.InputError(f"{name} must be finite and non-negative, got {arr}")
     return arr
 
 
@@ -78,7 +83,7 @@ class Linear:
     k: tuple[float, float, float] | float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k)))
+        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k, "Linear: k")))
 
     def traction(self, gap: np.ndarray, history: np.ndarray | None = None):
         """Traction ``diag(k) gap`` and its constant derivative."""
@@ -151,11 +156,10 @@ class TanhAdhesive:
     w: float = 0.1
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k)))
-        if not (np.isfinite(self.d0) and self.d0 > 0):
-            raise ValueError(f"d0 must be positive, got {self.d0}")
-        if not (np.isfinite(self.w) and self.w > 0):
-            raise ValueError(f"w must be positive, got {self.w}")
+        law = type(self).__name__
+        object.__setattr__(self, "k", tuple(float(v) for v in _stiffness(self.k, f"{law}: k")))
+        object.__setattr__(self, "d0", _checks.real(f"{law}: d0", self.d0, positive=True))
+        object.__setattr__(self, "w", _checks.real(f"{law}: w", self.w, positive=True))
 
     def bond_factor(self, gap: np.ndarray, history=None) -> np.ndarray:
         """The stiffness factor ``s`` at each point (1 bonded, 0 broken)."""
@@ -292,12 +296,18 @@ class Unilateral:
     sign: int = 1
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.k) and self.k >= 0):
-            raise ValueError(f"k must be non-negative, got {self.k}")
-        if self.component not in (0, 1, 2):
-            raise ValueError(f"component must be 0, 1 or 2, got {self.component}")
-        if self.sign not in (1, -1):
-            raise ValueError(f"sign must be +1 or -1, got {self.sign}")
+        missing = [m for m in ("traction", "initial_history", "updated_history")
+                   if not callable(getattr(self.law, m, None))]
+        if missing or isinstance(self.law, type):
+            raise _checks.InputTypeError(
+                f"Unilateral: law must be a traction law (e.g. Linear(k)), got {self.law!r}")
+        object.__setattr__(self, "k", _checks.real("Unilateral: k", self.k, nonnegative=True))
+        object.__setattr__(self, "component", _checks.integer(
+            "Unilateral: component", self.component, minimum=0, maximum=2))
+        sign = _checks.integer("Unilateral: sign", self.sign)
+        if sign not in (1, -1):
+            raise _checks.InputError(f"Unilateral: sign must be +1 or -1, got {self.sign}")
+        object.__setattr__(self, "sign", sign)
 
     def bond_factor(self, gap, history=None):
         """Bond factor of the inner law."""

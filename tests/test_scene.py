@@ -110,7 +110,7 @@ def test_shear_test_scene_example(tmp_path):
                             'line = { start = [0, 1, 0], end = [1, 1, 0], nelems = 20 }',
                             "region": "[[0.0, 1.0]]"},
      r"interfaces: .*within the cutoff"),
-    ("unknown tag", {"region": '"glued"'}, r"interfaces: .*glued"),
+    ("unknown tag", {"region": '"glued"'}, r"interfaces\[0\]: .*glued"),
 ])
 def test_bad_scenes_name_file_and_key(tmp_path, kind, edit, match):
     lower = _lower_msh(tmp_path)

@@ -71,10 +71,18 @@ __all__ = [
     "element_geometry",
     "interior_point_kinematics",
     "interior_point_load",
+    "lock_weight",
 ]
 
 _I3 = np.eye(3)
 _E1 = np.array([1.0, 0.0, 0.0])
+
+#: Bounds on ``|sin(t/2) / (t/2)|`` (``t = |phi|``) of the locked elements:
+#: below ``LOCK_FULL`` the kappa rows normal to ``phi`` are the end-moment
+#: form of the constitutive law, up to ``LOCK_BAND`` a blend with the weak
+#: form (:func:`lock_weight`), above it the weak form alone.
+LOCK_FULL = 1e-3
+LOCK_BAND = 1e-2
 
 
 def _mT(a: np.ndarray) -> np.ndarray:
@@ -289,7 +297,7 @@ def element_equations(
         lk = _locked_rows(L[il], phi[il], np.broadcast_to(C_M, (n, 3, 3))[il], Ra[il],
                           r_b[il] - r_a[il], curvature[il], force[il], moment[il],
                           g[il, 15:18])
-        g[il, 15:18] += _mv(lk["P"], lk["e"])
+        g[il, 15:18] += lk["chi"][:, None] * _mv(lk["P"], lk["e"])
     if not tangent:
         return g, None
 
@@ -372,12 +380,12 @@ def element_equations(
         J[ix, sk, ta] += Li * (gm["dSv_ta"] + SmkT @ GA)
         J[ix, sk, sk] += Li * (gm["dSv_k"] + SmkT @ GA @ Smk)
     if il.size:
-        # kappa rows of locked elements: w + P (s - w), P = I - n n^T
-        Pl = lk["P"]
+        # kappa rows of locked elements: w + chi P (s - w), P = I - n n^T
+        chi = lk["chi"][:, None, None]
         Js = lk["Js"]  # derivative of s, (m, 3, 24)
         Jw = J[il, sk, :]
-        Jr = Jw + Pl @ (Js - Jw)
-        Jr[:, :, sk] += lk["dP"]
+        Jr = Jw + chi * (lk["P"] @ (Js - Jw))
+        Jr[:, :, sk] += chi * lk["dP"] + _mv(lk["P"], lk["e"])[:, :, None] * lk["dchi"][:, None, :]
         J[il, sk, :] = Jr
     return g, J
 
@@ -413,7 +421,33 @@ def _locked_rows(L, phi, C_M, Ra, d, kappa, N, M, w):
     c = np.einsum("ni,ni->n", nv, e)
     dP = -(L / t)[:, None, None] * (
         (c[:, None, None] * np.eye(3) + nv[:, :, None] * e[:, None, :]) @ P)
-    return {"P": P, "e": e, "Js": Js, "dP": dP}
+    chi, dchi_dt = lock_weight(t)
+    return {"P": P, "e": e, "Js": Js, "dP": dP, "chi": chi,
+            "dchi": (dchi_dt * L)[:, None] * nv}
+
+
+def lock_weight(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weight ``chi`` of the end-moment rows of a locked element, and ``dchi/dt``.
+
+    ``chi = 1`` for ``sigma = |sin(t/2) / (t/2)| <= LOCK_FULL``, 0 for
+    ``sigma >= LOCK_BAND`` (the bound of :func:`closure_rank_loss`), a cubic
+    smoothstep in ``sigma`` between: the element equations stay
+    continuously differentiable in the curvature.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> chi, _ = lock_weight(np.array([2 * np.pi, 2 * np.pi * 0.9]))
+    >>> chi.tolist()
+    [1.0, 0.0]
+    """
+    t = np.asarray(t, dtype=float)
+    h = 2.0 * np.sin(0.5 * t) / t
+    dh = np.cos(0.5 * t) / t - h / t
+    xi = np.clip((np.abs(h) - LOCK_FULL) / (LOCK_BAND - LOCK_FULL), 0.0, 1.0)
+    chi = 1.0 - xi * xi * (3.0 - 2.0 * xi)
+    dchi = -6.0 * xi * (1.0 - xi) / (LOCK_BAND - LOCK_FULL) * np.sign(h) * dh
+    return chi, dchi
 
 
 def _global_strain_terms(L, phi, Ra, gamma, C_N, tangent):
@@ -646,7 +680,7 @@ def interior_point_load(
 
 
 def closure_rank_loss(geometry: ElementGeometry, curvature: np.ndarray,
-                      tol: float = 1e-3) -> np.ndarray:
+                      tol: float = LOCK_BAND) -> np.ndarray:
     """Elements whose closure map loses rank: ``|phi|`` near a multiple of 2 pi.
 
     The smallest singular value of ``T(phi)`` is ``|sin(t/2) / (t/2)|``,

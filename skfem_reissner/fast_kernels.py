@@ -445,17 +445,34 @@ def _lock_block(A, c0, S, P):
 
 
 @njit(**_JIT)
-def _locked_rows(L, phi, x, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
+def _lock_weight(t, hs, band):
+    """``chi`` and ``dchi/dt`` of beam_kernels.lock_weight (``hs = sin(t/2) / t``)."""
+    h = 2.0 * hs
+    dh = np.cos(0.5 * t) / t - h / t
+    xi = (abs(h) - band[0]) / (band[1] - band[0])
+    if xi <= 0.0:
+        return 1.0, 0.0
+    if xi >= 1.0:
+        return 0.0, 0.0
+    sg = 1.0 if h > 0.0 else -1.0
+    return 1.0 - xi * xi * (3.0 - 2.0 * xi), -6.0 * xi * (1.0 - xi) / (band[1] - band[0]) * sg * dh
+
+
+@njit(**_JIT)
+def _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
     """The kappa rows of a locked element (beam_kernels._locked_rows).
 
     ``w`` are the weak rows (residual); ``Jyy`` and ``Rs`` hold ``J_yy`` and
-    ``J_yx`` with the weak rows 3:6, replaced here by ``w + P (s - w)``,
+    ``J_yx`` with the weak rows 3:6, replaced here by ``w + chi P (s - w)``,
     ``s = L (C_M kappa - R_a^T Mbar)``, ``Mbar = M + d x N / 2``, ``P = I -
-    n n^T``, ``n = phi / |phi|``. Returns the new residual rows.
+    n n^T``, ``n = phi / |phi|``, ``chi`` from :func:`_lock_weight`. Returns
+    the new residual rows.
     """
     t = np.sqrt(x)
     n = (phi[0] / t, phi[1] / t, phi[2] / t)
-    P = _spin(1.0, 0.0, -1.0, n)
+    chi, dchi = _lock_weight(t, hs, band)
+    P0 = _spin(1.0, 0.0, -1.0, n)
+    P = _msc(chi, P0)
     dN = _cross(d, N)
     Mbar = (M[0] + 0.5 * dN[0], M[1] + 0.5 * dN[1], M[2] + 0.5 * dN[2])
     RaTM = _mtv(Ra, Mbar)
@@ -478,14 +495,19 @@ def _locked_rows(L, phi, x, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
     ne = (n[0] * ev[0], n[0] * ev[1], n[0] * ev[2], n[1] * ev[0], n[1] * ev[1], n[1] * ev[2],
           n[2] * ev[0], n[2] * ev[1], n[2] * ev[2])
     dP = _mm(_msc(-L / t, _madd((c, 0.0, 0.0, 0.0, c, 0.0, 0.0, 0.0, c), ne)), P)
-    _put(Jyy, 3, 3, _madd(_get(Jyy, 3, 3), dP))
-    Pe = _mv(P, ev)
-    return (w[0] + Pe[0], w[1] + Pe[1], w[2] + Pe[2])
+    # and of chi: (P e) (dchi/dt L n)^T
+    Pe = _mv(P0, ev)
+    k = dchi * L
+    dX = (Pe[0] * k * n[0], Pe[0] * k * n[1], Pe[0] * k * n[2],
+          Pe[1] * k * n[0], Pe[1] * k * n[1], Pe[1] * k * n[2],
+          Pe[2] * k * n[0], Pe[2] * k * n[1], Pe[2] * k * n[2])
+    _put(Jyy, 3, 3, _madd(_get(Jyy, 3, 3), _madd(dP, dX)))
+    return (w[0] + chi * Pe[0], w[1] + chi * Pe[1], w[2] + chi * Pe[2])
 
 
 @njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
-             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, Rs, Jyy):
+             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy):
     L = L_all[e]
     L2 = L * L
     CN = (CN_all[e, 0, 0], CN_all[e, 0, 1], CN_all[e, 0, 2], CN_all[e, 1, 0], CN_all[e, 1, 1],
@@ -616,7 +638,7 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         _put_col(Rs, 0, 12, gG)
         _put_col(Rs, 6, 12, gN)
         _put_col(Rs, 9, 12, gM)
-        gk = _locked_rows(L, phi, x, CM, CMk, Ra, _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]),
+        gk = _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]),
                                                       (r_a[e, 0], r_a[e, 1], r_a[e, 2])),
                           N, M, gk, Jyy, Rs)
         for i in range(3):
@@ -698,26 +720,33 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
 
 @njit(**_JIT)
 def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                  g, K, f, X, coef, xs, start, stop):
+                  g, K, f, X, coef, xs, band, start, stop):
     Rs = np.empty((12, 13))
     Jyy = np.empty((12, 12))
     for e in range(start, stop):
         _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                 g, K, f, X, coef, xs, Rs, Jyy)
+                 g, K, f, X, coef, xs, band, Rs, Jyy)
 
 
 @njit(parallel=True, **_JIT)
 def _element_loop_parallel(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                           compliance, g, K, f, X, coef, xs, nchunks):
+                           compliance, g, K, f, X, coef, xs, band, nchunks):
     n = L.shape[0]
     for c in prange(nchunks):
         start = (n * c) // nchunks
         stop = (n * (c + 1)) // nchunks
         _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                      compliance, g, K, f, X, coef, xs, start, stop)
+                      compliance, g, K, f, X, coef, xs, band, start, stop)
 
 
 _COEF, _XS = _tables()
+
+
+def _band():
+    """``[LOCK_FULL, LOCK_BAND]`` of beam_kernels (an argument, like the tables)."""
+    from .beam_kernels import LOCK_BAND, LOCK_FULL
+
+    return np.array([LOCK_FULL, LOCK_BAND])
 
 
 def _as(a, shape):
@@ -798,9 +827,10 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     if parallel is None:
         parallel = n >= 256 and nthreads > 1
     if parallel and n > 0:
-        _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, nthreads)
+        _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(),
+                               nthreads)
     else:
-        _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, 0, n)
+        _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(), 0, n)
     return g, K, f, X
 
 

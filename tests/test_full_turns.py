@@ -20,7 +20,14 @@ from scipy.linalg import expm
 import skfem_reissner as sr
 from skfem_reissner import fast_kernels
 from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import ElementGeometry, closure_rank_loss, element_equations
+from skfem_reissner.beam_kernels import (
+    LOCK_BAND,
+    LOCK_FULL,
+    ElementGeometry,
+    closure_rank_loss,
+    element_equations,
+    lock_weight,
+)
 
 L = 10.0
 EI = 100.0
@@ -187,15 +194,26 @@ def test_the_solution_is_a_simple_root_for_every_axis(turns):
         assert sv[True][-1] > 1e-8 * sv[True][0]  # ~3e-7: the bending compliance
 
 
+def test_lock_weight_is_smooth():
+    t = 2 * np.pi * np.linspace(0.95, 1.05, 20001)
+    chi, dchi = lock_weight(t)
+    sigma = np.abs(np.sinc(t / (2 * np.pi)))
+    assert np.all(chi[sigma <= LOCK_FULL] == 1.0) and np.all(chi[sigma >= LOCK_BAND] == 0.0)
+    assert np.all((chi >= 0) & (chi <= 1))
+    np.testing.assert_allclose(np.gradient(chi, t), dchi, atol=1e-3 * np.abs(dchi).max())
+
+
 def test_locked_rows_have_the_consistent_tangent():
-    # random (non-equilibrium) locked states, any section, central differences
+    # random (non-equilibrium) locked states, any section, central differences;
+    # exactly k turns, and in the blend of the end-moment and the weak rows
     rng = np.random.default_rng(2)
-    n = 4
+    turns = np.array([1, 2, 1, 2, 1.004, 0.996, 1.99])
+    n = turns.size
     length = rng.uniform(0.5, 2.0, n)
     K0 = rng.normal(size=(n, 3))
     axes = rng.normal(size=(n, 3))
     axes /= np.linalg.norm(axes, axis=1)[:, None]
-    kappa = 2 * np.pi * np.array([1, 2, 1, 2])[:, None] * axes / length[:, None] - K0
+    kappa = 2 * np.pi * turns[:, None] * axes / length[:, None] - K0
     geometry = ElementGeometry(length, K0, 0.05 * rng.normal(size=(n, 3)))
     A = rng.normal(size=(2, n, 3, 3))
     C_N, C_M = A @ A.transpose(0, 1, 3, 2) + 3 * np.eye(3)
@@ -207,6 +225,8 @@ def test_locked_rows_have_the_consistent_tangent():
     }
     locked = closure_rank_loss(geometry, kappa)
     assert locked.all()
+    chi, _ = lock_weight(2 * np.pi * turns)
+    assert np.all(chi[:4] == 1.0) and np.all((chi[4:] > 0.05) & (chi[4:] < 0.95))
     g, J = element_equations(geometry, C_N, C_M, **state)
     g_weak, _ = element_equations(geometry, C_N, C_M, **state, locked=np.zeros(n, bool))
     assert np.abs(g[:, 15:18] - g_weak[:, 15:18]).max() > 1e-3  # the rows did change

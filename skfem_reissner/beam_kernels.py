@@ -31,6 +31,9 @@ where the quaternion mismatch is taken with non-negative scalar part, so that
 the closure vanishes for both quaternions of the same rotation. Because the
 strains stay unknowns (updated additively) and the closure is an equation,
 ``|phi|`` may be any size: an element may be wound by several full turns.
+At a multiple of 2 pi the element is *locked*: its ``kappa`` rows normal to
+``phi`` come from the end-moment form of the constitutive law, and the
+condensation is regularised (:func:`closure_rank_loss` says why).
 
 Stationarity in the element unknowns is the weak constitutive law
 ``L C_N Gamma = int R^T N dx`` and ``L C_M kappa = int R^T M(x) dx`` with the
@@ -498,7 +501,9 @@ def condense(
     g : ndarray, shape (n, 24)
     J : ndarray, shape (n, 24, 24)
     regularize : ndarray of bool, shape (n,), optional
-        Elements whose closure map is singular (see :func:`closure_rank_loss`).
+        Locked elements, whose closure map is (nearly) singular (see
+        :func:`closure_rank_loss`; their rows in ``g`` and ``J`` are already
+        those of :func:`element_equations` for locked elements).
     compliance : ndarray, shape (n, 2), optional
         Compliance added to the force and moment closure rows of those
         elements (length / stiffness units).
@@ -515,11 +520,15 @@ def condense(
     """
     Jyy = J[:, 12:, 12:]
     if regularize is not None and np.any(regularize):
-        # perturbed Lagrangian on the closure rows of elements whose closure
-        # map is singular: these elements are wound by a multiple of 2 pi,
-        # where T(phi) loses rank and the element locks two rotation
-        # directions (infinite stiffness). A tiny compliance keeps the
-        # linear step finite; the residual, and so the solution, is unchanged.
+        # perturbed Lagrangian on the closure rows of locked elements: these
+        # are wound by (nearly) a multiple of 2 pi, where T(phi) loses rank
+        # in the plane normal to phi and the element locks the two end
+        # rotations normal to phi (infinite stiffness). The end-moment
+        # kappa rows of element_equations remove the free tilt of the
+        # curvature axis, but not this rank loss of the closure rows: a tiny
+        # compliance keeps the linear step finite (the same for any axis:
+        # a multiple of the identity on the force and on the moment rows).
+        # The residual, and so the solution, is unchanged.
         Jyy = Jyy.copy()
         idx = np.flatnonzero(regularize)
         scale_N = compliance[idx, 0][:, None]
@@ -683,8 +692,37 @@ def closure_rank_loss(geometry: ElementGeometry, curvature: np.ndarray,
                       tol: float = LOCK_BAND) -> np.ndarray:
     """Elements whose closure map loses rank: ``|phi|`` near a multiple of 2 pi.
 
-    The smallest singular value of ``T(phi)`` is ``|sin(t/2) / (t/2)|``,
-    ``t = |phi|``; it vanishes at ``t = 2 pi k``, ``k >= 1``.
+    The smallest singular value of ``T(phi)`` is ``sigma = |sin(t/2) /
+    (t/2)|``, ``t = |phi|``; it vanishes at ``t = 2 pi k``, ``k >= 1``, in
+    the plane normal to ``phi`` (at ``t = 2 pi k``, ``T = n n^T``, ``n =
+    phi / t``). Elements with ``sigma < tol`` are *locked*, and two things
+    are done for them:
+
+    * **Equations** (:func:`element_equations`). A full turn averages the
+      moment normal to the axis out of the weak constitutive law (``int R^T
+      dx = L n n^T``), and the closure does not see a tilt of the curvature
+      axis at fixed ``|phi|``. For a section isotropic in the plane normal
+      to ``n`` the pure-moment solution is then a double root of the element
+      equations: two zero singular values of the Jacobian for *every* axis,
+      the tilt fixed only by ``1 - cos`` of the tilt angle, i.e. to
+      ``sqrt(eps)``. (Moments along G2 or G3 converged only because the
+      planar symmetry keeps the null components exactly zero in floating
+      point; an axis tilted by 1e-9 did not.) The ``kappa`` rows normal to
+      ``phi`` are therefore ``w + chi P (s - w)``: ``w`` the weak rows, ``P
+      = I - n n^T``, ``s = L (C_M kappa - R_a^T Mbar)`` the constitutive law
+      at the end sections (at a full turn both have the rotation ``R_a``)
+      with the mean end moment ``Mbar = M + (r_b - r_a) x N / 2``, and
+      ``chi`` (:func:`lock_weight`) 1 for ``sigma <= LOCK_FULL``, blending
+      to 0 at ``sigma = LOCK_BAND``. Every constant-curvature pure-moment
+      state satisfies both forms, so roll-ups stay exact, and the root is
+      simple for any axis. The band is wide enough to hold the Newton
+      transients of a locked element (1e-5 relative in ``|phi|`` were seen,
+      more than a band of 1e-6), and the blend keeps the equations
+      continuously differentiable.
+    * **Condensation** (:func:`condense`, ``fast_kernels._element``). The
+      closure rows keep their rank loss, so ``J_yy`` stays singular (the
+      element locks the end rotations normal to ``n``): a compliance on the
+      closure rows keeps the linear step finite, solved by a dense LU.
 
     Parameters
     ----------
@@ -692,7 +730,7 @@ def closure_rank_loss(geometry: ElementGeometry, curvature: np.ndarray,
     curvature : ndarray, shape (n, 3)
         Curvature change ``kappa`` (material basis).
     tol : float
-        Threshold on the smallest singular value.
+        Threshold on the smallest singular value (default ``LOCK_BAND``).
 
     Returns
     -------

@@ -26,16 +26,34 @@ block upper triangular with blocks ``-L R_a T`` and ``-L P R_e R_a T``,
 whose inverses are known in closed form (``T^{-1}`` is the inverse tangent
 map, ``P^{-1}`` and ``R^{-1}`` are explicit). For ``S = 0`` the system is
 solved by block substitution, ``X_u = C^{-1} R_v``, ``X_v = C^{-T} (R_u -
-A X_u)``, using only 3 x 3 products. An element whose closure map loses rank
-(``locked``: ``|phi|`` at a multiple of 2 pi, where ``T`` is singular) is
-solved with a dense 12 x 12 LU with partial pivoting of the regularised
-``J_yy`` instead.
+A X_u)``, using only 3 x 3 products.
 
-``det J_yy = det(C)^2``, so the block path fails exactly where the dense
-solve does: at ``T`` singular (handled as above) or at a closure mismatch of
-a half turn (``w_e = 0``, ``P`` singular), far outside Newton's range. Near
-those states both solves lose digits in proportion to the condition number
-and agree only to that accuracy.
+Locked elements
+---------------
+An element whose closure map loses rank (``locked``, from
+:func:`~skfem_reissner.beam_kernels.closure_rank_loss`: ``|phi|`` near a
+multiple of 2 pi, where ``T`` is singular in the plane normal to ``phi``)
+takes another branch, and only it does extra work; the block path of the
+other elements is unchanged:
+
+* its ``kappa`` rows normal to ``phi`` are replaced by the blend ``w + chi P
+  (s - w)`` of the weak rows ``w`` with the end-moment form ``s = L (C_M
+  kappa - R_a^T Mbar)`` of the constitutive law (:func:`_locked_rows`, the
+  twin of ``beam_kernels._locked_rows``). Without it, a section isotropic
+  in that plane leaves the pure-moment solution a double root for every
+  axis (the tilt of the curvature axis is free to first order), found only
+  to ``sqrt(eps)``; these rows make it a simple root. They break the
+  symmetry ``[[A, C^T], [C, -S]]`` that the block substitution uses;
+* its closure rows are regularised with the compliance ``S`` (they keep
+  their rank loss: the element locks the end rotations normal to ``phi``),
+  and the 12 x 12 ``J_yy`` is solved with a dense LU with partial pivoting,
+  all 13 right-hand sides at once.
+
+For the block path ``det J_yy = det(C)^2``, so it fails exactly where a
+dense solve would: at ``T`` singular (the locked elements, handled as above)
+or at a closure mismatch of a half turn (``w_e = 0``, ``P`` singular), far
+outside Newton's range. Near those states both solves lose digits in
+proportion to the condition number and agree only to that accuracy.
 
 ``available`` is False when numba cannot be imported; the module still
 imports, but :func:`element_system` then raises :class:`RuntimeError`.

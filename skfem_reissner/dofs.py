@@ -26,6 +26,7 @@ from skfem import CellBasis, MeshLine1
 from skfem.element import DiscreteField, Element
 from skfem.refdom import RefLine
 
+from . import _checks
 from .mapping import MappingLine3D
 
 __all__ = ["BEAM_DOFNAMES", "ElementLineBeamP1", "beam_basis", "dof_index"]
@@ -95,13 +96,20 @@ def dof_index(node: int | NDArray[np.integer], name: str) -> int | NDArray[np.in
     >>> dof_index(2, "theta^1")
     15
     """
-    try:
-        k = BEAM_DOFNAMES.index(name)
-    except ValueError:
-        raise ValueError(f"unknown dof name {name!r}; expected one of {BEAM_DOFNAMES}") from None
-    if isinstance(node, (int, np.integer)):
-        return 6 * int(node) + k
-    return 6 * np.asarray(node) + k
+    if not isinstance(name, str) or name not in BEAM_DOFNAMES:
+        raise _checks.InputError(
+            f"dof_index: unknown dof name {name!r}; expected one of {BEAM_DOFNAMES}")
+    k = BEAM_DOFNAMES.index(name)
+    if isinstance(node, (list, tuple, np.ndarray)):
+        nodes = np.asarray(node)
+        if nodes.dtype.kind not in "iu":
+            raise _checks.InputTypeError(
+                f"dof_index: node indices must be integers, got dtype {nodes.dtype}")
+        if nodes.size and nodes.min() < 0:
+            raise _checks.InputError(
+                f"dof_index: node indices must be >= 0, got {int(nodes.min())}")
+        return 6 * nodes + k
+    return 6 * _checks.integer("dof_index: node", node, minimum=0) + k
 
 
 def beam_basis(mesh: MeshLine1, intorder: int | None = None, **kwargs: Any) -> CellBasis:
@@ -127,6 +135,8 @@ def beam_basis(mesh: MeshLine1, intorder: int | None = None, **kwargs: Any) -> C
     >>> int(beam_basis(arc_mesh(1.0, 1.0, 4)).N)
     30
     """
+    if intorder is not None:
+        intorder = _checks.integer("beam_basis: intorder", intorder, minimum=0)
     return CellBasis(
         mesh, ElementLineBeamP1(), mapping=MappingLine3D(mesh), intorder=intorder, **kwargs
     )

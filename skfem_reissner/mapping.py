@@ -25,6 +25,7 @@ from skfem import CellBasis, ElementLineP1, MeshLine1
 from skfem.element import Element
 from skfem.mapping import Mapping
 
+from . import _checks
 from .meshes import validate_line_mesh
 
 __all__ = ["MappingLine3D", "line_basis"]
@@ -181,4 +182,10 @@ def line_basis(
     True
     """
     elem = ElementLineP1() if element is None else element
+    if not isinstance(elem, Element):
+        raise _checks.InputTypeError(
+            f"line_basis: element must be a scikit-fem Element instance (e.g. ElementLineP1()), "
+            f"got {element!r}")
+    if intorder is not None:
+        intorder = _checks.integer("line_basis: intorder", intorder, minimum=0)
     return CellBasis(mesh, elem, mapping=MappingLine3D(mesh), intorder=intorder, **kwargs)

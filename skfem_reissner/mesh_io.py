@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 from skfem import MeshLine1
 
+from . import _checks
 from .meshes import ZERO_LENGTH_RTOL, _chain_mesh, validate_line_mesh
 
 __all__ = ["load_mesh", "save_mesh"]
@@ -218,6 +219,17 @@ def _order_chain(
     return np.asarray(seq, dtype=np.int64), np.asarray(order, dtype=np.int64)
 
 
+def _path(value: Any, what: str) -> Path:
+    """A file name (str or path-like) as a :class:`~pathlib.Path`."""
+    if isinstance(value, bytes):
+        value = value.decode()
+    if not isinstance(value, (str, PathLike)):
+        raise _checks.InputTypeError(
+            f"{what} must be a file name (str or path-like), got {value!r} "
+            f"({type(value).__name__})")
+    return Path(value)
+
+
 def _read(path: Path) -> Any:
     """Read with the meshio reader of the suffix, without meshio's fallbacks.
 
@@ -228,6 +240,10 @@ def _read(path: Path) -> Any:
 
     suffix = path.suffix.lower()
     formats = ["gmsh"] if suffix == ".msh" else list(meshio.extension_to_filetypes.get(suffix, []))
+    if formats and not path.is_file():
+        if path.exists():
+            raise _checks.InputError(f"load_mesh: {path} is not a file")
+        raise FileNotFoundError(f"load_mesh: mesh file {path} not found")
     errors = []
     for fmt in formats:
         reader = getattr(getattr(meshio, fmt, None), "read", None)
@@ -271,10 +287,15 @@ def load_mesh(path: str | PathLike[str], subdomain: str | None = None) -> MeshLi
 
     Raises
     ------
+    FileNotFoundError
+        If there is no file ``path``.
+    TypeError
+        If ``path`` is not a file name or ``subdomain`` not a string (the
+        error is also a ValueError).
     ValueError
         If there are no line cells, the cells branch or form several
-        pieces, a cell is degenerate, coordinates are not finite, or
-        ``subdomain`` is unknown.
+        pieces, a cell is degenerate, coordinates are not finite, the chain
+        folds back on itself, or ``subdomain`` is unknown.
 
     Examples
     --------
@@ -286,8 +307,12 @@ def load_mesh(path: str | PathLike[str], subdomain: str | None = None) -> MeshLi
     >>> bool(abs(m2.p - m.p).max() < 1e-14), list(m2.subdomains)
     (True, ['coil'])
     """
+    path = _path(path, "load_mesh: path")
     where = str(path)
-    m = _read(Path(path))
+    if subdomain is not None and not isinstance(subdomain, str):
+        raise _checks.InputTypeError(
+            f"load_mesh: subdomain must be a group name (a string) or None, got {subdomain!r}")
+    m = _read(path)
     pts = np.asarray(m.points, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] > 3:
         raise ValueError(f"{where}: points must have 1 to 3 coordinates, got shape {pts.shape}")
@@ -419,8 +444,11 @@ def save_mesh(
     import meshio
 
     validate_line_mesh(mesh)
-    path = Path(path)
+    path = _path(path, "save_mesh: path")
     where = str(path)
+    if file_format is not None and not isinstance(file_format, str):
+        raise _checks.InputTypeError(
+            f"save_mesh: file_format must be a meshio format name or None, got {file_format!r}")
     points = np.ascontiguousarray(np.asarray(mesh.p, dtype=np.float64).T)
     t = np.asarray(mesh.t, dtype=np.int64)
     fmt = file_format

@@ -835,27 +835,20 @@ def _increments_small(comp: _Compiled, dprev, settings: NewtonSettings) -> bool:
                 and dprev[1] <= max(settings.rotation_tol, _ROUNDOFF))
 
 
-#: A residual this far below its tolerance is accepted whatever the last
-#: increment (see :func:`_accept`).
-_RESIDUAL_MARGIN = 1e-3
-
-
 def _accept(comp: _Compiled, scaled: float, at_floor: bool, dprev,
             settings: NewtonSettings) -> bool:
     """Whether an iterate (after at least one iteration, supports on target) converged.
 
-    Equilibrium decides: the scaled residual (:func:`_residual_check`) must
-    be at most 1 together with a last increment below the increment
-    tolerances, or the residual at the round-off floor with that increment,
-    or the increment itself at round-off (no iteration can improve the
-    state). A residual ``_RESIDUAL_MARGIN`` below its tolerance is accepted
-    whatever the last increment: at a singular point (a beam closed into
-    full circles with its end rotation prescribed, a bifurcation) the
-    increments along the null space are round-off amplified by the condition
-    number, while the equilibrium holds far inside the tolerance.
+    Equilibrium decides together with the last increment: the scaled
+    residual (:func:`_residual_check`) at most 1, or at the round-off floor,
+    with a last increment below the increment tolerances; or the increment
+    itself at round-off (no iteration can improve the state). A small
+    residual alone is not enough: at a singular point (a bifurcation, a beam
+    closed into full loops with its end rotation prescribed) every state of a
+    whole family is an equilibrium, and the increments along it, round-off
+    amplified by the condition number, tell the iteration has not settled
+    on one.
     """
-    if scaled <= _RESIDUAL_MARGIN:
-        return True
     if _increments_at_roundoff(comp, dprev):
         return True
     return _increments_small(comp, dprev, settings) and (scaled <= 1.0 or at_floor)
@@ -945,11 +938,24 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
             return state, it, False, None, history, (
                 f"singular tangent ({err})" + comp.conditioning_hint()), None
         state, dprev = _recover(comp, state, lin, dx)
-    worst = f"; largest residual: {lin.worst}" if lin is not None and lin.worst else ""
-    return state, settings.max_iterations, False, None, history, (
-        f"no convergence in {settings.max_iterations} iterations{worst}"
-        + comp.conditioning_hint()
-    ), None
+    return state, settings.max_iterations, False, None, history, _no_convergence(
+        comp, lin, history, dprev, settings), None
+
+
+def _no_convergence(comp: _Compiled, lin, history: list[float], dprev,
+                    settings: NewtonSettings) -> str:
+    """Why a Newton solve did not converge, and what to look at."""
+    msg = f"no convergence in {settings.max_iterations} iterations"
+    if history and dprev is not None and min(history[-3:]) <= 1.0:
+        return msg + (
+            f": the residual is within its tolerance ({history[-1]:.2g} of it) but the "
+            f"increments do not settle (last {dprev[0]:.2g} in position, {dprev[1]:.2g} in "
+            f"rotation): the tangent is singular or nearly so here (a bifurcation, or a beam "
+            f"closed into full loops with its end rotation prescribed, where the equilibrium "
+            f"is not unique)")
+    if lin is not None and lin.worst:
+        msg += f"; largest residual: {lin.worst}"
+    return msg + comp.conditioning_hint()
 
 
 def _store(result, comp, state, lam, its, R, hist, mu) -> None:

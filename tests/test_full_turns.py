@@ -25,6 +25,7 @@ from skfem_reissner.beam_kernels import (
     LOCK_FULL,
     ElementGeometry,
     closure_rank_loss,
+    condense,
     element_equations,
     lock_weight,
 )
@@ -247,3 +248,45 @@ def test_locked_rows_have_the_consistent_tangent():
     h = 1e-6
     Jfd = np.stack([(shifted(j, h) - shifted(j, -h)) / (2 * h) for j in range(24)], axis=2)
     assert np.abs(J - Jfd).max() < 1e-7 * np.abs(J).max()
+
+
+@pytest.mark.skipif(not fast_kernels.available, reason="numba not installed")
+def test_kernels_agree_on_locked_elements_in_the_blend():
+    # locked elements with 0 < chi < 1 and chi = 1 next to ordinary ones;
+    # the closure is far from singular in the blend, so both agree closely
+    rng = np.random.default_rng(7)
+    turns = np.array([0.996, 1.004, 1.993, 2.008, 0.9999, 0.3, 1.6])
+    n = turns.size
+    length = rng.uniform(0.5, 2.0, n)
+    K0 = 0.3 * rng.normal(size=(n, 3))
+    axes = rng.normal(size=(n, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    kappa = 2 * np.pi * turns[:, None] * axes / length[:, None] - K0
+    geometry = ElementGeometry(length, K0, 0.05 * rng.normal(size=(n, 3)))
+    A = rng.normal(size=(2, n, 3, 3))
+    C_N, C_M = A @ A.transpose(0, 1, 3, 2) + 3 * np.eye(3)
+    q_a = rot.from_rotation_vector(rng.normal(size=(3, n)))
+    # end b close to the closure (a closure mismatch far from a half turn)
+    q_b = rot.multiply(rot.from_rotation_vector(0.2 * rng.normal(size=(3, n))),
+                       rot.multiply(q_a, rot.from_rotation_vector((length[:, None]
+                                                                    * (K0 + kappa)).T)))
+    state = {
+        "r_a": rng.normal(size=(n, 3)), "q_a": q_a.T, "r_b": rng.normal(size=(n, 3)),
+        "q_b": q_b.T, "strain": 0.1 * rng.normal(size=(n, 3)), "curvature": kappa,
+        "force": rng.normal(size=(n, 3)), "moment": rng.normal(size=(n, 3)),
+    }
+    locked = closure_rank_loss(geometry, kappa)
+    assert locked.tolist() == [True] * 5 + [False] * 2
+    compliance = 1e-8 * length[:, None] / np.stack(
+        [np.linalg.norm(C_N, axis=(1, 2)), np.linalg.norm(C_M, axis=(1, 2))], axis=1)
+    g, J = element_equations(geometry, C_N, C_M, **state)
+    ref = (g, *condense(g, J, locked, compliance))
+    new = fast_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in (
+        "r_a", "q_a", "r_b", "q_b", "strain", "curvature", "force", "moment")),
+        locked, compliance)
+    for name, a, b in zip("gKfX", ref, new):
+        rel = (np.abs(a - b).reshape(n, -1).max(axis=1)
+               / np.abs(a).reshape(n, -1).max(axis=1))
+        assert rel[:4].max() < 1e-9, name  # the blend, sigma ~ 5e-3 (seen: 8e-11)
+        assert rel[4] < 1e-6, name  # chi = 1, sigma = 1e-4: ill-conditioned (seen: 2e-8)
+        assert rel[5:].max() < 1e-13, name  # ordinary elements

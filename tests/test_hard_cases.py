@@ -112,7 +112,7 @@ def test_stiff_axial_and_shear_components(which, ratio):
 
 def test_beyond_double_precision_fails_and_says_why():
     # EA L^2 / EI = 1e16 / 64^2 per element: the solve cannot resolve it
-    beam, result = _cantilever(sr.Section(1e16, 1e16, 1e16, 1.0, 1.0, 1.0))
+    _, result = _cantilever(sr.Section(1e16, 1e16, 1e16, 1.0, 1.0, 1.0))
     assert not result.converged
     assert "double precision" in result.message and "element length" in result.message, \
         result.message
@@ -183,3 +183,42 @@ def test_prescribed_rotation_is_a_path(turn, axis, steps):
     np.testing.assert_allclose(kappa, np.repeat(theta[:, None], 8, axis=1), rtol=0, atol=1e-10)
     tip = result.positions(beam)[:, -1]
     np.testing.assert_allclose(tip, _constant_curvature_tip(theta), rtol=0, atol=1e-10)
+
+
+# --- stiff foundations far from the origin ---------------------------------------
+
+def _stiff_foundation(origin, k=4e4, P=1.0, n=400):
+    from skfem_reissner.laws import Linear
+
+    lam = (k / 4.0) ** 0.25  # EI = 1: lambda = 10, the load's zone is 0.1 long
+    L = 20.0 / lam
+    x0 = np.asarray(origin, dtype=float)
+    beam = sr.Beam(sr.line_mesh(x0 + [-L / 2, 0, 0], x0 + [L / 2, 0, 0], n),
+                   sr.Section(1e8, 1e8, 1e8, 1.0, 1.0, 1.0))
+    model = sr.Model([beam])
+    model.foundation(beam, Linear(k))
+    mid = n // 2
+    model.fix(beam, mid, ["theta^1"])  # a centroid foundation holds no torsion
+    model.force(beam, mid, [0.0, -P, 0.0])
+    result = sr.solve(model)
+    return beam, result, lam
+
+
+@pytest.mark.parametrize("far", [1e4, 1e6])
+def test_stiff_foundation_far_from_the_origin(far):
+    # the foundation's forces k (x - x0) are differences of coordinates of
+    # size `far`: their round-off, eps k far, is far above force_tol times the
+    # load. The solve must still converge (on the round-off floor) to the
+    # answer at the origin, to the precision the coordinates are stored to.
+    b0, r0, lam = _stiff_foundation([0.0, 0.0, 0.0])
+    b1, r1, _ = _stiff_foundation([far, -far / 3, far / 7])
+    assert r0.converged and r1.converged, (r0.message, r1.message)
+    assert max(r1.iterations) <= max(r0.iterations) + 2
+    w0 = r0.displacements(b0)[1]
+    w1 = r1.displacements(b1)[1]
+    scale = np.abs(w0).max()
+    # Hetenyi's w(0) = P lambda / (2 k) = 10 / 8e4 = 1.25e-4 (slopes ~1e-3:
+    # geometric non-linearity ~1e-6); the mesh (lambda h = 0.05) errs by ~2e-4
+    assert scale == pytest.approx(lam / (2 * 4e4), rel=1e-3)
+    # coordinates of size `far` hold a displacement to eps * far
+    assert np.abs(w1 - w0).max() < 100 * np.finfo(float).eps * far

@@ -3,13 +3,32 @@
 :func:`follow_path` is the generic continuation loop (a problem object
 provides the linearisation, the two solves and the update);
 :func:`solve_path` runs it on a :class:`~skfem_reissner.Model`.
+
+Three safeguards make a path either right or say why not:
+
+* **Jumps.** A problem may measure how much its state changed in one step
+  (``state_change``; for a model: the distance of every interface point
+  across its law's transition, in units of the law's width ``w``). A step
+  that changes it by more than ``ArcLengthSettings.max_state_change`` is
+  cut back; if even the smallest arc length jumps, the run stops with
+  ``converged=False`` and says where.
+* **Extrema.** Limit points (turns of the load factor) and the extrema of
+  a monitored quantity are located between the path points to
+  ``locate_tol`` by re-solving from the last point before them with shorter
+  arc lengths (safeguarded parabolic search along the path); the located
+  points are reported (:class:`LocatedPoint`), the path itself keeps its
+  points.
+* **Loops.** A path that comes back to one of its earlier points is going
+  round a closed loop (it reached it by jumping between branches): the run
+  stops with ``converged=False`` and a message instead of stepping on.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -30,9 +49,13 @@ from .solver import (
     _store,
 )
 
-__all__ = ["ArcLengthSettings", "follow_path", "solve_path"]
+__all__ = ["ArcLengthSettings", "LocatedPoint", "PathPoint", "follow_path", "solve_path"]
 
 log = logging.getLogger(__name__)
+
+# half width, in units of w, of the window of a tanh law's transition in
+# which the state-change measure counts distance changes (s = 0.9975 .. 0.0025)
+_TRANSITION_HALF_WIDTH = 3.0
 
 
 @dataclass(frozen=True)
@@ -59,6 +82,25 @@ class ArcLengthSettings:
         The path ends at this load factor (the last step lands on it).
     min_load_factor : float
         The path is abandoned if the load factor falls below this.
+    max_state_change : float
+        Largest change of the problem's state-change measure in one step
+        (problems without the ``state_change`` hook have none). For a model:
+        the largest change, over the interface points, of the distance
+        between the paired points inside the law's transition
+        ``d0 +- 3 w``, in units of ``w`` (tanh laws; other laws are not
+        measured). A step above it is cut back: a sharp law otherwise lets
+        a step jump from the bonded branch onto the debonded one. ``inf``
+        switches the check off.
+    locate : bool
+        Locate limit points and the extrema of the monitored quantity
+        between the path points (:class:`LocatedPoint`).
+    locate_tol : float
+        Relative accuracy of a located extremum's value (against the
+        largest magnitude of the quantity along the path so far).
+    locate_trials : int
+        Largest number of re-solves per located extremum.
+    detect_loops : bool
+        Stop when the path comes back to one of its earlier points.
     """
 
     initial_increment: float = 0.05
@@ -69,6 +111,113 @@ class ArcLengthSettings:
     max_steps: int = 1000
     max_load_factor: float = 1.0
     min_load_factor: float = -1.0
+    max_state_change: float = 1.0
+    locate: bool = True
+    locate_tol: float = 1e-9
+    locate_trials: int = 40
+    detect_loops: bool = True
+
+
+@dataclass
+class PathPoint:
+    """A converged point of a model's path (what a ``monitor`` sees).
+
+    Attributes
+    ----------
+    model : Model
+    state : State
+    load_factor : float
+    reactions : ndarray, shape (ndofs,)
+        Nodal residual at the state: the support reactions at supported dofs.
+    initial : State
+        The initial state (for displacements).
+    """
+
+    model: Model
+    state: Any
+    load_factor: float
+    reactions: np.ndarray
+    initial: Any = field(repr=False, default=None)
+
+    def reaction(self, beam, where) -> np.ndarray:
+        """Support reaction (force, moment; global basis) at a node, (6,)."""
+        node = self.model.global_node(beam, where)
+        return self.reactions[6 * node : 6 * node + 6].copy()
+
+    def positions(self, beam) -> np.ndarray:
+        """Node positions of a beam, (3, nnodes)."""
+        return self.state.positions[:, self.model.node_slice(beam)]
+
+    def displacements(self, beam) -> np.ndarray:
+        """Node displacements from the initial state, (3, nnodes)."""
+        ns = self.model.node_slice(beam)
+        return self.state.positions[:, ns] - self.initial.positions[:, ns]
+
+
+@dataclass
+class LocatedPoint:
+    """An extremum located between two path points.
+
+    Attributes
+    ----------
+    quantity : {"load factor", "monitor"}
+        What has the extremum: the load factor (a limit point) or the
+        monitored quantity.
+    kind : {"maximum", "minimum"}
+    value : float
+        The quantity at the located point.
+    load_factor : float
+    arclength : float
+        Path parameter: the summed chord lengths (translations, as the arc
+        length measures them) from the start.
+    after_step : int
+        The stored path point just before it.
+    located : bool
+        True if the value is within ``locate_tol`` of the extremum (the
+        safeguarded parabola through the closest samples agrees); false if
+        the search stopped first (see ``message``), the value is then the
+        best one found.
+    uncertainty : float
+        Estimated distance of ``value`` from the extremum (relative to the
+        quantity's scale along the path).
+    trials : int
+        Re-solves spent.
+    message : str
+    state : object
+        The state at the located point.
+    point : PathPoint or None
+        The same as a :class:`PathPoint` (models only: reactions and
+        positions at the located point).
+    """
+
+    quantity: str
+    kind: str
+    value: float
+    load_factor: float
+    arclength: float
+    after_step: int
+    located: bool
+    uncertainty: float
+    trials: int
+    message: str
+    state: Any = field(repr=False, default=None)
+    point: PathPoint | None = field(repr=False, default=None)
+    lin: Any = field(repr=False, default=None)
+
+
+def _law_scales(law) -> tuple[float, float] | None:
+    """``(d0, w)`` of a law with a transition (tanh laws, also wrapped), or None.
+
+    A law may offer them itself as ``length_scales() -> (d0, w)``.
+    """
+    own = getattr(law, "length_scales", None)
+    if callable(own):
+        return own()
+    d0, w = getattr(law, "d0", None), getattr(law, "w", None)
+    if d0 is not None and w is not None:
+        return float(d0), float(w)
+    inner = getattr(law, "law", None)
+    return None if inner is None else _law_scales(inner)
 
 
 class _ModelPath:
@@ -79,6 +228,8 @@ class _ModelPath:
         self.settings = settings
         self.rates = comp.target_rates()
         self.fast = comp.use_fast_kernel(settings.kernel)
+        self._scales = [_law_scales(itf.law) for itf in comp.interfaces]
+        self._measured: list = []  # (state, scaled distances) of the last two states
 
     def converged(self, state, lam, it, dprev):
         """(linearization, converged, message) at a state."""
@@ -120,6 +271,54 @@ class _ModelPath:
         """Plain Newton solve at a fixed load factor: (state, its, ok, message)."""
         out = _newton(self.comp, state, lam, self.settings)
         return out[0], out[1], out[2], out[5]
+
+    # -- optional hooks of follow_path ----------------------------------------
+    def _scaled_distances(self, state) -> list:
+        for st, x in self._measured:
+            if st is state:
+                return x
+        out = []
+        for itf, sc in zip(self.comp.interfaces, self._scales):
+            if sc is None:
+                out.append(None)
+                continue
+            d0, w = sc
+            gap = itf.gaps(self.comp, state)[0]
+            d = np.sqrt(np.einsum("ni,ni->n", gap, gap))
+            h = _TRANSITION_HALF_WIDTH
+            out.append(np.clip((d - d0) / w, -h, h))
+        self._measured = [*self._measured[-1:], (state, out)]
+        return out
+
+    def state_change(self, old, new) -> tuple[float, str]:
+        """Largest change of an interface point's distance across its law's
+        transition (``d0 +- 3 w``) in units of ``w``, and where it is."""
+        if not any(sc is not None for sc in self._scales):
+            return 0.0, ""
+        worst, where = 0.0, ""
+        for i, (xo, xn) in enumerate(zip(self._scaled_distances(old),
+                                         self._scaled_distances(new))):
+            if xo is None:
+                continue
+            dx = np.abs(xn - xo)
+            j = int(np.argmax(dx))
+            if dx[j] > worst:
+                itf = self.comp.interfaces[i]
+                worst = float(dx[j])
+                where = (f"interface {i} ({itf.spec.name or 'unnamed'}) at arc length "
+                         f"{itf.arclength[j]:.6g} of layer A, "
+                         f"{int(np.count_nonzero(dx > 1.0))} points beyond w")
+        return worst, where
+
+    def save(self):
+        """The interfaces' law histories (restored before re-solving from a point)."""
+        return [None if itf.history is None else np.array(itf.history, copy=True)
+                for itf in self.comp.interfaces]
+
+    def restore(self, token) -> None:
+        """Put back histories saved by :meth:`save`."""
+        for itf, h in zip(self.comp.interfaces, token):
+            itf.history = None if h is None else np.array(h, copy=True)
 
 
 def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
@@ -169,30 +368,189 @@ def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
         f"no convergence in {max_iterations} iterations"), Du
 
 
+@dataclass
+class _Point:
+    """A stored path point, as the extremum search needs it."""
+
+    index: int
+    s: float
+    lam: float
+    state: Any
+    lin: Any
+    monitor: float | None
+    token: Any
+    chord: np.ndarray | None  # translations from the previous point to this one
+
+
+def _parabola(a, b, c):
+    """Vertex (x, f) of the parabola through three (x, f) samples, or None."""
+    (xa, fa), (xb, fb), (xc, fc) = a, b, c
+    den = (xb - xa) * (fb - fc) - (xb - xc) * (fb - fa)
+    if den == 0.0:
+        return None
+    num = (xb - xa) ** 2 * (fb - fc) - (xb - xc) ** 2 * (fb - fa)
+    x = xb - 0.5 * num / den
+    # value of the interpolating parabola at its vertex
+    d1 = (fb - fa) / (xb - xa)
+    d2 = (fc - fb) / (xc - xb)
+    curv = (d2 - d1) / (xc - xa)
+    if curv >= 0.0:
+        return None
+    f = fb + d1 * (x - xb) + curv * (x - xa) * (x - xb)
+    return x, f
+
+
+_GOLD = 0.3819660112501051
+
+
+def _locate(problem, pts, quantity, kind, value_of, scale, arc, max_iterations, restore):
+    """Locate an extremum of ``value_of`` bracketed by three path points.
+
+    ``pts`` are the last three stored points, the middle one the best: the
+    extremum lies between the first and the last. Each trial re-solves an
+    arc-length step from the stored point before the trial parameter, of
+    chord length up to it (the histories of the interface laws put back to
+    that point), so the path points are left as they are.
+    """
+    sign = 1.0 if kind == "maximum" else -1.0
+    p0, p1, p2 = pts
+    leave = {p0.index: p1.chord, p1.index: p2.chord}
+    # samples: (s, signed value, state, lam, lin)
+    samples = [(p.s, sign * value_of(p.state, p.lam, p.lin), p.state, p.lam, p.lin)
+               for p in pts]
+    tol = arc.locate_tol * scale
+    located, uncertainty, message = False, np.inf, ""
+    trials, golden_next = 0, False
+    last_width = np.inf
+    while True:
+        samples.sort(key=lambda t: t[0])
+        i = max(range(len(samples)), key=lambda k: samples[k][1])
+        if i == 0 or i == len(samples) - 1:
+            message = "the best sample reached the end of the bracket"
+            break
+        a, b, c = samples[i - 1], samples[i], samples[i + 1]
+        vert = _parabola(a[:2], b[:2], c[:2])
+        spread = b[1] - min(a[1], c[1])
+        if vert is not None:
+            uncertainty = max(vert[1] - b[1], 0.0)
+            if uncertainty <= tol and spread <= 1e3 * tol:
+                located = True
+                break
+        width = c[0] - a[0]
+        if width <= 1e-14 * max(abs(b[0]), 1.0):
+            located = spread <= 1e3 * tol
+            message = "" if located else "the bracket shrank to round-off"
+            break
+        if trials >= arc.locate_trials:
+            message = f"not located to {arc.locate_tol:g} in {trials} re-solves"
+            break
+        # safeguarded parabolic step (golden section when it does not shrink
+        # the bracket fast enough or falls outside it)
+        x = None if (vert is None or golden_next) else vert[0]
+        if x is not None and not (a[0] < x < c[0]):
+            x = None
+        if x is not None:
+            gap = 1e-3 * width
+            x = min(max(x, a[0] + gap), c[0] - gap)
+            if abs(x - b[0]) < gap:
+                x = b[0] + (gap if c[0] - b[0] > b[0] - a[0] else -gap)
+        if x is None:
+            x = (b[0] + _GOLD * (c[0] - b[0]) if c[0] - b[0] > b[0] - a[0]
+                 else b[0] - _GOLD * (b[0] - a[0]))
+        golden_next = width > 0.6 * last_width
+        last_width = width
+        base = p1 if x > p1.s else p0
+        if restore is not None:
+            restore(base.token)
+        direction = leave[base.index]
+        new, lam, _its, ok, lin, why, Du = _arc_step(
+            problem, base.state, base.lam, x - base.s, direction, max_iterations,
+            arc.constraint)
+        trials += 1
+        if not ok or Du is None or np.dot(problem.norm_part(Du), direction) <= 0.0:
+            message = f"a re-solve failed ({why if not ok else 'it turned back'})"
+            break
+        s = base.s + float(np.linalg.norm(problem.norm_part(Du)))
+        if not (a[0] < s < c[0]):
+            # the chord does not parametrise the path here: stop with the best
+            message = "the path parameter of a re-solve fell outside the bracket"
+            break
+        samples.append((s, sign * value_of(new, lam, lin), new, lam, lin))
+    samples.sort(key=lambda t: t[0])
+    best = max(samples, key=lambda t: t[1])
+    after = p0.index if best[0] < p1.s else (p1.index if best[0] < p2.s else p2.index)
+    if not located and not message:
+        message = f"not located to {arc.locate_tol:g}"
+    return LocatedPoint(
+        quantity=quantity, kind=kind, value=sign * best[1], load_factor=float(best[3]),
+        arclength=float(best[0]), after_step=after, located=located,
+        uncertainty=float(uncertainty / scale) if np.isfinite(uncertainty) else np.inf,
+        trials=trials, message=message or "located", state=best[2], lin=best[4])
+
+
 def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
-                on_step=None):
+                on_step=None, monitor=None, on_located=None):
     """Arc-length continuation of a problem from a converged state at load factor 0.
 
-    ``problem`` provides ``converged(state, lam, it, dprev)``,
-    ``solve_ab(state, lin)``, ``norm_part(v)``, ``update(state, lin, dx)`` and
-    ``newton(state, lam)`` (see :class:`_ModelPath`); ``on_step(state, lam,
-    iterations, lin)`` is called for every converged point.
+    Parameters
+    ----------
+    problem : object
+        Provides ``converged(state, lam, it, dprev)``, ``solve_ab(state,
+        lin)``, ``norm_part(v)``, ``update(state, lin, dx)`` and
+        ``newton(state, lam)`` (see :class:`_ModelPath`). Optional hooks:
+        ``state_change(old, new) -> float or (float, str)`` (a measure of
+        how much the state changed in one step, bounded by
+        ``arc.max_state_change``; the string says where), ``save() ->
+        token`` and ``restore(token)`` (history variables committed by
+        ``on_step``, put back before the extremum search re-solves from an
+        earlier point).
+    state : object
+        Converged state at load factor 0.
+    arc : ArcLengthSettings
+    max_iterations : int
+        Corrector iterations per step.
+    on_step : callable, optional
+        ``on_step(state, lam, iterations, lin)`` for every converged point.
+    monitor : callable, optional
+        ``monitor(state, lam, lin) -> float``, a quantity whose extrema along
+        the path are located (as the load factor's are: its limit points).
+    on_located : callable, optional
+        ``on_located(point)`` with a :class:`LocatedPoint` for every located
+        extremum, in path order.
 
-    Returns (state, lam, limit_steps, converged, message): ``limit_steps``
-    counts converged points (1 = first) after which the load factor turned.
+    Returns
+    -------
+    tuple
+        ``(state, lam, limit_steps, converged, message)``: ``limit_steps``
+        counts converged points (1 = first) after which the load factor
+        turned; ``converged`` is true when ``arc.max_load_factor`` was
+        reached without a jump that could not be resolved.
     """
     lin0, _, _ = problem.converged(state, 0.0, 0, None)
     _, b = problem.solve_ab(state, lin0)
     ds0 = arc.initial_increment * np.linalg.norm(problem.norm_part(b))
     if not ds0 > 0:
         raise ValueError("the loads and prescribed motions move nothing: no path to follow")
+    change = getattr(problem, "state_change", None)
+    if not np.isfinite(arc.max_state_change):
+        change = None
+    save = getattr(problem, "save", None)
+    restore = getattr(problem, "restore", None)
     ds, lam, direction, dlam_prev = ds0, 0.0, None, None
     limits: list[int] = []
     steps = 0
+    pts: list[_Point] = [_Point(0, 0.0, 0.0, state, lin0,
+                                None if monitor is None else monitor(state, 0.0, lin0),
+                                save() if save is not None else None, None)]
+    scale_lam = 0.0
+    scale_mon = 0.0 if monitor is None else abs(pts[0].monitor)
+    u_path = [np.zeros_like(problem.norm_part(b))] if arc.detect_loops else None
+    jumps = 0
     while steps < arc.max_steps:
         new, lam_new, its, ok, lin, why, Du = _arc_step(
             problem, state, lam, ds, direction, max_iterations, arc.constraint)
         landed = False
+        jump = ""
         if ok and Du is not None and np.linalg.norm(problem.norm_part(Du)) > 3.0 * ds:
             ok, why = False, "the corrector left the arc (step longer than 3 ds)"
         if ok and Du is not None and direction is not None and (
@@ -207,10 +565,31 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
             if ok:
                 lam_new, landed = arc.max_load_factor, True
                 lin, _, _ = problem.converged(new, lam_new, 0, None)
+        measure = 0.0
+        if ok and change is not None:
+            out = change(state, new)
+            measure, where = out if isinstance(out, tuple) else (out, "")
+            if measure > arc.max_state_change:
+                ok = False
+                jump = (f"the state changed by {measure:.3g} in one step (at most "
+                        f"{arc.max_state_change:g}" + (f"; {where}" if where else "") + ")")
+                why = jump
         if not ok:
-            ds *= 0.5
+            factor = 0.5
+            if jump:
+                jumps += 1
+                factor = float(np.clip(0.8 * arc.max_state_change / measure, 0.1, 0.5))
+            ds *= factor
             log.info("arc-length step failed (%s); arc length cut to %.3g", why, ds)
             if ds < arc.min_arc_length * ds0:
+                if jump:
+                    return state, lam, limits, False, (
+                        f"the path jumps at load factor {lam:.6g}: {jump} even with the arc "
+                        f"length cut below {arc.min_arc_length:g} of the first, so the "
+                        f"equilibrium path is not continuous at this resolution (a point "
+                        f"snaps through its law's transition); refine the mesh where the "
+                        f"state jumps (near the bond ends), widen the law's transition w or "
+                        f"lower min_arc_length")
                 return state, lam, limits, False, (
                     f"arc-length step failed ({why}) and the arc length fell below "
                     f"{arc.min_arc_length:g} of the first")
@@ -222,17 +601,77 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         state, lam = new, lam_new
         if on_step is not None:
             on_step(state, lam, its, lin)
+        chord = problem.norm_part(Du) if Du is not None else None
+        s = pts[-1].s + (float(np.linalg.norm(chord)) if chord is not None else 0.0)
+        point = _Point(steps, s, lam, state, lin,
+                       None if monitor is None else monitor(state, lam, lin),
+                       save() if save is not None else None, chord)
+        pts = [*pts[-2:], point]
+        scale_lam = max(scale_lam, abs(lam))
+        if monitor is not None:
+            scale_mon = max(scale_mon, abs(point.monitor))
+        if arc.locate and len(pts) == 3 and not landed and all(
+                p.chord is not None for p in pts[1:]):
+            _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterations,
+                            restore, on_located)
         if Du is not None and not landed:
             direction = problem.norm_part(Du)
+        if u_path is not None and chord is not None:
+            u = u_path[-1] + chord
+            back = _loop_back(u_path, u, float(np.linalg.norm(chord)))
+            u_path.append(u)
+            if back is not None:
+                return state, lam, limits, False, (
+                    f"the path came back to its point of step {back} at step {steps} "
+                    f"(load factor {lam:.6g}, {len(limits)} limit points so far): the follower "
+                    f"is going round a closed loop of equilibria, which it can only have "
+                    f"reached by jumping between branches; refine the mesh where the state "
+                    f"jumps (near the bond ends), lower max_arc_length or max_state_change")
         dlam_prev = dlam if dlam != 0.0 else dlam_prev
         if lam >= arc.max_load_factor - 1e-14:
             return state, lam, limits, True, "converged"
         if lam < arc.min_load_factor:
             return state, lam, limits, False, f"load factor fell below {arc.min_load_factor}"
-        ds = float(np.clip(ds * np.sqrt(arc.target_iterations / max(its, 1)),
-                           0.5 * ds, 2.0 * ds))
+        grow = np.sqrt(arc.target_iterations / max(its, 1))
+        if measure > 0.0:
+            # the next step should keep the state change within its bound
+            grow = min(grow, max(0.9 * arc.max_state_change / measure, 0.5))
+        ds = float(np.clip(ds * grow, 0.5 * ds, 2.0 * ds))
         ds = float(np.clip(ds, arc.min_arc_length * ds0, arc.max_arc_length * ds0))
     return state, lam, limits, False, f"stopped after {arc.max_steps} steps at load factor {lam:.6g}"
+
+
+def _loop_back(u_path, u, step) -> int | None:
+    """Index of an earlier path point (not the last few) that ``u`` is back at."""
+    if len(u_path) < 8 or step == 0.0:
+        return None
+    old = np.asarray(u_path[:-4])
+    dist = np.linalg.norm(old - u, axis=1)
+    j = int(np.argmin(dist))
+    return j if dist[j] < 0.05 * step else None
+
+
+def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterations,
+                    restore, on_located):
+    """Locate the extrema of the load factor and the monitor bracketed by ``pts``."""
+    checks = [("load factor", [p.lam for p in pts], lambda st, lam, lin: lam, scale_lam)]
+    if monitor is not None:
+        checks.append(("monitor", [p.monitor for p in pts], monitor, scale_mon))
+    found = False
+    for quantity, v, fn, scale in checks:
+        d1, d2 = v[1] - v[0], v[2] - v[1]
+        if d1 * d2 >= 0.0:
+            continue
+        kind = "maximum" if d1 > 0 else "minimum"
+        loc = _locate(problem, pts, quantity, kind, fn, max(scale, 1e-300), arc,
+                      max_iterations, restore)
+        found = True
+        log.info("%s %s located: %.12g at step %d+ (%s, %d re-solves)", quantity, kind,
+                 loc.value, loc.after_step, loc.message, loc.trials)
+        if on_located is not None:
+            on_located(loc)
+    if found and restore is not None:
+        restore(pts[-1].token)
 
 
 def solve_path(
@@ -241,6 +680,7 @@ def solve_path(
     settings: NewtonSettings | None = None,
     arc: ArcLengthSettings | None = None,
     progress=None,
+    monitor=None,
     **overrides,
 ) -> Result:
     """Follow the equilibrium path with arc-length continuation.
@@ -248,8 +688,10 @@ def solve_path(
     The load factor scales the loads and the prescribed displacements and
     rotations, so the same routine does load control and displacement
     control (a prescribed end displacement as the control). Limit points
-    (where the load factor turns) are reported in ``result.limit_points``;
-    snap-backs are followed.
+    (where the load factor turns) are reported in ``result.limit_points``
+    and located between the path points in ``result.located_limits``;
+    snap-backs are followed. Steps that would jump across an interface
+    law's transition are cut back (``max_state_change``).
 
     Parameters
     ----------
@@ -263,12 +705,20 @@ def solve_path(
         either settings object.
     progress : callable, optional
         ``progress(step, load_factor, iterations)`` after every converged point.
+    monitor : callable, optional
+        ``monitor(point) -> float`` of a :class:`PathPoint` (e.g. a reaction:
+        ``lambda p: p.reaction(beam, "start")[0]``); its extrema along the
+        path are located in ``result.located_extrema``.
 
     Returns
     -------
     Result
         Every converged point of the path; ``converged`` is true when
-        ``arc.max_load_factor`` was reached.
+        ``arc.max_load_factor`` was reached; ``message`` says why not
+        (a jump that could not be resolved, a closed loop, a failed step).
+        Two attributes are added: ``located_limits`` (list of
+        :class:`LocatedPoint`, the limit points located to ``locate_tol``)
+        and ``located_extrema`` (the monitor's extrema).
 
     Examples
     --------
@@ -278,8 +728,8 @@ def solve_path(
     >>> model.clamp(beam, "start")
     >>> model.force(beam, "end", [0.0, -2.0, 0.0])
     >>> result = sr.solve_path(model)
-    >>> result.converged, float(result.load_factors[-1])
-    (True, 1.0)
+    >>> result.converged, float(result.load_factors[-1]), result.located_limits
+    (True, 1.0, [])
     """
     settings = settings or NewtonSettings()
     arc = arc or ArcLengthSettings()
@@ -292,6 +742,8 @@ def solve_path(
     arc = replace(arc, **{k: v for k, v in overrides.items() if k in fields_a})
     if arc.constraint not in ("cylindrical", "normal-plane"):
         raise ValueError(f"constraint must be 'cylindrical' or 'normal-plane', got {arc.constraint!r}")
+    if not arc.max_state_change > 0:
+        raise ValueError(f"max_state_change must be positive, got {arc.max_state_change}")
     t0 = time.perf_counter()
     comp = _Compiled(model)
     if comp.dl_elem.size:
@@ -304,15 +756,29 @@ def solve_path(
     result = Result(model, progress=progress)
     result._compiled = comp
     _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
+    located_limits: list[LocatedPoint] = []
+    located_extrema: list[LocatedPoint] = []
 
     def on_step(state, lam, its, lin):
         for itf in comp.interfaces:
             itf.update_history(comp, state)
         _store(result, comp, state, lam, its, lin.R, [getattr(lin, "scaled", 0.0)], lin.mu)
 
+    def point(state, lam, lin):
+        return PathPoint(model, state, float(lam), lin.R, comp.initial)
+
+    def on_located(loc: LocatedPoint):
+        loc.point = point(loc.state, loc.load_factor, loc.lin)
+        loc.lin = None  # the linearisation holds the tangent: not kept
+        (located_limits if loc.quantity == "load factor" else located_extrema).append(loc)
+
+    mon = None if monitor is None else (lambda st, lam, lin: float(monitor(point(st, lam, lin))))
     _, _, limits, ok, message = follow_path(
-        _ModelPath(comp, settings), state, arc, settings.max_iterations, on_step)
+        _ModelPath(comp, settings), state, arc, settings.max_iterations, on_step,
+        monitor=mon, on_located=on_located)
     result.limit_points = limits
+    result.located_limits = located_limits
+    result.located_extrema = located_extrema
     result.converged = ok
     result.message = message
     result.timings["total"] = time.perf_counter() - t0

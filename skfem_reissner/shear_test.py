@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import csv
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -115,6 +115,10 @@ class ShearTestResult:
     lower_end, upper_start : ndarray
         Axial displacement of the lower beam's overlap end and of the upper
         beam's overlap end.
+    located : list of LocatedPoint
+        The extrema of the clamp force located between the path points
+        (``result.located_extrema``; the limit points of the imposed
+        displacement are in ``result.located_limits``).
     """
 
     params: ShearTest
@@ -126,12 +130,28 @@ class ShearTestResult:
     force_grip: np.ndarray
     lower_end: np.ndarray
     upper_start: np.ndarray
+    located: list = field(default_factory=list)
 
     @property
     def peak(self) -> tuple[float, float]:
-        """Peak force and the imposed displacement where it occurs."""
+        """Peak force and the imposed displacement where it occurs.
+
+        The largest force of the located maxima (between path points, to the
+        path's ``locate_tol``) and of the path points themselves.
+        """
         i = int(np.argmax(self.force))
-        return float(self.force[i]), float(self.imposed[i])
+        best = (float(self.force[i]), float(self.imposed[i]))
+        for loc in self.located:
+            if loc.kind == "maximum" and loc.value > best[0]:
+                best = (float(loc.value), float(loc.load_factor * self.params.pull))
+        return best
+
+    @property
+    def peak_located(self) -> bool:
+        """Whether :attr:`peak` is a located maximum (not only a path point)."""
+        i = int(np.argmax(self.force))
+        return any(loc.kind == "maximum" and loc.located and loc.value >= self.force[i]
+                   for loc in self.located)
 
 
 def build_shear_test(p: ShearTest) -> tuple[Model, Beam, Beam]:
@@ -172,6 +192,12 @@ def _curves(result: Result, lower: Beam, upper: Beam, pull: float):
 def run_shear_test(p: ShearTest | None = None, progress=None) -> ShearTestResult:
     """Run the shear test along the whole path (rise, peak, break, return).
 
+    The clamp force is monitored: its maxima are located between the path
+    points (:attr:`ShearTestResult.peak`), as are the limit points of the
+    imposed displacement (``result.located_limits``). A path that jumps or
+    goes round a closed loop stops with ``result.converged`` false and a
+    message saying what to change.
+
     Examples
     --------
     >>> out = run_shear_test(ShearTest(nelems=24))
@@ -182,10 +208,11 @@ def run_shear_test(p: ShearTest | None = None, progress=None) -> ShearTestResult
     model, lower, upper = build_shear_test(p)
     result = solve_path(model, initial_increment=p.initial_increment,
                         max_arc_length=p.max_arc_length, max_steps=p.max_steps,
-                        progress=progress)
+                        progress=progress, monitor=lambda pt: -pt.reaction(lower, "start")[0])
     if not result.converged:
         log.warning("shear test stopped early: %s", result.message)
-    return ShearTestResult(p, result, lower, upper, *_curves(result, lower, upper, p.pull))
+    return ShearTestResult(p, result, lower, upper, *_curves(result, lower, upper, p.pull),
+                           located=list(result.located_extrema))
 
 
 def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,

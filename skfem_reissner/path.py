@@ -433,12 +433,12 @@ def _locate(problem, pts, quantity, kind, value_of, scale, arc, max_iterations, 
         spread = b[1] - min(a[1], c[1])
         if vert is not None:
             uncertainty = max(vert[1] - b[1], 0.0)
-            if uncertainty <= tol and spread <= 1e3 * tol:
+            if uncertainty <= tol and spread <= 1e4 * tol:
                 located = True
                 break
         width = c[0] - a[0]
         if width <= 1e-14 * max(abs(b[0]), 1.0):
-            located = spread <= 1e3 * tol
+            located = spread <= 1e4 * tol
             message = "" if located else "the bracket shrank to round-off"
             break
         if trials >= arc.locate_trials:
@@ -459,19 +459,27 @@ def _locate(problem, pts, quantity, kind, value_of, scale, arc, max_iterations, 
                  else b[0] - _GOLD * (b[0] - a[0]))
         golden_next = width > 0.6 * last_width
         last_width = width
-        base = p1 if x > p1.s else p0
-        if restore is not None:
-            restore(base.token)
-        direction = leave[base.index]
-        new, lam, _its, ok, lin, why, Du = _arc_step(
-            problem, base.state, base.lam, x - base.s, direction, max_iterations,
-            arc.constraint)
-        trials += 1
-        if not ok or Du is None or np.dot(problem.norm_part(Du), direction) <= 0.0:
-            message = f"a re-solve failed ({why if not ok else 'it turned back'})"
+        for _retry in range(4):
+            base = p1 if x > p1.s else p0
+            if restore is not None:
+                restore(base.token)
+            direction = leave[base.index]
+            new, lam, _its, ok, lin, why, Du = _arc_step(
+                problem, base.state, base.lam, x - base.s, direction, max_iterations,
+                arc.constraint)
+            trials += 1
+            if ok and Du is not None and np.dot(problem.norm_part(Du), direction) <= 0.0:
+                ok, why = False, "it turned back"
+            if ok:
+                break
+            # a trial the corrector cannot reach: halfway back to the best sample
+            x = 0.5 * (x + b[0])
+        if not ok:
+            message = f"a re-solve failed ({why})"
             break
         s = base.s + float(np.linalg.norm(problem.norm_part(Du)))
-        if not (a[0] < s < c[0]):
+        if not (samples[0][0] < s < samples[-1][0]) or any(
+                abs(s - q[0]) <= 1e-15 * max(abs(s), 1.0) for q in samples):
             # the chord does not parametrise the path here: stop with the best
             message = "the path parameter of a re-solve fell outside the bracket"
             break
@@ -618,15 +626,17 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
             direction = problem.norm_part(Du)
         if u_path is not None and chord is not None:
             u = u_path[-1] + chord
-            back = _loop_back(u_path, u, float(np.linalg.norm(chord)))
+            back = _loop_back(u_path, u, chord)
             u_path.append(u)
             if back is not None:
                 return state, lam, limits, False, (
                     f"the path came back to its point of step {back} at step {steps} "
                     f"(load factor {lam:.6g}, {len(limits)} limit points so far): the follower "
                     f"is going round a closed loop of equilibria, which it can only have "
-                    f"reached by jumping between branches; refine the mesh where the state "
-                    f"jumps (near the bond ends), lower max_arc_length or max_state_change")
+                    f"reached by jumping or switching between branches (at a bifurcation "
+                    f"or where a coarse mesh lets points snap one by one); refine the mesh "
+                    f"where the state jumps (near the bond ends), lower max_arc_length or "
+                    f"max_state_change")
         dlam_prev = dlam if dlam != 0.0 else dlam_prev
         if lam >= arc.max_load_factor - 1e-14:
             return state, lam, limits, True, "converged"
@@ -641,14 +651,28 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     return state, lam, limits, False, f"stopped after {arc.max_steps} steps at load factor {lam:.6g}"
 
 
-def _loop_back(u_path, u, step) -> int | None:
-    """Index of an earlier path point (not the last few) that ``u`` is back at."""
-    if len(u_path) < 8 or step == 0.0:
+def _loop_back(u_path, u, chord) -> int | None:
+    """An earlier path segment (not the last few) that the step to ``u`` runs along.
+
+    The new point lies within a tenth of the step of an old segment (the
+    chords between stored points) and the step runs in the same direction
+    as that segment: the path is retracing itself.
+    """
+    step = float(np.linalg.norm(chord))
+    if len(u_path) < 10 or step == 0.0:
         return None
-    old = np.asarray(u_path[:-4])
-    dist = np.linalg.norm(old - u, axis=1)
-    j = int(np.argmin(dist))
-    return j if dist[j] < 0.05 * step else None
+    old = np.asarray(u_path[:-5])
+    seg = old[1:] - old[:-1]
+    rel = u - old[:-1]
+    ll = np.einsum("ij,ij->i", seg, seg)
+    t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(rel - t[:, None] * seg, axis=1)
+    near = np.flatnonzero(dist < 0.1 * step)
+    if near.size == 0:
+        return None
+    cos = seg[near] @ chord / (np.sqrt(ll[near]) * step + 1e-300)
+    same = near[cos > 0.9]
+    return int(same[0]) if same.size else None
 
 
 def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterations,

@@ -227,9 +227,9 @@ def element_equations(
     tangent : bool
         Also return the tangent.
     locked : ndarray of bool, shape (n,), optional
-        Elements wound by a multiple of 2 pi (default:
+        Elements wound by (nearly) a multiple of 2 pi (default:
         :func:`closure_rank_loss`); their ``kappa`` rows normal to ``phi``
-        are the end-moment form of the constitutive law (see
+        blend in the end-moment form of the constitutive law (see
         :func:`closure_rank_loss`).
 
     Returns
@@ -399,9 +399,11 @@ def _locked_rows(L, phi, C_M, Ra, d, kappa, N, M, w):
     ``s = L (C_M kappa - R_a^T Mbar)``, ``Mbar = M + (r_b - r_a) x N / 2``:
     the constitutive law at the end sections (both have the rotation ``R_a``
     at a full turn) with the mean of the end moments. The rows used are
-    ``w + P (s - w)`` (``w`` the weak rows, ``P = I - n n^T``, ``n = phi /
-    |phi|``); returns ``P``, ``e = s - w``, the derivative ``Js`` of ``s``
-    (m, 3, 24) and ``dP``, the derivative of ``P`` e with respect to kappa.
+    ``w + chi P (s - w)`` (``w`` the weak rows, ``P = I - n n^T``, ``n = phi
+    / |phi|``, ``chi`` from :func:`lock_weight`); returns ``P``, ``e = s -
+    w``, the derivative ``Js`` of ``s`` (m, 3, 24), ``dP`` the derivative of
+    ``P e`` with respect to kappa at fixed ``e``, ``chi`` and its derivative
+    ``dchi`` with respect to kappa.
     """
     m = L.size
     Lm = L[:, None, None]

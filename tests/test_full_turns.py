@@ -38,8 +38,8 @@ KERNELS = [
     pytest.param("numba", marks=pytest.mark.skipif(not fast_kernels.available,
                                                    reason="numba not installed")),
 ]
-# iterations of the one load step (the largest seen is 7)
-MAX_ITERATIONS = 9
+# iterations of the one load step (seen: 2 to 5, also at 0.999 and 1.001 turns)
+MAX_ITERATIONS = 6
 
 
 def _unit(v):

@@ -183,6 +183,8 @@ class LocatedPoint:
     trials : int
         Re-solves spent.
     message : str
+    monitor : float or None
+        The monitored quantity at the located point (when there is one).
     state : object
         The state at the located point.
     point : PathPoint or None
@@ -200,6 +202,7 @@ class LocatedPoint:
     uncertainty: float
     trials: int
     message: str
+    monitor: float | None = None
     state: Any = field(repr=False, default=None)
     point: PathPoint | None = field(repr=False, default=None)
     lin: Any = field(repr=False, default=None)
@@ -554,6 +557,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     scale_mon = 0.0 if monitor is None else abs(pts[0].monitor)
     u_path = [np.zeros_like(problem.norm_part(b))] if arc.detect_loops else None
     jumps = 0
+    seen_limits: list = []
     while steps < arc.max_steps:
         new, lam_new, its, ok, lin, why, Du = _arc_step(
             problem, state, lam, ds, direction, max_iterations, arc.constraint)
@@ -620,8 +624,20 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
             scale_mon = max(scale_mon, abs(point.monitor))
         if arc.locate and len(pts) == 3 and not landed and all(
                 p.chord is not None for p in pts[1:]):
-            _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterations,
-                            restore, on_located)
+            found = _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc,
+                                    max_iterations, restore, on_located)
+            repeat = _repeated_limit(found, seen_limits, monitor, scale_lam, scale_mon)
+            if repeat is not None:
+                return state, lam, limits, False, (
+                    f"the path repeats its limit point after step {repeat[0]} at step "
+                    f"{repeat[1]} (load factor {repeat[2]:.9g}"
+                    + ("" if monitor is None else " and the monitored value")
+                    + f" equal to 1e-8; {len(limits)} limit points so far): the follower "
+                    f"is going round a loop of equilibria (or its mirror image under a "
+                    f"symmetry of the model), which it can only have reached by jumping or "
+                    f"switching between branches (at a bifurcation or where a coarse mesh "
+                    f"lets points snap one by one); refine the mesh where the state jumps "
+                    f"(near the bond ends), lower max_arc_length or max_state_change")
         if Du is not None and not landed:
             direction = problem.norm_part(Du)
         if u_path is not None and chord is not None:
@@ -681,7 +697,7 @@ def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterat
     checks = [("load factor", [p.lam for p in pts], lambda st, lam, lin: lam, scale_lam)]
     if monitor is not None:
         checks.append(("monitor", [p.monitor for p in pts], monitor, scale_mon))
-    found = False
+    found = []
     for quantity, v, fn, scale in checks:
         d1, d2 = v[1] - v[0], v[2] - v[1]
         if d1 * d2 >= 0.0:
@@ -689,13 +705,36 @@ def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterat
         kind = "maximum" if d1 > 0 else "minimum"
         loc = _locate(problem, pts, quantity, kind, fn, max(scale, 1e-300), arc,
                       max_iterations, restore)
-        found = True
+        if monitor is not None:
+            loc.monitor = float(monitor(loc.state, loc.load_factor, loc.lin))
+        found.append(loc)
         log.info("%s %s located: %.12g at step %d+ (%s, %d re-solves)", quantity, kind,
                  loc.value, loc.after_step, loc.message, loc.trials)
         if on_located is not None:
             on_located(loc)
     if found and restore is not None:
         restore(pts[-1].token)
+    return found
+
+
+def _repeated_limit(found, seen, monitor, scale_lam, scale_mon):
+    """(earlier step, step, load factor) if a located limit point repeats an earlier one.
+
+    Equal load factor and monitored value (to 1e-8 of their scales) at two
+    limit points of the same kind: the path is at the same point again or
+    at its mirror image, and from there it can only repeat itself.
+    """
+    for loc in found:
+        if loc.quantity != "load factor" or not loc.located:
+            continue
+        m = loc.monitor
+        for kind, lam, mon, after in seen:
+            if (kind == loc.kind and after < loc.after_step - 3
+                    and abs(lam - loc.load_factor) <= 1e-8 * max(scale_lam, 1e-300)
+                    and (m is None or abs(m - mon) <= 1e-8 * max(scale_mon, 1e-300))):
+                return after, loc.after_step, loc.load_factor
+        seen.append((loc.kind, loc.load_factor, m, loc.after_step))
+    return None
 
 
 def solve_path(

@@ -73,6 +73,13 @@ def _kind(value: object) -> str:
     return f" (a {type(value).__name__})"
 
 
+def _show(value: object) -> str:
+    """``repr`` of a value, numpy scalars shown as Python ones (``1.0``, not ``np.float64(1.0)``)."""
+    if isinstance(value, np.generic):
+        return repr(value.item())
+    return repr(value)
+
+
 def _requirement(positive: bool, nonnegative: bool, finite: bool) -> str:
     if positive:
         return "a positive finite number" if finite else "a positive number"
@@ -142,7 +149,7 @@ def real(
     need = _requirement(positive, nonnegative, finite)
     value = _scalar(value)
     if not is_real(value):
-        raise InputTypeError(f"{name} must be {need}, got {value!r}{_kind(value)}")
+        raise InputTypeError(f"{name} must be {need}, got {_show(value)}{_kind(value)}")
     v = float(value)  # type: ignore[arg-type]
     if math.isnan(v) or (finite and math.isinf(v)):
         raise InputError(f"{name} must be {need}, got {v!r}")
@@ -178,7 +185,7 @@ def integer(
     elif maximum is not None:
         need = f"an integer <= {maximum}"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise InputTypeError(f"{name} must be {need}, got {value!r}"
+        raise InputTypeError(f"{name} must be {need}, got {_show(value)}"
                              + ("" if is_real(value) else _kind(value)))
     v = int(value)
     if (minimum is not None and v < minimum) or (maximum is not None and v > maximum):
@@ -200,7 +207,7 @@ def index(name: str, value: object, size: int, what: str = "index") -> int:
     """
     value = _scalar(value)
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
-        raise InputTypeError(f"{name} {value!r} is not an integer"
+        raise InputTypeError(f"{name} {_show(value)} is not an integer"
                              + ("" if is_real(value) else _kind(value)))
     v = int(value)
     if not -size <= v < size:
@@ -274,6 +281,14 @@ def real_array(name: str, value: object, *, finite: bool = True,
         raise InputTypeError(f"{name} must be numbers, got {value!r}{_kind(value)}")
     try:
         arr = np.asarray(value)
+        if isinstance(value, (list, tuple)) and arr.dtype.kind in "iuf":
+            # numpy turns [0.0, True] into floats: look at the items themselves
+            for v in np.array(value, dtype=object).ravel():
+                if not is_real(v):
+                    raise InputTypeError(
+                        f"{name} must contain numbers only, got {_show(v)}{_kind(v)}")
+    except InputError:
+        raise
     except (TypeError, ValueError) as err:  # ragged nesting
         raise InputTypeError(f"{name} must be an array of numbers, got {value!r}") from err
     kind = arr.dtype.kind
@@ -283,7 +298,7 @@ def real_array(name: str, value: object, *, finite: bool = True,
                 v = v.item()
             if not is_real(v):
                 raise InputTypeError(
-                    f"{name} must contain numbers only, got {v!r}{_kind(v)}")
+                    f"{name} must contain numbers only, got {_show(v)}{_kind(v)}")
         arr = arr.astype(np.float64)
     elif kind == "b":
         raise InputTypeError(f"{name} must contain numbers, not bools, got {value!r}")

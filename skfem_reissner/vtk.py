@@ -227,7 +227,7 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1) -> meshio.Mesh:
     >>> mesh = centerline_mesh(sr.solve(model, kernel="numpy"), beam)
     >>> mesh.points.shape, mesh.cells[0].type, mesh.point_data["G2"].shape
     ((5, 3), 'line', (5, 3))
-    >>> np.round(mesh.point_data["G1"][-1], 12).tolist()  # the tip points back along -x
+    >>> (np.round(mesh.point_data["G1"][-1], 12) + 0.0).tolist()  # the tip points back along -x
     [-1.0, 0.0, 0.0]
     """
     import meshio

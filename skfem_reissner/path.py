@@ -557,6 +557,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     scale_mon = 0.0 if monitor is None else abs(pts[0].monitor)
     u_path = [np.zeros_like(problem.norm_part(b))] if arc.detect_loops else None
     jumps = 0
+    last_jump = ""
     seen_limits: list = []
     while steps < arc.max_steps:
         new, lam_new, its, ok, lin, why, Du = _arc_step(
@@ -590,13 +591,15 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
             factor = 0.5
             if jump:
                 jumps += 1
+                last_jump = jump
                 factor = float(np.clip(0.8 * arc.max_state_change / measure, 0.1, 0.5))
             ds *= factor
             log.info("arc-length step failed (%s); arc length cut to %.3g", why, ds)
             if ds < arc.min_arc_length * ds0:
-                if jump:
+                if last_jump:
+                    why = f"{why}; before it, {last_jump}" if not jump else jump
                     return state, lam, limits, False, (
-                        f"the path jumps at load factor {lam:.6g}: {jump} even with the arc "
+                        f"the path jumps at load factor {lam:.6g}: {why} even with the arc "
                         f"length cut below {arc.min_arc_length:g} of the first, so the "
                         f"equilibrium path is not continuous at this resolution (a point "
                         f"snaps through its law's transition); refine the mesh where the "
@@ -607,6 +610,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
                     f"{arc.min_arc_length:g} of the first")
             continue
         steps += 1
+        last_jump = ""
         dlam = lam_new - lam
         if dlam_prev is not None and dlam != 0.0 and np.sign(dlam) != np.sign(dlam_prev):
             limits.append(steps - 1)
@@ -632,7 +636,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
                     f"the path repeats its limit point after step {repeat[0]} at step "
                     f"{repeat[1]} (load factor {repeat[2]:.9g}"
                     + ("" if monitor is None else " and the monitored value")
-                    + f" equal to 1e-8; {len(limits)} limit points so far): the follower "
+                    + f" equal; {len(limits)} limit points so far): the follower "
                     f"is going round a loop of equilibria (or its mirror image under a "
                     f"symmetry of the model), which it can only have reached by jumping or "
                     f"switching between branches (at a bifurcation or where a coarse mesh "
@@ -720,9 +724,10 @@ def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterat
 def _repeated_limit(found, seen, monitor, scale_lam, scale_mon):
     """(earlier step, step, load factor) if a located limit point repeats an earlier one.
 
-    Equal load factor and monitored value (to 1e-8 of their scales) at two
-    limit points of the same kind: the path is at the same point again or
-    at its mirror image, and from there it can only repeat itself.
+    Equal load factor (to 1e-8 of its scale) and monitored value (to 1e-4:
+    it is not stationary there, so it is located less closely) at two limit
+    points of the same kind: the path is at the same point again or at its
+    mirror image, and from there it can only repeat itself.
     """
     for loc in found:
         if loc.quantity != "load factor" or not loc.located:
@@ -731,7 +736,7 @@ def _repeated_limit(found, seen, monitor, scale_lam, scale_mon):
         for kind, lam, mon, after in seen:
             if (kind == loc.kind and after < loc.after_step - 3
                     and abs(lam - loc.load_factor) <= 1e-8 * max(scale_lam, 1e-300)
-                    and (m is None or abs(m - mon) <= 1e-8 * max(scale_mon, 1e-300))):
+                    and (m is None or abs(m - mon) <= 1e-4 * max(scale_mon, 1e-300))):
                 return after, loc.after_step, loc.load_factor
         seen.append((loc.kind, loc.load_factor, m, loc.after_step))
     return None

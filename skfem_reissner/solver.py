@@ -503,97 +503,32 @@ class _Compiled:
         beams bounds what a solve can resolve (about 1e12 in double
         precision for a result good to 1e-4).
         """
-        worst = (1.0, None)
+        worst = (1.0, None, "")
         for beam in self.model.beams:
             L = float(beam.geometry.length.min())
-            ev = np.concatenate([np.linalg.eigvalsh(beam.section.C_N) * L * L,
-                                 np.linalg.eigvalsh(beam.section.C_M)])
-            if ev.min() > 0:
-                worst = max(worst, (float(ev.max() / ev.min()), beam), key=lambda w: w[0])
-        ratio, beam = worst
+            ev_n = np.linalg.eigvalsh(beam.section.C_N) * L * L
+            ev_m = np.linalg.eigvalsh(beam.section.C_M)
+            ev = np.concatenate([ev_n, ev_m])
+            if ev.min() <= 0:
+                continue
+            ratio = float(ev.max() / ev.min())
+            big_n, small_n = ev_n.max() >= ev_m.max(), ev_n.min() <= ev_m.min()
+            if big_n and not small_n:
+                advice = ("refine the mesh (EA L^2 / EI falls with the square of the element "
+                          "length L) or check the units of the section")
+            elif small_n and not big_n:
+                advice = ("use longer elements (EA L^2 / EI grows with the square of the "
+                          "element length L) or check the units of the section")
+            else:
+                advice = "check the section: its own stiffnesses span this range"
+            if ratio > worst[0]:
+                worst = (ratio, beam, advice)
+        ratio, beam, advice = worst
         if beam is None or ratio < 1e10:
             return ""
         return (f"; the section stiffnesses of {beam.label()} span {ratio:.1e} in units of the "
                 f"element length (EA L^2, GA L^2, EI, GJ), near what double precision "
-                f"resolves: check the units of the section, or change the element length "
-                f"(the ratio scales with its square)")
-
-    def target_rates(self) -> np.ndarray:
-        """Derivative of the prescribed increments with respect to the load factor."""
-        d = np.zeros(self.model.ndofs)
-        for dof, val in self.disp_dofs:
-            d[dof] = val
-        for node, rv in self.rot_nodes:
-            d[6 * node + 3 : 6 * node + 6] = rv
-        return d
-
-    def load_rate(self, state: State) -> np.ndarray:
-        """Derivative of the nodal loads with respect to the load factor."""
-        return self.load_vector(1.0, state)
-
-    def equations(self, state: State, lam: float, tangent: bool = True):
-        """Element residuals and tangents (with interior loads) at a state."""
-        r, q = state.positions, state.quaternions
-        ea, eb = self.ea, self.eb
-        g, J = element_equations(
-            self.geometry, self.C_N, self.C_M,
-            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-            tangent=tangent,
-        )
-        if self.dl_elem.size and lam != 0.0:
-            e = self.dl_elem
-            kin = interior_point_kinematics(
-                self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
-                r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
-            )
-            gl, Jl = interior_point_load(kin, lam * self.dl_force, lam * self.dl_moment, tangent)
-            np.add.at(g, e, gl)
-            if tangent:
-                np.add.at(J, e, Jl)
-        return g, J
-
-    # --- compiled element kernel (fast_kernels) -----------------------------
-    def use_fast_kernel(self, kernel: str = "auto") -> bool:
-        """Whether :meth:`element_system` takes the compiled path."""
-        if kernel not in ("auto", "numpy", "numba"):
-            raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
-        if kernel == "numpy":
-            return False
-        if kernel == "numba":
-            if not fast_kernels.available:
-                raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-            if self.dl_elem.size or np.any(self.geometry.global_strain):
-                raise ValueError("kernel='numba' does not support distributed loads "
-                                 "or global-basis strains")
-            return True
-        return (fast_kernels.available and self.dl_elem.size == 0
-                and not np.any(self.geometry.global_strain))
-
-    def element_system(self, state: State, lam: float, kernel: str = "auto"):
-        """Residual and condensed element system ``(g, K, f, X)`` at a state.
-
-        The compiled kernel (one fused pass) when :meth:`use_fast_kernel`,
-        else :meth:`equations` followed by :func:`condense`.
-        """
-        locked = closure_rank_loss(self.geometry, state.curvatures.T)
-        if self.use_fast_kernel(kernel):
-            r, q = state.positions, state.quaternions
-            ea, eb = self.ea, self.eb
-            out = fast_kernels.element_system(
-                self.geometry, self.C_N, self.C_M,
-                r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-                state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-                locked, self.compliance, out=getattr(self, "_kernel_buffers", None),
-            )
-            # the next iteration writes into the same arrays: callers use a
-            # linearisation before they ask for the next one
-            self._kernel_buffers = out
-            return out
-        g, J = self.equations(state, lam)
-        K, f, X = condense(g, J, locked, self.compliance)
-        return g, K, f, X
-    # --- end compiled element kernel ----------------------------------------
+                f"resolves: {advice}")
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
         return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
@@ -919,8 +854,12 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
     for it in range(settings.max_iterations + 1):
         try:
             lin = _linearize(comp, state, lam, fast, settings.kernel)
-        except np.linalg.LinAlgError as err:
-            return state, it, False, None, history, f"singular element equations ({err})", None
+        except (np.linalg.LinAlgError, ArithmeticError) as err:
+            # a diverging iterate can make the element equations singular or
+            # their arithmetic fail: a failed step (cut back), not a crash
+            return state, it, False, None, history, (
+                f"singular element equations ({type(err).__name__}: {err})"
+                + comp.conditioning_hint()), None
         scaled, at_floor, targets, tgt_ok = _residual_check(
             comp, state, lam, lin, settings, lam_from if it == 0 else None)
         history.append(float(scaled))

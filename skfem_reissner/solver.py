@@ -530,6 +530,83 @@ class _Compiled:
                 f"element length (EA L^2, GA L^2, EI, GJ), near what double precision "
                 f"resolves: {advice}")
 
+    def target_rates(self) -> np.ndarray:
+        """Derivative of the prescribed increments with respect to the load factor."""
+        d = np.zeros(self.model.ndofs)
+        for dof, val in self.disp_dofs:
+            d[dof] = val
+        for node, rv in self.rot_nodes:
+            d[6 * node + 3 : 6 * node + 6] = rv
+        return d
+
+    def load_rate(self, state: State) -> np.ndarray:
+        """Derivative of the nodal loads with respect to the load factor."""
+        return self.load_vector(1.0, state)
+
+    def equations(self, state: State, lam: float, tangent: bool = True):
+        """Element residuals and tangents (with interior loads) at a state."""
+        r, q = state.positions, state.quaternions
+        ea, eb = self.ea, self.eb
+        g, J = element_equations(
+            self.geometry, self.C_N, self.C_M,
+            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
+            tangent=tangent,
+        )
+        if self.dl_elem.size and lam != 0.0:
+            e = self.dl_elem
+            kin = interior_point_kinematics(
+                self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
+                r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
+            )
+            gl, Jl = interior_point_load(kin, lam * self.dl_force, lam * self.dl_moment, tangent)
+            np.add.at(g, e, gl)
+            if tangent:
+                np.add.at(J, e, Jl)
+        return g, J
+
+    # --- compiled element kernel (fast_kernels) -----------------------------
+    def use_fast_kernel(self, kernel: str = "auto") -> bool:
+        """Whether :meth:`element_system` takes the compiled path."""
+        if kernel not in ("auto", "numpy", "numba"):
+            raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
+        if kernel == "numpy":
+            return False
+        if kernel == "numba":
+            if not fast_kernels.available:
+                raise RuntimeError("kernel='numba' needs numba (pip install numba)")
+            if self.dl_elem.size or np.any(self.geometry.global_strain):
+                raise ValueError("kernel='numba' does not support distributed loads "
+                                 "or global-basis strains")
+            return True
+        return (fast_kernels.available and self.dl_elem.size == 0
+                and not np.any(self.geometry.global_strain))
+
+    def element_system(self, state: State, lam: float, kernel: str = "auto"):
+        """Residual and condensed element system ``(g, K, f, X)`` at a state.
+
+        The compiled kernel (one fused pass) when :meth:`use_fast_kernel`,
+        else :meth:`equations` followed by :func:`condense`.
+        """
+        locked = closure_rank_loss(self.geometry, state.curvatures.T)
+        if self.use_fast_kernel(kernel):
+            r, q = state.positions, state.quaternions
+            ea, eb = self.ea, self.eb
+            out = fast_kernels.element_system(
+                self.geometry, self.C_N, self.C_M,
+                r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+                state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
+                locked, self.compliance, out=getattr(self, "_kernel_buffers", None),
+            )
+            # the next iteration writes into the same arrays: callers use a
+            # linearisation before they ask for the next one
+            self._kernel_buffers = out
+            return out
+        g, J = self.equations(state, lam)
+        K, f, X = condense(g, J, locked, self.compliance)
+        return g, K, f, X
+    # --- end compiled element kernel ----------------------------------------
+
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
         return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
 

@@ -46,13 +46,17 @@ class NewtonSettings:
     Attributes
     ----------
     force_tol, moment_tol : float
-        Residual forces / moments at free dofs, relative to the force and
-        moment scale of the current state (largest external load, end force,
-        end moment).
+        Residual forces / moments (at free dofs, and in the constitutive
+        rows of the elements) relative to the force and moment scale of the
+        current state: the largest external load, support reaction or stress
+        resultant, with the moment scale at least the force scale times the
+        model size. No stiffness enters the scales, so the test does not
+        depend on the units or on stiffness ratios.
     displacement_tol : float
-        Position increment, relative to the model size (largest extent).
+        Position increment, relative to the model size (largest extent);
+        also the closure mismatch of an element, relative to its length.
     rotation_tol : float
-        Spin increment (radians).
+        Spin increment and closure rotation mismatch (radians).
     max_iterations : int
         Iterations before a step counts as diverged.
     fast_iterations : int

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from . import _checks
 from .assembly import SingularMatrixError, block_matvec
 from .model import Model
 from .solver import (
@@ -116,6 +117,45 @@ class ArcLengthSettings:
     locate_tol: float = 1e-9
     locate_trials: int = 40
     detect_loops: bool = True
+
+    def __post_init__(self) -> None:
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        def real(name, **kw):
+            put(name, _checks.real(f"ArcLengthSettings: {name}", getattr(self, name), **kw))
+
+        def integer(name, **kw):
+            put(name, _checks.integer(f"ArcLengthSettings: {name}", getattr(self, name), **kw))
+
+        fields = type(self).__dataclass_fields__
+        real("initial_increment", positive=True)
+        _checks.choice("ArcLengthSettings: constraint", self.constraint,
+                       ("cylindrical", "normal-plane"))
+        integer("target_iterations", minimum=1)
+        real("min_arc_length", positive=True)
+        real("max_arc_length", positive=True)
+        if not self.min_arc_length <= 1.0 <= self.max_arc_length:
+            raise _checks.InputError(
+                "ArcLengthSettings: min_arc_length <= 1 <= max_arc_length must hold (bounds "
+                f"relative to the first arc length), got {self.min_arc_length} and "
+                f"{self.max_arc_length}")
+        integer("max_steps", minimum=1)
+        real("max_load_factor", positive=True)
+        real("min_load_factor", finite=False)
+        if not self.min_load_factor < self.max_load_factor:
+            raise _checks.InputError(
+                f"ArcLengthSettings: min_load_factor ({self.min_load_factor}) must be smaller "
+                f"than max_load_factor ({self.max_load_factor})")
+        if "max_state_change" in fields:
+            real("max_state_change", positive=True, finite=False)
+        for name in ("locate", "detect_loops"):
+            if name in fields:
+                put(name, _checks.boolean(f"ArcLengthSettings: {name}", getattr(self, name)))
+        if "locate_tol" in fields:
+            real("locate_tol", positive=True)
+        if "locate_trials" in fields:
+            integer("locate_trials", minimum=1)
 
 
 @dataclass
@@ -799,13 +839,25 @@ def solve_path(
     >>> result.converged, float(result.load_factors[-1]), result.located_limits
     (True, 1.0, [])
     """
+    if not isinstance(model, Model):
+        raise _checks.InputTypeError(
+            f"solve_path: model must be a Model, got {type(model).__name__}")
+    if settings is not None and not isinstance(settings, NewtonSettings):
+        raise _checks.InputTypeError(
+            f"solve_path: settings must be a NewtonSettings, got {type(settings).__name__}")
+    if arc is not None and not isinstance(arc, ArcLengthSettings):
+        raise _checks.InputTypeError(
+            f"solve_path: arc must be an ArcLengthSettings, got {type(arc).__name__}")
+    _checks.callable_or_none("solve_path: progress", progress)
     settings = settings or NewtonSettings()
     arc = arc or ArcLengthSettings()
     fields_n = set(NewtonSettings.__dataclass_fields__)
     fields_a = set(ArcLengthSettings.__dataclass_fields__)
     unknown = set(overrides) - fields_n - fields_a
     if unknown:
-        raise TypeError(f"unknown settings: {sorted(unknown)}")
+        raise _checks.InputTypeError(
+            f"solve_path: unknown settings: {sorted(unknown)}; NewtonSettings has "
+            f"{sorted(fields_n)}, ArcLengthSettings {sorted(fields_a)}")
     settings = replace(settings, **{k: v for k, v in overrides.items() if k in fields_n})
     arc = replace(arc, **{k: v for k, v in overrides.items() if k in fields_a})
     if arc.constraint not in ("cylindrical", "normal-plane"):

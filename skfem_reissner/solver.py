@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from . import fast_kernels
+from . import _checks, fast_kernels
 from . import rotations as rot
 from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
@@ -85,6 +85,29 @@ class NewtonSettings:
     min_step: float = 1e-8
     max_step: float = 1.0
     kernel: str = "auto"
+
+    def __post_init__(self) -> None:
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        for name in ("force_tol", "moment_tol", "displacement_tol", "rotation_tol"):
+            put(name, _checks.real(f"NewtonSettings: {name}", getattr(self, name), positive=True))
+        put("max_iterations", _checks.integer("NewtonSettings: max_iterations",
+                                              self.max_iterations, minimum=1))
+        put("fast_iterations", _checks.integer("NewtonSettings: fast_iterations",
+                                               self.fast_iterations, minimum=0))
+        put("grow", _checks.real("NewtonSettings: grow", self.grow, minimum=1.0))
+        cut = _checks.real("NewtonSettings: cut", self.cut)
+        if not 0.0 < cut < 1.0:
+            raise _checks.InputError(f"NewtonSettings: cut must lie in (0, 1), got {cut!r}")
+        put("cut", cut)
+        put("min_step", _checks.real("NewtonSettings: min_step", self.min_step, positive=True))
+        put("max_step", _checks.real("NewtonSettings: max_step", self.max_step, positive=True))
+        if self.min_step > self.max_step:
+            raise _checks.InputError(
+                f"NewtonSettings: min_step ({self.min_step}) must not exceed max_step "
+                f"({self.max_step})")
+        _checks.choice("NewtonSettings: kernel", self.kernel, ("auto", "numpy", "numba"))
 
 
 @dataclass(frozen=True)
@@ -624,76 +647,139 @@ class _Compiled:
         return K
 
 
-def _rigid_modes(model: Model, comp: _Compiled) -> list[tuple[list[Beam], np.ndarray]]:
-    """Six rigid-body modes (about the origin) of each group of bonded beams.
+def _rigid_modes(model: Model, comp: _Compiled):
+    """Rigid-body modes of the beams and what holds them, for the mechanism check.
 
-    Beams joined by interfaces move together; a group with a foundation is
-    left out (the foundation holds it).
+    The unknowns are a translation ``t`` and a rotation ``w`` (scaled by the
+    model size, about the centre of the nodes) of every beam, ``6 nbeams``
+    values. Returns ``(C, Q, centre, size)``: ``C`` the rows of the
+    supported dofs (hard constraints, one row per held dof) and ``Q`` the
+    stiffness of the interfaces and foundations against these motions at the
+    initial state (``sum w_p A_p^T K_p A_p`` over the interface points with
+    ``A_p`` the motion of the paired points and ``K_p`` the law's tangent).
+    A foundation at the centroid line of a straight beam does not resist the
+    twist about that line, one at an offset does; bonded beams move
+    together only as far as their interfaces hold them.
     """
-    parent = {id(b): id(b) for b in model.beams}
-
-    def find(i):
-        while parent[i] != i:
-            i = parent[i]
-        return i
-
-    grounded = set()
-    for spec in model.interfaces:
-        if spec.beam_b is None:
-            grounded.add(id(spec.beam_a))
-        else:
-            parent[find(id(spec.beam_a))] = find(id(spec.beam_b))
-    groups: dict[int, list[Beam]] = {}
-    for b in model.beams:
-        groups.setdefault(find(id(b)), []).append(b)
-    modes = []
+    nb = len(model.beams)
     p = comp.initial.positions
-    for beams in groups.values():
-        if any(id(b) in grounded for b in beams):
-            continue
-        V = np.zeros((6, model.nnodes, 6))
-        for b in beams:
-            ns = model.node_slice(b)
-            for i in range(3):
-                e = np.zeros(3)
-                e[i] = 1.0
-                V[i, ns, i] = 1.0
-                V[3 + i, ns, 0:3] = np.cross(e, p[:, ns].T)
-                V[3 + i, ns, 3 + i] = 1.0
-        modes.append((beams, V.reshape(6, -1).T))
-    return modes
+    centre = p.mean(axis=1)
+    size = comp.size
+    node_beam = np.repeat(np.arange(nb), [b.nnodes for b in model.beams])
+    fixed = np.flatnonzero(~comp.free)
+    nodes, comps = fixed // 6, fixed % 6
+    C = np.zeros((fixed.size, 6 * nb))
+    rows = np.arange(fixed.size)
+    cols = 6 * node_beam[nodes]
+    tr = comps < 3
+    C[rows[tr], cols[tr] + comps[tr]] = 1.0
+    # translation of a node under the scaled rotation w: w x r, r = (x - centre) / size
+    r = (p[:, nodes[tr]].T - centre) / size
+    minus_skew = np.zeros((r.shape[0], 3, 3))
+    minus_skew[:, 0, 1], minus_skew[:, 0, 2] = r[:, 2], -r[:, 1]
+    minus_skew[:, 1, 0], minus_skew[:, 1, 2] = -r[:, 2], r[:, 0]
+    minus_skew[:, 2, 0], minus_skew[:, 2, 1] = r[:, 1], -r[:, 0]
+    ct = comps[tr]
+    for k in range(3):
+        C[rows[tr], cols[tr] + 3 + k] = minus_skew[np.arange(ct.size), ct, k]
+    ro = ~tr
+    C[rows[ro], cols[ro] + comps[ro]] = 1.0 / size
+    Q = np.zeros((6 * nb, 6 * nb))
+    index = {id(b): i for i, b in enumerate(model.beams)}
+
+    def motion(points):
+        """(m, 3, 6): displacement of the points per unit (t, scaled w)."""
+        rp = (points - centre) / size
+        A = np.zeros((points.shape[0], 3, 6))
+        A[:, :, :3] = np.eye(3)
+        A[:, 0, 4], A[:, 0, 5] = rp[:, 2], -rp[:, 1]
+        A[:, 1, 3], A[:, 1, 5] = -rp[:, 2], rp[:, 0]
+        A[:, 2, 3], A[:, 2, 4] = rp[:, 1], -rp[:, 0]
+        return A
+
+    for itf in comp.interfaces:
+        m = itf.npoints
+        try:
+            _, K = itf.law.traction(np.zeros((m, 3)), itf.history)
+            K = np.asarray(K, dtype=float).reshape(m, 3, 3)
+            if not np.all(np.isfinite(K)):
+                raise ValueError
+        except Exception:  # noqa: BLE001 - a law that cannot say counts as holding everything
+            K = np.broadcast_to(np.eye(3), (m, 3, 3))
+        if itf.local:
+            R0 = itf.R0_a
+            K = R0 @ K @ np.swapaxes(R0, 1, 2)
+        K = 0.5 * (K + np.swapaxes(K, 1, 2)) * itf.weight[:, None, None]
+        a = index[id(itf.spec.beam_a)]
+        A = -motion(itf.p0_a)
+        sl = [slice(6 * a, 6 * a + 6)]
+        if not itf.foundation:
+            b = index[id(itf.spec.beam_b)]
+            A = np.concatenate([A, motion(itf.p0_b)], axis=2)
+            sl.append(slice(6 * b, 6 * b + 6))
+        Qi = np.einsum("nia,nij,njb->ab", A, K, A)
+        cols_i = np.concatenate([np.arange(s.start, s.stop) for s in sl])
+        Q[np.ix_(cols_i, cols_i)] += Qi
+    return C, Q, centre, size
 
 
 def _describe_mode(t: np.ndarray, w: np.ndarray) -> str:
     """A rigid mode ``u(x) = t + w x x`` in words."""
+    def show(v):
+        return (np.round(v, 6) + 0.0).tolist()  # + 0.0: no -0.0
+
     if np.linalg.norm(w) > 1e-9 * max(1.0, np.linalg.norm(t)):
         axis = w / np.linalg.norm(w)
         point = np.cross(w, t) / np.dot(w, w)
-        return (f"rotation about axis {np.round(axis, 6).tolist()} through "
-                f"{np.round(point, 6).tolist()}")
-    return f"translation along {np.round(t / np.linalg.norm(t), 6).tolist()}"
+        return f"rotation about axis {show(axis)} through {show(point)}"
+    return f"translation along {show(t / np.linalg.norm(t))}"
 
 
 def _mechanism_message(model: Model, comp: _Compiled) -> str:
-    """Name the rigid-body modes that the supports leave free (kinematic check)."""
+    """Name the rigid-body modes that the supports and interfaces leave free.
+
+    A mode is free if no support holds it and the interfaces and foundations
+    put no stiffness against it at the initial state (relative to their
+    largest stiffness, ``1e-12``). Cheap: the system has six unknowns per
+    beam.
+    """
     import scipy.linalg as sla
 
-    free = comp.free
+    C, Q, centre, size = _rigid_modes(model, comp)
+    n = Q.shape[0]
+    N = sla.null_space(C) if C.size else np.eye(n)
+    if N.shape[1] == 0:
+        return ""
+    q_ref = float(np.linalg.eigvalsh(Q).max()) if np.any(Q) else 0.0
+    lam, U = np.linalg.eigh(N.T @ Q @ N)
+    M = N @ U[:, lam <= 1e-12 * q_ref] if q_ref > 0.0 else N
+    f = M.shape[1]
+    if f == 0:
+        return ""
+    # align the basis with the coordinate axes where possible
+    _, _, piv = sla.qr(M.T, pivoting=True)
+    M = M @ np.linalg.inv(M[piv[:f]])
+    def label(i: int) -> str:
+        return model.beams[i].name or f"beam {i}"
+
     names = []
-    for beams, V in _rigid_modes(model, comp):
-        C = V[~free]
-        N = sla.null_space(C) if C.size else np.eye(6)
-        if N.shape[1] == 0:
-            continue
-        # align the basis with the coordinate axes where possible
-        _, _, piv = sla.qr(N.T, pivoting=True)
-        N = N @ np.linalg.inv(N[piv[: N.shape[1]]])
-        label = " + ".join(b.name or f"beam {model.beams.index(b)}" for b in beams)
-        for k in range(N.shape[1]):
-            names.append(f"{label}: {_describe_mode(N[:3, k], N[3:, k])}")
-    if names:
-        return "the supports leave free rigid-body modes: " + "; ".join(names)
-    return ""
+    for k in range(f):
+        v = M[:, k].reshape(-1, 6)
+        scale = np.abs(v).max()
+        moving = [i for i in range(v.shape[0]) if np.abs(v[i]).max() > 1e-9 * scale]
+        parts = []
+        for i in moving:
+            t, w = v[i, :3], v[i, 3:] / size
+            parts.append((t - np.cross(w, centre), w))
+        if all(np.allclose(np.r_[t, w * size], np.r_[parts[0][0], parts[0][1] * size],
+                           atol=1e-9 * scale) for t, w in parts):
+            names.append(" + ".join(label(i) for i in moving) + ": "
+                         + _describe_mode(*parts[0]))
+        else:
+            names.append(", ".join(f"{label(i)}: {_describe_mode(t, w)}"
+                                   for i, (t, w) in zip(moving, parts)))
+    held = "the supports" + (" and interfaces" if model.interfaces else "")
+    return f"{held} leave free rigid-body modes: " + "; ".join(names)
 
 
 @dataclass
@@ -991,6 +1077,24 @@ def _store(result, comp, state, lam, its, R, hist, mu) -> None:
         result.progress(len(result.states) - 1, lam, its)
 
 
+def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> NewtonSettings:
+    """Check the arguments of :func:`solve`; the settings with the overrides."""
+    if not isinstance(model, Model):
+        raise _checks.InputTypeError(f"solve: model must be a Model, got {type(model).__name__}")
+    _checks.integer("solve: steps", steps, minimum=1)
+    _checks.integer("solve: max_steps", max_steps, minimum=1)
+    _checks.callable_or_none("solve: progress", progress)
+    if settings is not None and not isinstance(settings, NewtonSettings):
+        raise _checks.InputTypeError(
+            f"solve: settings must be a NewtonSettings, got {type(settings).__name__}")
+    fields = set(NewtonSettings.__dataclass_fields__)
+    unknown = sorted(set(overrides) - fields)
+    if unknown:
+        raise _checks.InputTypeError(
+            f"solve: unknown settings {unknown}; NewtonSettings has {sorted(fields)}")
+    return replace(settings or NewtonSettings(), **overrides)
+
+
 def solve(
     model: Model,
     steps: int = 1,
@@ -1046,12 +1150,17 @@ def solve(
     >>> bool(np.allclose(result.positions(beam)[:, -1], 0, atol=1e-10))
     True
     """
-    if steps < 1:
-        raise ValueError("steps must be >= 1")
-    goals = [1.0] if load_factors is None else [float(v) for v in load_factors]
-    if not goals or not all(np.isfinite(goals)):
-        raise ValueError(f"load_factors must be finite numbers, got {load_factors}")
-    settings = replace(settings or NewtonSettings(), **overrides)
+    settings = _solve_arguments(model, steps, settings, max_steps, progress, overrides)
+    if load_factors is None:
+        goals = [1.0]
+    else:
+        if isinstance(load_factors, (str, bytes)) or not hasattr(load_factors, "__iter__"):
+            raise _checks.InputTypeError(
+                f"solve: load_factors must be a sequence of numbers, got {load_factors!r}")
+        goals = [_checks.real(f"solve: load_factors[{i}]", v)
+                 for i, v in enumerate(load_factors)]
+        if not goals:
+            raise _checks.InputError("solve: load_factors is empty")
     t0 = time.perf_counter()
     comp = _Compiled(model)
     state = comp.initial

@@ -657,9 +657,11 @@ def _rigid_modes(model: Model, comp: _Compiled):
     stiffness of the interfaces and foundations against these motions at the
     initial state (``sum w_p A_p^T K_p A_p`` over the interface points with
     ``A_p`` the motion of the paired points and ``K_p`` the law's tangent).
-    A foundation at the centroid line of a straight beam does not resist the
-    twist about that line, one at an offset does; bonded beams move
-    together only as far as their interfaces hold them.
+    Points on one straight line (a foundation at the centroid line, or at a
+    constant offset, of a straight beam) do not resist the rotation about
+    that line; points off it do (e.g. a foundation on a curved beam, or two
+    foundations at different offsets). Bonded beams move together only as
+    far as their interfaces hold them.
     """
     nb = len(model.beams)
     p = comp.initial.positions

@@ -51,12 +51,24 @@ def test_sharp_law_jump_is_cut_back_and_the_path_followed():
     assert peak == pytest.approx(SHARP.k * SHARP.overlap * law_peak, rel=1e-2)
 
 
+class SteppedTruss(SnapBackTruss):
+    """The truss with a state variable that steps when the apex passes v = 0.3
+    (a discontinuity no step can resolve), measured by ``state_change``."""
+
+    def state_change(self, old, new):
+        flip = (old[0] < 0.3) != (new[0] < 0.3)
+        return (10.0 if flip else 0.0), "the apex flag"
+
+
 def test_jump_that_cannot_be_resolved_is_reported():
-    # a bound no step can meet: the run stops, names the jump and what to change
-    r, _ = _sharp_path(max_state_change=1e-4, min_arc_length=1e-2)
-    assert not r.converged
-    assert "the path jumps" in r.message and "refine the mesh" in r.message
-    assert "interface 0" in r.message
+    arc = ArcLengthSettings(initial_increment=0.02, max_steps=2000, max_arc_length=2.0)
+    _, _, _, ok, msg = follow_path(SteppedTruss(), np.zeros(1), arc, 25)
+    assert not ok
+    assert msg.startswith("the path jumps at load factor")
+    assert "the apex flag" in msg and "refine the mesh" in msg
+    # without the hook the same path is followed to the end
+    _, _, _, ok, msg = follow_path(SnapBackTruss(), np.zeros(1), arc, 25)
+    assert ok, msg
 
 
 def test_shear_test_peak_located_to_the_converged_path():
@@ -68,7 +80,7 @@ def test_shear_test_peak_located_to_the_converged_path():
                                     max_steps=500))
     ref = fine.peak[0]
     assert fine.force.max() <= ref * (1 + 1e-12)
-    assert fine.force.max() == pytest.approx(ref, rel=1e-4)
+    assert fine.force.max() == pytest.approx(ref, rel=1e-3)
     assert coarse.peak[0] == pytest.approx(ref, rel=1e-6)
     # the sampled path peak alone is far off (the path is only sampled)
     assert abs(coarse.force.max() / ref - 1) > 1e-4

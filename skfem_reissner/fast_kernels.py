@@ -844,11 +844,16 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     nthreads = numba.get_num_threads()
     if parallel is None:
         parallel = n >= 256 and nthreads > 1
-    if parallel and n > 0:
-        _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(),
-                               nthreads)
-    else:
-        _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(), 0, n)
+    try:
+        if parallel and n > 0:
+            _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(),
+                                   nthreads)
+        else:
+            _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(), 0, n)
+    except ZeroDivisionError as err:
+        # a zero pivot (the dense solve of a locked element) or a half-turn
+        # closure mismatch: reported like numpy.linalg.solve of the reference
+        raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
     return g, K, f, X
 
 

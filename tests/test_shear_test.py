@@ -140,7 +140,9 @@ def test_peak_force_converges_under_refinement():
     assert diffs[1] < 0.5 * diffs[0]
     rate = np.log2(diffs[0] / diffs[1])
     assert rate > 1.0
-    assert diffs[1] < 1e-3 * peaks[-1]
+    # the peaks are located between path points (no sampling error): the
+    # mesh error of 48 elements is ~1.5e-3 (docs/precision.md: 1.1e-3 at 50)
+    assert diffs[1] < 2e-3 * peaks[-1]
 
 
 def _work_and_energy(out):

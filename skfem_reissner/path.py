@@ -310,9 +310,11 @@ class _ModelPath:
         """Apply a nodal increment (element unknowns recovered)."""
         return _recover(self.comp, state, lin, dx)
 
-    def newton(self, state, lam):
-        """Plain Newton solve at a fixed load factor: (state, its, ok, message)."""
-        out = _newton(self.comp, state, lam, self.settings)
+    def newton(self, state, lam, lam_from=None):
+        """Plain Newton solve at a fixed load factor from a state converged at
+        ``lam_from`` (prescribed rotations continue along their path):
+        (state, its, ok, message)."""
+        out = _newton(self.comp, state, lam, self.settings, lam_from)
         return out[0], out[1], out[2], out[5]
 
     # -- optional hooks of follow_path ----------------------------------------
@@ -374,7 +376,7 @@ def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
     for it in range(max_iterations + 1):
         try:
             lin, ok, why = problem.converged(state, lam, it, dprev)
-        except (SingularMatrixError, np.linalg.LinAlgError) as err:
+        except (SingularMatrixError, np.linalg.LinAlgError, ArithmeticError) as err:
             return state, lam, it, False, None, f"singular tangent ({err})", Du
         if ok is None:
             return state, lam, it, False, None, why, Du
@@ -548,7 +550,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     problem : object
         Provides ``converged(state, lam, it, dprev)``, ``solve_ab(state,
         lin)``, ``norm_part(v)``, ``update(state, lin, dx)`` and
-        ``newton(state, lam)`` (see :class:`_ModelPath`). Optional hooks:
+        ``newton(state, lam, lam_from)`` (see :class:`_ModelPath`). Optional hooks:
         ``state_change(old, new) -> float or (float, str)`` (a measure of
         how much the state changed in one step, bounded by
         ``arc.max_state_change``; the string says where), ``save() ->
@@ -614,7 +616,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
             ok, why = False, "overshot the final load factor"
         if ok and lam_new > arc.max_load_factor:
             # land on the final load factor with a plain Newton solve
-            new, its, ok, why = problem.newton(state, arc.max_load_factor)
+            new, its, ok, why = problem.newton(state, arc.max_load_factor, lam)
             if ok:
                 lam_new, landed = arc.max_load_factor, True
                 lin, _, _ = problem.converged(new, lam_new, 0, None)

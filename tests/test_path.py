@@ -46,7 +46,7 @@ class SnapBackTruss:
     def update(self, state, lin, dx):
         return state + dx[:1], abs(dx[0])
 
-    def newton(self, state, lam):
+    def newton(self, state, lam, lam_from=None):
         v = state.copy()
         for it in range(50):
             r = self.residual(v[0], lam)

@@ -222,3 +222,41 @@ def test_stiff_foundation_far_from_the_origin(far):
     assert scale == pytest.approx(lam / (2 * 4e4), rel=1e-3)
     # coordinates of size `far` hold a displacement to eps * far
     assert np.abs(w1 - w0).max() < 100 * np.finfo(float).eps * far
+
+
+# --- snap-through of a deep arch: the limit load located ---------------------------
+
+def _deep_arch(nelems=40):
+    """Clamped-hinged circular arch of 215 degrees, R = 100, point load at the
+    crown towards the centre, held in its plane (DaDeppo and Schmidt; Simo
+    and Vu-Quoc 1986 give the limit load 897 for EI = 1e6, i.e.
+    P R^2 / EI = 8.97). Here EI = 1, EA = GA = 1e8 (nearly inextensible);
+    load factor 1 is P = 1000 EI / R^2."""
+    R, angle = 100.0, np.deg2rad(215.0)
+    beam = sr.Beam(sr.arc_mesh(radius=R, angle=angle, nelems=nelems),
+                   sr.Section(1e8, 1e8, 1e8, 1.0, 1.0, 1.0))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.pin(beam, "end")
+    for node in range(1, nelems + 1):
+        model.fix(beam, node, ["r^3", "theta^1", "theta^2"])
+    towards_centre = np.array([-np.sin(angle / 2), np.cos(angle / 2), 0.0])
+    model.force(beam, nelems // 2, list(1000.0 / R**2 * towards_centre))
+    return model
+
+
+def test_deep_arch_limit_load_located_to_the_discrete_limit():
+    result = sr.solve_path(_deep_arch())
+    assert result.converged, result.message
+    top = result.located_limits[0]
+    assert top.located and top.kind == "maximum"
+    lam = top.load_factor
+    # the literature value at a converged mesh (897 for EI = 1e6: 8.97 EI / R^2);
+    # 40 elements are 0.5 % stiff
+    assert 1000.0 * lam == pytest.approx(8.97, rel=1e-2)
+    # the discrete limit itself, bracketed independently by load control:
+    # Newton reaches 1 - 1e-6 of the located load and cannot pass 1 + 1e-6
+    below = sr.solve(_deep_arch(), steps=20, load_factors=[lam * (1 - 1e-6)], max_steps=400)
+    above = sr.solve(_deep_arch(), steps=20, load_factors=[lam * (1 + 1e-6)], max_steps=400)
+    assert below.converged, below.message
+    assert not above.converged

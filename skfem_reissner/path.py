@@ -135,9 +135,9 @@ class ArcLengthSettings:
         integer("target_iterations", minimum=1)
         real("min_arc_length", positive=True)
         real("max_arc_length", positive=True)
-        if not self.min_arc_length <= 1.0 <= self.max_arc_length:
+        if not self.min_arc_length <= self.max_arc_length:
             raise _checks.InputError(
-                "ArcLengthSettings: min_arc_length <= 1 <= max_arc_length must hold (bounds "
+                "ArcLengthSettings: min_arc_length <= max_arc_length must hold (bounds "
                 f"relative to the first arc length), got {self.min_arc_length} and "
                 f"{self.max_arc_length}")
         integer("max_steps", minimum=1)

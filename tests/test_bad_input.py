@@ -518,8 +518,8 @@ CASES = [
      "target_iterations"),
     ("arc min_arc_length zero", lambda: sr.ArcLengthSettings(min_arc_length=0.0), VE,
      "min_arc_length"),
-    ("arc max_arc_length below one", lambda: sr.ArcLengthSettings(max_arc_length=0.5), VE,
-     "max_arc_length"),
+    ("arc max_arc_length below min_arc_length",
+     lambda: sr.ArcLengthSettings(min_arc_length=0.6, max_arc_length=0.5), VE, "max_arc_length"),
     ("arc max_steps zero", lambda: sr.ArcLengthSettings(max_steps=0), VE, "max_steps"),
     ("arc max_load_factor nan", lambda: sr.ArcLengthSettings(max_load_factor=NAN), VE,
      "max_load_factor"),
@@ -671,3 +671,10 @@ def test_far_layers_bond_with_an_explicit_cutoff():
 
 def test_case_count():
     assert len(CASES) + len(FILE_CASES) >= 150
+
+
+def test_arc_length_bounds_below_the_first_step_are_valid():
+    # a path sampled finer than its first step (the benchmarks' resolution
+    # studies): max_arc_length < 1 is a valid bound, only min > max is not
+    arc = sr.ArcLengthSettings(max_arc_length=0.7)
+    assert arc.max_arc_length == 0.7

@@ -597,7 +597,7 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
                                 save() if save is not None else None, None)]
     scale_lam = 0.0
     scale_mon = 0.0 if monitor is None else abs(pts[0].monitor)
-    u_path = [np.zeros_like(problem.norm_part(b))] if arc.detect_loops else None
+    u_path = _PathTrace(np.zeros_like(problem.norm_part(b))) if arc.detect_loops else None
     jumps = 0
     last_jump = ""
     seen_limits: list = []
@@ -687,8 +687,8 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         if Du is not None and not landed:
             direction = problem.norm_part(Du)
         if u_path is not None and chord is not None:
-            u = u_path[-1] + chord
-            back = _loop_back(u_path, u, chord)
+            u = u_path.last + chord
+            back = u_path.loop_back(u, chord)
             u_path.append(u)
             if back is not None:
                 return state, lam, limits, False, (
@@ -713,28 +713,58 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     return state, lam, limits, False, f"stopped after {arc.max_steps} steps at load factor {lam:.6g}"
 
 
-def _loop_back(u_path, u, chord) -> int | None:
-    """An earlier path segment (not the last few) that the step to ``u`` runs along.
+class _PathTrace:
+    """The path's points in the measured unknowns, for :meth:`loop_back`.
 
-    The new point lies within a tenth of the step of an old segment (the
-    chords between stored points) and the step runs in the same direction
-    as that segment: the path is retracing itself.
+    Points, the chords between them and their squared lengths live in
+    arrays that grow by doubling, so that each step costs one pass over the
+    earlier segments (no copy of the whole path per step).
     """
-    step = float(np.linalg.norm(chord))
-    if len(u_path) < 10 or step == 0.0:
-        return None
-    old = np.asarray(u_path[:-5])
-    seg = old[1:] - old[:-1]
-    rel = u - old[:-1]
-    ll = np.einsum("ij,ij->i", seg, seg)
-    t = np.clip(np.einsum("ij,ij->i", rel, seg) / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
-    dist = np.linalg.norm(rel - t[:, None] * seg, axis=1)
-    near = np.flatnonzero(dist < 0.1 * step)
-    if near.size == 0:
-        return None
-    cos = seg[near] @ chord / (np.sqrt(ll[near]) * step + 1e-300)
-    same = near[cos > 0.9]
-    return int(same[0]) if same.size else None
+
+    def __init__(self, start: np.ndarray) -> None:
+        self._points = np.empty((16, start.size))
+        self._seg = np.empty((16, start.size))
+        self._ll = np.empty(16)
+        self._points[0] = start
+        self.n = 1
+
+    @property
+    def last(self) -> np.ndarray:
+        return self._points[self.n - 1]
+
+    def append(self, u: np.ndarray) -> None:
+        if self.n == self._points.shape[0]:
+            grow = lambda a: np.concatenate([a, np.empty_like(a)])
+            self._points, self._seg, self._ll = grow(self._points), grow(self._seg), \
+                grow(self._ll)
+        seg = u - self._points[self.n - 1]
+        self._seg[self.n - 1] = seg
+        self._ll[self.n - 1] = seg @ seg
+        self._points[self.n] = u
+        self.n += 1
+
+    def loop_back(self, u: np.ndarray, chord: np.ndarray) -> int | None:
+        """An earlier path segment (not the last few) that the step to ``u`` runs along.
+
+        The new point lies within a tenth of the step of an old segment (the
+        chords between stored points) and the step runs in the same direction
+        as that segment: the path is retracing itself.
+        """
+        step = float(np.linalg.norm(chord))
+        if self.n < 10 or step == 0.0:
+            return None
+        m = self.n - 6  # segments between the points before the last five
+        seg, ll = self._seg[:m], self._ll[:m]
+        rel = u - self._points[:m]
+        t = np.clip(np.einsum("ij,ij->i", rel, seg)
+                    / np.where(ll > 0, ll, 1.0), 0.0, 1.0)
+        dist = np.linalg.norm(rel - t[:, None] * seg, axis=1)
+        near = np.flatnonzero(dist < 0.1 * step)
+        if near.size == 0:
+            return None
+        cos = seg[near] @ chord / (np.sqrt(ll[near]) * step + 1e-300)
+        same = near[cos > 0.9]
+        return int(same[0]) if same.size else None
 
 
 def _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc, max_iterations,

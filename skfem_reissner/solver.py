@@ -12,6 +12,7 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -492,7 +493,7 @@ class _Compiled:
             d[6 * node + 3 : 6 * node + 6] = step + rot.to_rotation_vector(dq, shortest=True)
         return d
 
-    @property
+    @cached_property
     def coordinate_scale(self) -> float:
         """Largest absolute coordinate of the initial nodes (sets the round-off of positions)."""
         return max(float(np.abs(self.initial.positions).max(initial=0.0)), self.size)

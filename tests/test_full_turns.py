@@ -204,20 +204,28 @@ def test_lock_weight_is_smooth():
     np.testing.assert_allclose(np.gradient(chi, t), dchi, atol=1e-3 * np.abs(dchi).max())
 
 
-def test_locked_rows_have_the_consistent_tangent():
-    # random (non-equilibrium) locked states, any section, central differences;
-    # exactly k turns, and in the blend of the end-moment and the weak rows
-    rng = np.random.default_rng(2)
-    turns = np.array([1, 2, 1, 2, 1.004, 0.996, 1.99])
+def _turned_elements(rng, turns, k0_scale):
+    """Random elements wound by ``turns`` full turns about random axes, with
+    random initial curvature (``k0_scale``), chord offsets and full sections."""
     n = turns.size
     length = rng.uniform(0.5, 2.0, n)
-    K0 = rng.normal(size=(n, 3))
+    K0 = k0_scale * rng.normal(size=(n, 3))
     axes = rng.normal(size=(n, 3))
     axes /= np.linalg.norm(axes, axis=1)[:, None]
     kappa = 2 * np.pi * turns[:, None] * axes / length[:, None] - K0
     geometry = ElementGeometry(length, K0, 0.05 * rng.normal(size=(n, 3)))
     A = rng.normal(size=(2, n, 3, 3))
     C_N, C_M = A @ A.transpose(0, 1, 3, 2) + 3 * np.eye(3)
+    return length, K0, kappa, geometry, C_N, C_M
+
+
+def test_locked_rows_have_the_consistent_tangent():
+    # random (non-equilibrium) locked states, any section, central differences;
+    # exactly k turns, and in the blend of the end-moment and the weak rows
+    rng = np.random.default_rng(2)
+    turns = np.array([1, 2, 1, 2, 1.004, 0.996, 1.99])
+    n = turns.size
+    _, _, kappa, geometry, C_N, C_M = _turned_elements(rng, turns, 1.0)
     state = {
         "r_a": rng.normal(size=(n, 3)), "q_a": rot.from_rotation_vector(rng.normal(size=(3, n))).T,
         "r_b": rng.normal(size=(n, 3)), "q_b": rot.from_rotation_vector(rng.normal(size=(3, n))).T,
@@ -257,14 +265,7 @@ def test_kernels_agree_on_locked_elements_in_the_blend():
     rng = np.random.default_rng(7)
     turns = np.array([0.996, 1.004, 1.993, 2.008, 0.9999, 0.3, 1.6])
     n = turns.size
-    length = rng.uniform(0.5, 2.0, n)
-    K0 = 0.3 * rng.normal(size=(n, 3))
-    axes = rng.normal(size=(n, 3))
-    axes /= np.linalg.norm(axes, axis=1)[:, None]
-    kappa = 2 * np.pi * turns[:, None] * axes / length[:, None] - K0
-    geometry = ElementGeometry(length, K0, 0.05 * rng.normal(size=(n, 3)))
-    A = rng.normal(size=(2, n, 3, 3))
-    C_N, C_M = A @ A.transpose(0, 1, 3, 2) + 3 * np.eye(3)
+    length, K0, kappa, geometry, C_N, C_M = _turned_elements(rng, turns, 0.3)
     q_a = rot.from_rotation_vector(rng.normal(size=(3, n)))
     # end b close to the closure (a closure mismatch far from a half turn)
     q_b = rot.multiply(rot.from_rotation_vector(0.2 * rng.normal(size=(3, n))),

@@ -1,8 +1,8 @@
-"""Write the gmsh line meshes of ``examples/shear_test_mesh.toml``.
+"""Write the gmsh line meshes of ``shear_test_mesh.toml`` (``skfem_reissner/examples/``).
 
 ``shear_lower.geo`` / ``shear_upper.geo`` are the gmsh sources of the same
 meshes; this script writes the equivalent ``.msh`` files without gmsh:
-``python examples/meshes/write_shear_meshes.py``.
+``python skfem_reissner/examples/meshes/write_shear_meshes.py``.
 """
 
 from pathlib import Path

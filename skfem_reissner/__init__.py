@@ -22,10 +22,12 @@ from .model import Beam, Model
 from .path import ArcLengthSettings, solve_path
 from .section import Section, SectionShape
 from .solver import (
+    Checkpoint,
     MechanismError,
     NewtonSettings,
     Result,
     State,
+    StepObserver,
     solve,
 )
 
@@ -33,6 +35,7 @@ __all__ = [
     "BEAM_DOFNAMES",
     "ArcLengthSettings",
     "Beam",
+    "Checkpoint",
     "ElementLineBeamP1",
     "MappingLine3D",
     "MechanismError",
@@ -42,6 +45,7 @@ __all__ = [
     "Section",
     "SectionShape",
     "State",
+    "StepObserver",
     "__version__",
     "arc_mesh",
     "beam_basis",

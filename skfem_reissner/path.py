@@ -25,6 +25,7 @@ Three safeguards make a path either right or say why not:
 
 from __future__ import annotations
 
+import copy
 import logging
 import time
 from dataclasses import dataclass, field, replace
@@ -36,9 +37,11 @@ from . import _checks
 from .assembly import SingularMatrixError, block_matvec
 from .model import Model
 from .solver import (
+    Checkpoint,
     MechanismError,
     NewtonSettings,
     Result,
+    StepObserver,
     _accept,
     _Compiled,
     _increment,
@@ -47,6 +50,8 @@ from .solver import (
     _newton,
     _recover,
     _residual_check,
+    _resumed_result,
+    _stop_message,
     _store,
 )
 
@@ -541,8 +546,53 @@ def _locate(problem, pts, quantity, kind, value_of, scale, arc, max_iterations, 
         trials=trials, message=message or "located", state=best[2], lin=best[4])
 
 
+@dataclass
+class _Walk:
+    """Everything the continuation loop carries from one path point to the next.
+
+    It is what a checkpoint stores (:meth:`snapshot`): a walk resumed from
+    its snapshot takes the same steps as one that was never interrupted.
+    """
+
+    state: Any
+    lam: float
+    ds0: float
+    ds: float
+    direction: np.ndarray | None = None
+    dlam_prev: float | None = None
+    limits: list = field(default_factory=list)
+    steps: int = 0
+    pts: list = field(default_factory=list)
+    scale_lam: float = 0.0
+    scale_mon: float = 0.0
+    u_path: Any = None
+    jumps: int = 0
+    last_jump: str = ""
+    seen_limits: list = field(default_factory=list)
+
+    def snapshot(self) -> _Walk:
+        """A picklable copy: the stored points keep of their linearisation only
+        the nodal residual ``R`` (all that the extremum search reads from it)."""
+        pts = [replace(p, lin=None if p.lin is None else _ResidualOnly(p.lin.R))
+               for p in self.pts]
+        return replace(self, pts=pts, limits=list(self.limits),
+                       seen_limits=list(self.seen_limits), u_path=copy.deepcopy(self.u_path))
+
+
+@dataclass
+class _ResidualOnly:
+    """The part of a linearisation kept for a stored path point."""
+
+    R: np.ndarray
+
+
+#: Message of :func:`follow_path` when ``after_step`` asked it to stop.
+STOPPED = "stopped on request"
+
+
 def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
-                on_step=None, monitor=None, on_located=None):
+                on_step=None, monitor=None, on_located=None, *, after_step=None,
+                resume: _Walk | None = None):
     """Arc-length continuation of a problem from a converged state at load factor 0.
 
     Parameters
@@ -570,6 +620,14 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
     on_located : callable, optional
         ``on_located(point)`` with a :class:`LocatedPoint` for every located
         extremum, in path order.
+    after_step : callable, optional
+        ``after_step(walk) -> bool`` once a point is complete (its extrema
+        located, the next arc length chosen): ``walk.snapshot()`` is a
+        checkpoint to resume from; returning True stops the walk (message
+        :data:`STOPPED`).
+    resume : _Walk, optional
+        A snapshot taken by ``after_step``: the walk continues from it
+        (``state`` is then ignored; the problem's histories are put back).
 
     Returns
     -------
@@ -579,29 +637,31 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         turned; ``converged`` is true when ``arc.max_load_factor`` was
         reached without a jump that could not be resolved.
     """
-    lin0, _, _ = problem.converged(state, 0.0, 0, None)
-    _, b = problem.solve_ab(state, lin0)
-    ds0 = arc.initial_increment * np.linalg.norm(problem.norm_part(b))
-    if not ds0 > 0:
-        raise ValueError("the loads and prescribed motions move nothing: no path to follow")
     change = getattr(problem, "state_change", None)
     if not np.isfinite(arc.max_state_change):
         change = None
     save = getattr(problem, "save", None)
     restore = getattr(problem, "restore", None)
-    ds, lam, direction, dlam_prev = ds0, 0.0, None, None
-    limits: list[int] = []
-    steps = 0
-    pts: list[_Point] = [_Point(0, 0.0, 0.0, state, lin0,
-                                None if monitor is None else monitor(state, 0.0, lin0),
-                                save() if save is not None else None, None)]
-    scale_lam = 0.0
-    scale_mon = 0.0 if monitor is None else abs(pts[0].monitor)
-    u_path = _PathTrace(np.zeros_like(problem.norm_part(b))) if arc.detect_loops else None
-    jumps = 0
-    last_jump = ""
-    seen_limits: list = []
-    while steps < arc.max_steps:
+    if resume is None:
+        lin0, _, _ = problem.converged(state, 0.0, 0, None)
+        _, b = problem.solve_ab(state, lin0)
+        ds0 = arc.initial_increment * np.linalg.norm(problem.norm_part(b))
+        if not ds0 > 0:
+            raise ValueError("the loads and prescribed motions move nothing: no path to follow")
+        mon0 = None if monitor is None else monitor(state, 0.0, lin0)
+        w = _Walk(state=state, lam=0.0, ds0=ds0, ds=ds0,
+                  pts=[_Point(0, 0.0, 0.0, state, lin0, mon0,
+                              save() if save is not None else None, None)],
+                  scale_mon=0.0 if monitor is None else abs(mon0),
+                  u_path=(_PathTrace(np.zeros_like(problem.norm_part(b)))
+                          if arc.detect_loops else None))
+    else:
+        w = resume.snapshot()
+        if restore is not None and w.pts[-1].token is not None:
+            restore(w.pts[-1].token)
+    ds0 = w.ds0
+    while w.steps < arc.max_steps:
+        state, lam, ds, direction, dlam_prev = w.state, w.lam, w.ds, w.direction, w.dlam_prev
         new, lam_new, its, ok, lin, why, Du = _arc_step(
             problem, state, lam, ds, direction, max_iterations, arc.constraint)
         landed = False
@@ -632,85 +692,91 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         if not ok:
             factor = 0.5
             if jump:
-                jumps += 1
-                last_jump = jump
+                w.jumps += 1
+                w.last_jump = jump
                 factor = float(np.clip(0.8 * arc.max_state_change / measure, 0.1, 0.5))
-            ds *= factor
+            w.ds = ds = ds * factor
             log.info("arc-length step failed (%s); arc length cut to %.3g", why, ds)
             if ds < arc.min_arc_length * ds0:
-                if last_jump:
-                    why = f"{why}; before it, {last_jump}" if not jump else jump
-                    return state, lam, limits, False, (
+                if w.last_jump:
+                    why = f"{why}; before it, {w.last_jump}" if not jump else jump
+                    return state, lam, w.limits, False, (
                         f"the path jumps at load factor {lam:.6g}: {why} even with the arc "
                         f"length cut below {arc.min_arc_length:g} of the first, so the "
                         f"equilibrium path is not continuous at this resolution (a point "
                         f"snaps through its law's transition); refine the mesh where the "
                         f"state jumps (near the bond ends), widen the law's transition w or "
                         f"lower min_arc_length")
-                return state, lam, limits, False, (
+                return state, lam, w.limits, False, (
                     f"arc-length step failed ({why}) and the arc length fell below "
                     f"{arc.min_arc_length:g} of the first")
             continue
-        steps += 1
-        last_jump = ""
+        w.steps += 1
+        steps = w.steps
+        w.last_jump = ""
         dlam = lam_new - lam
         if dlam_prev is not None and dlam != 0.0 and np.sign(dlam) != np.sign(dlam_prev):
-            limits.append(steps - 1)
+            w.limits.append(steps - 1)
         state, lam = new, lam_new
+        w.state, w.lam = state, lam
         if on_step is not None:
             on_step(state, lam, its, lin)
         chord = problem.norm_part(Du) if Du is not None else None
+        pts = w.pts
         s = pts[-1].s + (float(np.linalg.norm(chord)) if chord is not None else 0.0)
         point = _Point(steps, s, lam, state, lin,
                        None if monitor is None else monitor(state, lam, lin),
                        save() if save is not None else None, chord)
-        pts = [*pts[-2:], point]
-        scale_lam = max(scale_lam, abs(lam))
+        pts = w.pts = [*pts[-2:], point]
+        w.scale_lam = max(w.scale_lam, abs(lam))
         if monitor is not None:
-            scale_mon = max(scale_mon, abs(point.monitor))
+            w.scale_mon = max(w.scale_mon, abs(point.monitor))
         if arc.locate and len(pts) == 3 and not landed and all(
                 p.chord is not None for p in pts[1:]):
-            found = _locate_extrema(problem, pts, monitor, scale_lam, scale_mon, arc,
+            found = _locate_extrema(problem, pts, monitor, w.scale_lam, w.scale_mon, arc,
                                     max_iterations, restore, on_located)
-            repeat = _repeated_limit(found, seen_limits, monitor, scale_lam, scale_mon)
+            repeat = _repeated_limit(found, w.seen_limits, monitor, w.scale_lam, w.scale_mon)
             if repeat is not None:
-                return state, lam, limits, False, (
+                return state, lam, w.limits, False, (
                     f"the path repeats its limit point after step {repeat[0]} at step "
                     f"{repeat[1]} (load factor {repeat[2]:.9g}"
                     + ("" if monitor is None else " and the monitored value")
-                    + f" equal; {len(limits)} limit points so far): the follower "
+                    + f" equal; {len(w.limits)} limit points so far): the follower "
                     f"is going round a loop of equilibria (or its mirror image under a "
                     f"symmetry of the model), which it can only have reached by jumping or "
                     f"switching between branches (at a bifurcation or where a coarse mesh "
                     f"lets points snap one by one); refine the mesh where the state jumps "
                     f"(near the bond ends), lower max_arc_length or max_state_change")
         if Du is not None and not landed:
-            direction = problem.norm_part(Du)
-        if u_path is not None and chord is not None:
-            u = u_path.last + chord
-            back = u_path.loop_back(u, chord)
-            u_path.append(u)
+            w.direction = problem.norm_part(Du)
+        if w.u_path is not None and chord is not None:
+            u = w.u_path.last + chord
+            back = w.u_path.loop_back(u, chord)
+            w.u_path.append(u)
             if back is not None:
-                return state, lam, limits, False, (
+                return state, lam, w.limits, False, (
                     f"the path came back to its point of step {back} at step {steps} "
-                    f"(load factor {lam:.6g}, {len(limits)} limit points so far): the follower "
-                    f"is going round a closed loop of equilibria, which it can only have "
-                    f"reached by jumping or switching between branches (at a bifurcation "
-                    f"or where a coarse mesh lets points snap one by one); refine the mesh "
-                    f"where the state jumps (near the bond ends), lower max_arc_length or "
-                    f"max_state_change")
-        dlam_prev = dlam if dlam != 0.0 else dlam_prev
+                    f"(load factor {lam:.6g}, {len(w.limits)} limit points so far): the "
+                    f"follower is going round a closed loop of equilibria, which it can only "
+                    f"have reached by jumping or switching between branches (at a "
+                    f"bifurcation or where a coarse mesh lets points snap one by one); "
+                    f"refine the mesh where the state jumps (near the bond ends), lower "
+                    f"max_arc_length or max_state_change")
+        w.dlam_prev = dlam if dlam != 0.0 else dlam_prev
         if lam >= arc.max_load_factor - 1e-14:
-            return state, lam, limits, True, "converged"
+            return state, lam, w.limits, True, "converged"
         if lam < arc.min_load_factor:
-            return state, lam, limits, False, f"load factor fell below {arc.min_load_factor}"
+            return state, lam, w.limits, False, f"load factor fell below {arc.min_load_factor}"
         grow = np.sqrt(arc.target_iterations / max(its, 1))
         if measure > 0.0:
             # the next step should keep the state change within its bound
             grow = min(grow, max(0.9 * arc.max_state_change / measure, 0.5))
         ds = float(np.clip(ds * grow, 0.5 * ds, 2.0 * ds))
-        ds = float(np.clip(ds, arc.min_arc_length * ds0, arc.max_arc_length * ds0))
-    return state, lam, limits, False, f"stopped after {arc.max_steps} steps at load factor {lam:.6g}"
+        w.ds = float(np.clip(ds, arc.min_arc_length * ds0, arc.max_arc_length * ds0))
+        if after_step is not None and after_step(w):
+            return state, lam, w.limits, False, STOPPED
+    return w.state, w.lam, w.limits, False, (
+        f"stopped after {arc.max_steps} steps at load factor {w.lam:.6g}")
 
 
 class _PathTrace:
@@ -821,6 +887,8 @@ def solve_path(
     arc: ArcLengthSettings | None = None,
     progress=None,
     monitor=None,
+    observer: StepObserver | None = None,
+    resume: Checkpoint | None = None,
     **overrides,
 ) -> Result:
     """Follow the equilibrium path with arc-length continuation.
@@ -849,6 +917,13 @@ def solve_path(
         ``monitor(point) -> float`` of a :class:`PathPoint` (e.g. a reaction:
         ``lambda p: p.reaction(beam, "start")[0]``); its extrema along the
         path are located in ``result.located_extrema``.
+    observer : StepObserver, optional
+        Told of every stored point and asked between points whether to stop
+        (streamed output, checkpoints, interruption).
+    resume : Checkpoint, optional
+        Continue a path from a checkpoint made by ``observer`` (with its step
+        records): the same model and arguments give the same points, located
+        extrema and limit points as a run that was never interrupted.
 
     Returns
     -------
@@ -903,13 +978,27 @@ def solve_path(
     msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)
+    if observer is not None and not isinstance(observer, StepObserver):
+        raise _checks.InputTypeError(
+            f"solve_path: observer must be a StepObserver, got {type(observer).__name__}")
     state = comp.initial
-    lin0 = _linearize(comp, state, 0.0, False)
-    result = Result(model, progress=progress)
-    result._compiled = comp
-    _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
     located_limits: list[LocatedPoint] = []
     located_extrema: list[LocatedPoint] = []
+    walk = None
+    elapsed0 = 0.0
+    if resume is None:
+        lin0 = _linearize(comp, state, 0.0, False)
+        result = Result(model, progress=progress, observer=observer)
+        result._compiled = comp
+        _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
+    else:
+        result = _resumed_result(model, comp, resume, "path", progress, observer)
+        walk = resume.loop["walk"]
+        if resume.loop["arc"] != arc:
+            raise _checks.InputError(
+                "resume: the checkpoint was made with other path-following settings "
+                f"({resume.loop['arc']})")
+        elapsed0 = resume.elapsed
 
     def on_step(state, lam, its, lin):
         for itf in comp.interfaces:
@@ -924,14 +1013,41 @@ def solve_path(
         loc.lin = None  # the linearisation holds the tangent: not kept
         (located_limits if loc.quantity == "load factor" else located_extrema).append(loc)
 
+    if resume is not None:
+        for kind, target in (("limits", located_limits), ("extrema", located_extrema)):
+            for loc, reactions in resume.loop[kind]:
+                loc = replace(loc)
+                loc.point = point(loc.state, loc.load_factor, _ResidualOnly(reactions))
+                target.append(loc)
+
+    def after_step(w: _Walk) -> bool:
+        if observer is None:
+            return False
+
+        def checkpoint() -> Checkpoint:
+            located = {kind: [(replace(loc, point=None), loc.point.reactions) for loc in locs]
+                       for kind, locs in (("limits", located_limits),
+                                          ("extrema", located_extrema))}
+            return Checkpoint(
+                "path", len(result.states), {"walk": w.snapshot(), "arc": arc, **located},
+                [None if h is None else np.array(h, copy=True)
+                 for h in (itf.history for itf in comp.interfaces)],
+                elapsed0 + time.perf_counter() - t0,
+                [result.step_record(i) for i in range(len(result.states))])
+
+        return bool(observer.completed(result, checkpoint))
+
     mon = None if monitor is None else (lambda st, lam, lin: float(monitor(point(st, lam, lin))))
     _, _, limits, ok, message = follow_path(
         _ModelPath(comp, settings), state, arc, settings.max_iterations, on_step,
-        monitor=mon, on_located=on_located)
+        monitor=mon, on_located=on_located, after_step=after_step, resume=walk)
     result.limit_points = limits
     result.located_limits = located_limits
     result.located_extrema = located_extrema
     result.converged = ok
     result.message = message
-    result.timings["total"] = time.perf_counter() - t0
+    if message == STOPPED:
+        result.stopped = True
+        result.message = _stop_message(result)
+    result.timings["total"] = elapsed0 + time.perf_counter() - t0
     return result

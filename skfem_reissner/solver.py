@@ -29,7 +29,8 @@ from .beam_kernels import (
 )
 from .model import DOF_NAMES, Beam, Model, Where
 
-__all__ = ["MechanismError", "NewtonSettings", "Result", "State", "apply_increment", "solve"]
+__all__ = ["Checkpoint", "MechanismError", "NewtonSettings", "Result", "State", "StepObserver",
+           "apply_increment", "solve"]
 
 log = logging.getLogger(__name__)
 
@@ -208,6 +209,34 @@ class Result:
     limit_points: list[int] = field(default_factory=list)
     progress: Any = field(default=None, repr=False)
     interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
+    stopped: bool = False
+    observer: Any = field(default=None, repr=False)
+
+    _RECORD = ("states", "load_factors_list", "iterations", "reactions_list",
+               "residual_history", "force_corrections", "interface_data")
+
+    def step_record(self, step: int) -> dict[str, Any]:
+        """Everything stored for one step, as a picklable dict (for checkpoints).
+
+        Examples
+        --------
+        >>> import skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+        >>> model = sr.Model([beam]); model.clamp(beam, "start")
+        >>> model.force(beam, "end", [0, 0.1, 0])
+        >>> result = sr.solve(model)
+        >>> other = sr.Result(model)
+        >>> for step in range(len(result.states)):
+        ...     other.append_record(result.step_record(step))
+        >>> bool((other.positions(beam) == result.positions(beam)).all())
+        True
+        """
+        return {name: getattr(self, name)[step] for name in self._RECORD}
+
+    def append_record(self, record: dict[str, Any]) -> None:
+        """Append a step given by :meth:`step_record`."""
+        for name in self._RECORD:
+            getattr(self, name).append(record[name])
 
     def strain_energy(self, step: int = -1) -> float:
         """Stored energy of the beams and of the interfaces with a potential.
@@ -1076,8 +1105,117 @@ def _store(result, comp, state, lam, its, R, hist, mu) -> None:
     result.residual_history.append(hist)
     result.force_corrections.append(mu)
     result.interface_data.append([itf.data(comp, state) for itf in comp.interfaces])
+    if result.observer is not None:
+        result.observer.stored(result, len(result.states) - 1)
     if result.progress is not None:
         result.progress(len(result.states) - 1, lam, its)
+
+
+class StepObserver:
+    """Watches a run step by step: streams output, checkpoints, stops on request.
+
+    :func:`solve` and :func:`~skfem_reissner.solve_path` take an observer:
+    :meth:`stored` is called after every converged step is appended to the
+    result (step 0, the initial state, included), :meth:`completed` once
+    the solver is between two steps, with a function that makes a
+    :class:`Checkpoint` of the run; if it returns True the run stops there
+    (``result.stopped`` True, ``result.converged`` False). The base class
+    does nothing; subclass it.
+
+    Examples
+    --------
+    >>> import skfem_reissner as sr
+    >>> class StopAfterTwo(sr.StepObserver):
+    ...     def completed(self, result, checkpoint):
+    ...         return len(result.states) > 2
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> model = sr.Model([beam]); model.clamp(beam, "start")
+    >>> model.force(beam, "end", [0, 0.1, 0])
+    >>> result = sr.solve(model, steps=4, observer=StopAfterTwo())
+    >>> result.stopped, result.converged, len(result.states)
+    (True, False, 3)
+    """
+
+    def stored(self, result: Result, step: int) -> None:
+        """A converged step was appended to ``result``."""
+
+    def completed(self, result: Result, checkpoint) -> bool:
+        """Between steps: ``checkpoint()`` makes a :class:`Checkpoint`; True stops."""
+        return False
+
+
+@dataclass
+class Checkpoint:
+    """A run between two steps, to resume from (``resume=`` of the solvers).
+
+    Attributes
+    ----------
+    solver : str
+        ``"newton"`` or ``"path"``.
+    nsteps : int
+        Stored steps of the result at the checkpoint.
+    loop : dict
+        The solver's loop variables.
+    histories : list
+        The interface laws' history arrays.
+    elapsed : float
+        Solver time up to the checkpoint.
+    records : list of dict, optional
+        The result's first ``nsteps`` steps (:meth:`Result.step_record`);
+        left out when the caller keeps them itself (a log streamed by
+        :meth:`StepObserver.stored`) and put back before resuming.
+    """
+
+    solver: str
+    nsteps: int
+    loop: dict
+    histories: list
+    elapsed: float
+    records: list | None = None
+
+    def without_records(self) -> Checkpoint:
+        """The same checkpoint without the step records."""
+        return replace(self, records=None)
+
+
+def _histories(comp) -> list:
+    return [None if itf.history is None else np.array(itf.history, copy=True)
+            for itf in comp.interfaces]
+
+
+def _resumed_result(model, comp, resume: Checkpoint, solver: str, progress, observer):
+    """A result holding the steps of a checkpoint; the interface histories put back."""
+    if not isinstance(resume, Checkpoint):
+        raise _checks.InputTypeError(
+            f"resume must be a Checkpoint, got {type(resume).__name__}")
+    if resume.solver != solver:
+        raise _checks.InputError(
+            f"resume: the checkpoint is of the {resume.solver!r} solver, not {solver!r}")
+    if resume.records is None or len(resume.records) != resume.nsteps:
+        raise _checks.InputError(
+            f"resume: the checkpoint needs its {resume.nsteps} step records, got "
+            f"{0 if resume.records is None else len(resume.records)}")
+    if len(resume.histories) != len(comp.interfaces):
+        raise _checks.InputError(
+            f"resume: the checkpoint has {len(resume.histories)} interfaces, the model "
+            f"{len(comp.interfaces)}")
+    nnodes = sum(b.nnodes for b in model.beams)
+    if resume.records[0]["states"].positions.shape[1] != nnodes:
+        raise _checks.InputError("resume: the checkpoint is of a different model "
+                                 "(its number of nodes differs)")
+    result = Result(model, progress=progress, observer=observer)
+    result._compiled = comp
+    for rec in resume.records:
+        result.append_record(rec)
+    for itf, h in zip(comp.interfaces, resume.histories):
+        itf.history = None if h is None else np.array(h, copy=True)
+    return result
+
+
+def _stop_message(result: Result) -> str:
+    lam = result.load_factors_list[-1]
+    return (f"stopped on request after step {len(result.states) - 1} "
+            f"(load factor {lam:.6g})")
 
 
 def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> NewtonSettings:
@@ -1106,6 +1244,8 @@ def solve(
     max_steps: int = 1000,
     load_factors=None,
     progress=None,
+    observer: StepObserver | None = None,
+    resume: Checkpoint | None = None,
     **overrides,
 ) -> Result:
     """Solve a model with Newton-Raphson and adaptive load control.
@@ -1130,6 +1270,13 @@ def solve(
     progress : callable, optional
         Called as ``progress(step, load_factor, iterations)`` after every
         converged step (a progress bar, logging).
+    observer : StepObserver, optional
+        Told of every stored step and asked between steps whether to stop
+        (streamed output, checkpoints, interruption).
+    resume : Checkpoint, optional
+        Continue a run from a checkpoint made by ``observer`` (with its step
+        records): the same model and arguments give the same steps as a run
+        that was never interrupted.
 
     Returns
     -------
@@ -1164,22 +1311,48 @@ def solve(
                  for i, v in enumerate(load_factors)]
         if not goals:
             raise _checks.InputError("solve: load_factors is empty")
+    if observer is not None and not isinstance(observer, StepObserver):
+        raise _checks.InputTypeError(
+            f"solve: observer must be a StepObserver, got {type(observer).__name__}")
     t0 = time.perf_counter()
     comp = _Compiled(model)
     state = comp.initial
     msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)
-    lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel), settings.kernel)
-    result = Result(model, progress=progress)
-    result._compiled = comp
-    _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
-    lam = 0.0
-    dlam = min(1.0 / steps, settings.max_step)
-    attempts = 0
+    if resume is None:
+        lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel),
+                          settings.kernel)
+        result = Result(model, progress=progress, observer=observer)
+        result._compiled = comp
+        _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)
+        lam = 0.0
+        dlam = min(1.0 / steps, settings.max_step)
+        attempts = 0
+        first_goal = 0
+        elapsed0 = 0.0
+    else:
+        result = _resumed_result(model, comp, resume, "newton", progress, observer)
+        loop = resume.loop
+        if list(loop["goals"]) != goals:
+            raise _checks.InputError(
+                f"resume: the checkpoint visits the load factors {loop['goals']}, not {goals}")
+        state = result.states[-1]
+        lam, dlam = result.load_factors_list[-1], loop["dlam"]
+        attempts, first_goal = loop["attempts"], loop["goal"]
+        elapsed0 = resume.elapsed
+
+    def checkpoint(goal_index):
+        return lambda: Checkpoint(
+            "newton", len(result.states),
+            {"goals": list(goals), "goal": goal_index, "dlam": dlam, "attempts": attempts},
+            _histories(comp), elapsed0 + time.perf_counter() - t0,
+            [result.step_record(i) for i in range(len(result.states))])
+
     result.converged = True
     result.message = "converged"
-    for goal in goals:
+    for gi in range(first_goal, len(goals)):
+        goal = goals[gi]
         direction = 1.0 if goal >= lam else -1.0
         while direction * (goal - lam) > 1e-14:
             attempts += 1
@@ -1199,6 +1372,12 @@ def solve(
                 log.info("load factor %.6g converged in %d iterations", lam, its)
                 if its <= settings.fast_iterations:
                     dlam = min(dlam * settings.grow, settings.max_step)
+                done = direction * (goal - lam) <= 1e-14
+                if observer is not None and observer.completed(
+                        result, checkpoint(gi + 1 if done else gi)):
+                    result.converged, result.stopped = False, True
+                    result.message = _stop_message(result)
+                    break
             else:
                 dlam *= settings.cut
                 log.info("step to %.6g failed (%s); cutting to %.3g", target, msg, dlam)
@@ -1211,7 +1390,7 @@ def solve(
                     break
         if not result.converged:
             break
-    result.timings["total"] = time.perf_counter() - t0
+    result.timings["total"] = elapsed0 + time.perf_counter() - t0
     return result
 
 

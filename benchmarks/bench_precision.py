@@ -26,7 +26,7 @@ shear
 
 For each case the mesh is doubled from a few elements until the error is below
 1e-8 or the mesh reaches 1e4 elements. Each row records the error against the
-reference of the VERIFICATION notes and against a self-convergence reference
+published reference (docs/verification.md, "References") and against a self-convergence reference
 (Richardson extrapolation, order 2, from two meshes finer than the sweep; for
 the shear test from the two finest meshes of the sweep with the observed
 order), load steps, Newton iterations and the solve time (median of several
@@ -36,7 +36,8 @@ Peers: if ``benchmarks/peers.py`` imports, the beam-only cases are also run
 with every available peer on the same mesh sizes; the report gives our time
 over the peer's at equal error (log-time interpolated against log-error on
 both curves where their error ranges overlap), the fewest equal load steps
-each needs, and the targets of issue 7.
+each needs, and the speed targets against ExactFrame (time per Newton iteration at most
+half of its, time to a 1e-4 tip error on the 45 degree bend at most its).
 
 Output: ``benchmarks/results/precision.json`` and ``precision.csv``,
 ``docs/precision.md`` and ``docs/precision.png`` (all cases) plus
@@ -49,6 +50,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import re
 import sys
 import time
 from dataclasses import dataclass, field
@@ -226,7 +228,7 @@ class Case:
     title: str
     run: object                 # run(n, steps=..., **solve kw) -> (quantity, result)
     meshes: list
-    reference: np.ndarray       # VERIFICATION reference of the quantity
+    reference: np.ndarray       # published reference of the quantity (docs/verification.md)
     error: object               # error(quantity, reference) -> float
     error_label: str
     ref_label: str
@@ -245,34 +247,34 @@ def _geom(a, b):
 CASES = {
     "rollup": Case(
         "rollup", "half-circle roll-up M = pi EI/L", _rollup, _geom(1, 8192),
-        np.array([0.0, 2 / np.pi, 0.0]), _rel_vec, "|tip - exact| / L",
+        np.array([0.0, 2 / np.pi, 0.0]), _rel_vec, "norm(tip - exact) / L",
         "closed form (exact for the model)", "exact", None, "rollup", 1, True),
     "mattiasson3": Case(
         "mattiasson3", "Mattiasson alpha = 3", _mattiasson(3), _geom(4, 8192),
-        np.array([0.60325, 0.25442, 0.98602]), _abs_max, "max(|dw|/L, |du|/L, |dtheta|)",
+        np.array([0.60325, 0.25442, 0.98602]), _abs_max, "max(abs(dw)/L, abs(du)/L, abs(dtheta))",
         "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson3"),
     "mattiasson10": Case(
         "mattiasson10", "Mattiasson alpha = 10", _mattiasson(10), _geom(4, 8192),
-        np.array([0.81061, 0.55500, 1.43029]), _abs_max, "max(|dw|/L, |du|/L, |dtheta|)",
+        np.array([0.81061, 0.55500, 1.43029]), _abs_max, "max(abs(dw)/L, abs(du)/L, abs(dtheta))",
         "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson10"),
     "bend45": Case(
         "bend45", "45 degree bend P = 600", _bend45, _geom(4, 8192), BEND_TIP, _rel_vec,
-        "|tip - ref| / |ref|", "VERIFICATION converged tip (6 digits)",
+        "norm(tip - ref) / norm(ref)", "converged tip, ODE shooting (6 digits)",
         "4 decimals of ~50: floor ~1e-6", (16384, 32768), "bend45", 4),
     "winkler": Case(
         "winkler", "Winkler foundation (point load)", _winkler, _geom(16, 8192),
-        np.array([1e-4 * WINKLER_LAMBDA / 2]), _rel_scalar, "|w(0) / ref - 1|",
+        np.array([1e-4 * WINKLER_LAMBDA / 2]), _rel_scalar, "abs(w(0) / ref - 1)",
         "Hetenyi, infinite Euler-Bernoulli beam", "closed form of a slightly different model",
         (16384, 32768)),
     "newmark": Case(
         "newmark", "two-layer slip K = 1e4", _newmark, _geom(8, 8192),
-        np.array([_newmark_exact()]), _rel_scalar, "|w(L/2) / ref - 1|",
+        np.array([_newmark_exact()]), _rel_scalar, "abs(w(L/2) / ref - 1)",
         "Newmark, Siess & Viest (Euler-Bernoulli layers)",
         "closed form of a slightly different model",
         (16384, 32768)),
     "shear": Case(
         "shear", "shear-test peak force", _shear, _geom(25, 6400), np.array([np.nan]),
-        _rel_scalar, "|F_peak / ref - 1|", "(none: self-convergence only)", "-", None),
+        _rel_scalar, "abs(F_peak / ref - 1)", "(none: self-convergence only)", "-", None),
 }
 QUICK_MESHES = {"rollup": [1, 2, 4], "shear": [50, 100]}
 
@@ -636,6 +638,20 @@ def _fmt(v, f=".2e"):
     return "-" if v is None else format(v, f)
 
 
+def _cell(value):
+    """A table cell's text with every bare ``|`` escaped (``\\|``): a pipe in a cell
+    would split it in two."""
+    return re.sub(r"(?<!\\)\|", r"\\|", str(value))
+
+
+def _case_text(key, c):
+    """The labels of a case in the report: those of its definition in ``CASES`` (a report
+    read back with ``--from-json`` may carry older wording), else the report's."""
+    case = CASES.get(key)
+    names = ("title", "error_label", "ref_label", "ref_digits")
+    return [_cell(getattr(case, n) if case is not None else c[n]) for n in names]
+
+
 def _ratio_text(c):
     if c is None:
         return "-"
@@ -697,7 +713,8 @@ def markdown(report):
          "up to 256 elements, 3 up to 2048, 1 above (shear test: 1), set-up included "
          "(`sr.solve` from the built model)."), "",
          "Two error columns, each against its own reference:", "",
-         ("* **error (published ref.)** — against the reference of the VERIFICATION notes. Where "
+         ("* **error (published ref.)** — against the published reference (the values and their "
+         "sources are in [verification.md](verification.md#references)). Where "
          "that reference has 5-6 digits (Mattiasson table, bend tip) or belongs to a slightly "
          "different model (Hetenyi: infinite Euler-Bernoulli beam; Newmark: Euler-Bernoulli "
          "layers), the error stops falling at that floor (column *floor* below)."),
@@ -716,7 +733,7 @@ def markdown(report):
          "|---|---|---|---|---|---|---|---|---|---|"]
     for key, c in cases.items():
         s = c.get("self_reference") or {}
-        L.append(f"| {c['title']} | {c['error_label']} | {c['ref_label']} | {c['ref_digits']} | "
+        L.append("| " + " | ".join(_case_text(key, c)) + " | "
                  f"{s.get('meshes', '-')} | "
                  f"{', '.join(f'{v:.10g}' for v in s.get('value', [])) or '-'} | "
                  f"{_fmt(s.get('uncertainty'), '.1e')} | {_fmt(c.get('ref_vs_self'), '.1e')} | "
@@ -800,15 +817,16 @@ def markdown(report):
               "at 1e-6 | at 1e-8 |"), "|---|---|---|---|---|---|---|---|"]
         for c in p.get("equal_error", []):
             at = c.get("at_error_self", {})
-            L.append(f"| {c['case']} | {c['peer']} | {_ratio_text(c['ref'])} | "
-                     f"{_ratio_text(c['self'])} | "
+            L.append(f"| {_cell(c['case'])} | {_cell(c['peer'])} | {_cell(_ratio_text(c['ref']))} | "
+                     f"{_cell(_ratio_text(c['self']))} | "
                      + " | ".join(_fmt(at.get(k), ".2g") for k in ("0.001", "0.0001", "1e-06",
                                                                      "1e-08")) + " |")
         L += ["", "Peers' sweeps:", "",
               ("| case | peer | elements | error (published ref.) | error (self-conv.) | "
               "load steps | Newton iterations | time (ms) |"), "|---|---|---|---|---|---|---|---|"]
         for r in report.get("peer_rows", []):
-            L.append(f"| {r['case']} | {r['code']} | {r['elements']} | {_fmt(r['error_ref'])} | "
+            L.append(f"| {_cell(r['case'])} | {_cell(r['code'])} | {r['elements']} | "
+                     f"{_fmt(r['error_ref'])} | "
                      f"{_fmt(r['error_self'])} | {r['steps']} | {r['iterations']} | "
                      f"{r['time_s'] * 1e3:.2f} |")
         names = ["skfem_reissner", *p["available"]]
@@ -818,7 +836,8 @@ def markdown(report):
               "a cut-back; peers: `peers.fewest_steps`):"), "",
               "| case | " + " | ".join(names) + " |", "|---" * (len(names) + 1) + "|"]
         for r in p["fewest_steps"]:
-            L.append(f"| {r['case']} | " + " | ".join(str(r.get(k)) for k in names) + " |")
+            L.append(f"| {_cell(r['case'])} | "
+                     + " | ".join(_cell(r.get(k)) for k in names) + " |")
         cols = ["skfem_reissner", "skfem_reissner_newton", *p["available"]]
         L += ["", ("Time per Newton iteration, half-circle roll-up (ours: wall time of "
               "`sr.solve` over its Newton iterations, set-up included, and the time in the "

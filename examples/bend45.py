@@ -1,6 +1,7 @@
 """Bathe-Bolourchi 45-degree bend: a curved cantilever under a tip load out of its plane.
 
-Checks the tip position against the converged reference (VERIFICATION notes)
+Checks the tip position against the converged reference (an independent ODE shooting
+solution of the same continuum problem, six digits; docs/verification.md, "References")
 and shows second-order convergence under mesh refinement.
 """
 

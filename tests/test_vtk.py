@@ -91,7 +91,12 @@ def test_centerline_fields(roll):
     assert mesh.points.shape == (NE + 1, 3)
     assert mesh.cells[0].type == "line" and mesh.cells[0].data.shape == (NE, 2)
     pd = mesh.point_data
-    np.testing.assert_allclose(mesh.points, result.positions(beam).T)
+    np.testing.assert_array_equal(mesh.points, result.positions(beam, 0).T)  # reference
+    np.testing.assert_allclose(mesh.points + pd["displacement"], result.positions(beam).T,
+                               rtol=0, atol=1e-12)
+    deformed = sv.centerline_mesh(result, beam, deformed=True)
+    np.testing.assert_array_equal(deformed.points, result.positions(beam).T)
+    np.testing.assert_array_equal(deformed.point_data["displacement"], pd["displacement"])
     np.testing.assert_allclose(pd["displacement"], result.displacements(beam).T)
     R = rot.to_matrix(result.quaternions(beam))
     for i in range(3):
@@ -116,7 +121,7 @@ def test_centerline_fields(roll):
 def test_solid_rolled_strip_geometry(roll):
     result, beam = roll
     rho = 1.0 / np.pi
-    mesh = sv.solid_mesh(result, beam, segments=4)
+    mesh = sv.solid_mesh(result, beam, segments=4, deformed=True)
     pts = mesh.points
     assert mesh.cells[0].type == "hexahedron"
     assert mesh.cells[0].data.shape == (NE * 4, 8)
@@ -151,6 +156,11 @@ def test_solid_rolled_strip_geometry(roll):
     mesh0 = sv.solid_mesh(result, beam, step=0, segments=4)
     np.testing.assert_allclose(mesh.point_data["displacement"], pts - mesh0.points, atol=1e-14)
     np.testing.assert_allclose(mesh0.point_data["displacement"], 0.0)
+    # default: the points of the reference solid, warped by displacement onto the deformed
+    ref = sv.solid_mesh(result, beam, segments=4)
+    np.testing.assert_array_equal(ref.points, mesh0.points)
+    np.testing.assert_allclose(ref.points + ref.point_data["displacement"], pts,
+                               rtol=0, atol=1e-12)
 
 
 @pytest.mark.parametrize("kind", ["circle", "tube", "none"])
@@ -177,7 +187,7 @@ def test_solid_sections(kind):
         big = sv.solid_mesh(result, beam, step=0, size=0.2)
         np.testing.assert_allclose(np.abs(big.points[:, 1:]), 0.1)
     # the deformed solid follows the axis: section centroids on the centerline
-    last = sv.solid_mesh(result, beam, segments=2, circle_points=12)
+    last = sv.solid_mesh(result, beam, segments=2, circle_points=12, deformed=True)
     c = result.positions(beam)[:, -1]
     assert np.min(np.linalg.norm(last.points - c, axis=1)) <= (r if kind != "none" else 0.04)
 
@@ -194,7 +204,7 @@ def test_interface_mesh_values(layers):
     result = layers
     assert result.converged
     data = result.interface(0)
-    mesh = sv.interface_mesh(result, 0)
+    mesh = sv.interface_mesh(result, 0, deformed=True)
     m = data["gap"].shape[1]
     assert mesh.points.shape == (m, 3)
     assert mesh.cells[0].type == "vertex" and mesh.cells[0].data.shape == (m, 1)
@@ -205,7 +215,7 @@ def test_interface_mesh_values(layers):
     np.testing.assert_allclose(mesh.point_data["bond_state"], 1.0)
     assert np.abs(data["traction"]).max() > 0
     # ribbon: one quad between consecutive points, points of B appended
-    rib = sv.interface_mesh(result, 0, ribbon=True)
+    rib = sv.interface_mesh(result, 0, ribbon=True, deformed=True)
     assert rib.points.shape == (2 * m, 3)
     np.testing.assert_allclose(rib.points[m:], data["points_b"].T)
     quads = rib.cells[1].data
@@ -243,7 +253,7 @@ def test_interface_foundation_partners():
     model.fix(beam, 0, ["theta^1"])
     model.force(beam, "end", [0, -0.01, 0])
     result = sr.solve(model, kernel="numpy")
-    mesh = sv.interface_mesh(result, 0)
+    mesh = sv.interface_mesh(result, 0, deformed=True)
     np.testing.assert_allclose(mesh.point_data["points_b"], result.interface(0, 0)["points_a"].T)
     np.testing.assert_allclose(mesh.point_data["gap"],
                                mesh.point_data["points_b"] - mesh.points, atol=1e-14)
@@ -261,12 +271,12 @@ def test_write_vtu_reload_meshio(roll, tmp_path):
         entries = _pvd(out / f"roll_{kind}.pvd")
         assert len(entries) == n
         times = [e[0] for e in entries]
-        np.testing.assert_allclose(times, result.load_factors)
+        assert times == list(range(n))  # the step index
         assert np.all(np.diff(times) > 0)
         assert all((out / f).is_file() and "/" not in f for _, _, f in entries)
     for s in range(n):
         line = meshio.read(out / f"roll_strip_{s:04d}.vtu")
-        np.testing.assert_allclose(line.points, result.positions(beam, s).T)
+        np.testing.assert_allclose(line.points, result.positions(beam, 0).T)
         np.testing.assert_allclose(line.point_data["displacement"],
                                    result.displacements(beam, s).T)
         assert line.point_data["G3"].shape == (NE + 1, 3)
@@ -306,6 +316,9 @@ def test_write_vtu_stopped_run(tmp_path):
     assert not result.converged and len(result.states) == 2
     sv.write_vtu(result, tmp_path, solid=False)
     entries = _pvd(tmp_path / "result_centerline.pvd")
+    assert [e[0] for e in entries] == [0.0, 1.0]
+    sv.write_vtu(result, tmp_path, solid=False, time="load_factor")
+    entries = _pvd(tmp_path / "result_centerline.pvd")
     assert [e[0] for e in entries] == pytest.approx([0.0, 0.25])
 
 
@@ -315,7 +328,7 @@ def test_reload_pyvista(roll, layers, tmp_path):
     sv.write_vtu(result, tmp_path)
     last = len(result.states) - 1
     line = pv.read(tmp_path / f"result_strip_{last:04d}.vtu")
-    np.testing.assert_allclose(line.points, result.positions(beam).T)
+    np.testing.assert_allclose(line.points, result.positions(beam, 0).T)
     np.testing.assert_allclose(line.point_data["displacement"], result.displacements(beam).T)
     assert ELEMENT_KEYS <= set(line.cell_data.keys())
     solid = pv.read(tmp_path / f"result_strip_solid_{last:04d}.vtu")
@@ -324,6 +337,9 @@ def test_reload_pyvista(roll, layers, tmp_path):
     assert np.all(vol > 0)  # VTK node order, cells not inside out
     assert vol.sum() == pytest.approx(W * H * 1.0, rel=1e-3)
     reader = pv.get_reader(tmp_path / "result_solid.pvd")
+    np.testing.assert_allclose(reader.time_values, np.arange(len(result.states)))
+    sv.write_vtu(result, tmp_path / "lf", time="load_factor")
+    reader = pv.get_reader(tmp_path / "lf" / "result_solid.pvd")
     np.testing.assert_allclose(reader.time_values, result.load_factors)
     # interfaces and round sections through VTK
     res2 = layers

@@ -16,6 +16,7 @@ aluminium adherends 50 x 25 x 2, a 25 mm overlap.
 from __future__ import annotations
 
 import csv
+import io
 import logging
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -26,11 +27,13 @@ from .laws import TanhAdhesive, TanhDamage
 from .meshes import line_mesh
 from .model import Beam, Model
 from .path import solve_path
+from .recorders import Recorder
+from .runs import OutputError, RunSpec, RunWriter
 from .section import Section
 from .solver import Result
 
-__all__ = ["ShearTest", "ShearTestResult", "build_shear_test", "run_shear_test",
-           "write_shear_test"]
+__all__ = ["ShearCurveRecorder", "ShearTest", "ShearTestResult", "build_shear_test",
+           "run_shear_test", "shear_test_result", "shear_test_spec", "write_shear_test"]
 
 log = logging.getLogger(__name__)
 
@@ -211,81 +214,179 @@ def run_shear_test(p: ShearTest | None = None, progress=None) -> ShearTestResult
                         progress=progress, monitor=lambda pt: -pt.reaction(lower, "start")[0])
     if not result.converged:
         log.warning("shear test stopped early: %s", result.message)
+    return shear_test_result(p, result, lower, upper)
+
+
+class ShearCurveRecorder(Recorder):
+    """The shear test's curve, one row per path point (``curve.csv``).
+
+    Columns: ``imposed_displacement`` (of the grip), ``force_clamp`` (the
+    pull of the clamp on the lower beam, positive in tension),
+    ``force_grip`` (the axial reaction of the grip), the axial displacements
+    ``displacement_lower_overlap_end`` and ``displacement_upper_overlap_end``
+    of both overlap ends, and ``newton_iterations``.
+
+    Examples
+    --------
+    >>> model, lower, upper = build_shear_test(ShearTest(nelems=4))
+    >>> ShearCurveRecorder(lower, upper, 1.0).header()[:4]
+    ['step', 'load_factor', 'imposed_displacement', 'force_clamp']
+    """
+
+    name = "curve"
+
+    def __init__(self, lower: Beam, upper: Beam, pull: float) -> None:
+        self.lower, self.upper, self.pull = lower, upper, float(pull)
+
+    def columns(self) -> list[str]:
+        """The value columns."""
+        return ["imposed_displacement", "force_clamp", "force_grip",
+                "displacement_lower_overlap_end", "displacement_upper_overlap_end",
+                "newton_iterations"]
+
+    def values(self, result: Result, step: int) -> list[float]:
+        """One path point."""
+        return [float(result.load_factors[step] * self.pull),
+                float(-result.reaction(self.lower, "start", step)[0]),
+                float(result.reaction(self.upper, "end", step)[0]),
+                float(result.displacements(self.lower, step)[0, -1]),
+                float(result.displacements(self.upper, step)[0, 0]),
+                int(result.iterations[step])]
+
+
+def shear_test_spec(p: ShearTest, folder: str | Path, *, vtk: bool = True,
+                    vtk_every: int = 1, vtk_steps="all", deformed: bool = False,
+                    plot: bool = True, checkpoint_every: int = 10) -> RunSpec:
+    """The shear test as a run (:func:`skfem_reissner.runs.execute`): streamed
+    ``curve.csv`` and VTK series (FieldData: the imposed displacement and the
+    clamp force), and at the end ``parameters.csv``, ``bond.npz``,
+    ``layers.npz`` and ``curve.png``.
+
+    Examples
+    --------
+    >>> spec = shear_test_spec(ShearTest(nelems=4), "out/demo", vtk=False)
+    >>> spec.method, [r.name for r in spec.recorders]
+    ('arc-length', ['curve'])
+    """
+    model, lower, upper = build_shear_test(p)
+    options = {"initial_increment": p.initial_increment, "max_arc_length": p.max_arc_length,
+               "max_steps": p.max_steps,
+               "monitor": lambda pt: -pt.reaction(lower, "start")[0]}
+
+    def field_data(result: Result, step: int) -> dict[str, float]:
+        return {"imposed_displacement": float(result.load_factors[step] * p.pull),
+                "force": float(-result.reaction(lower, "start", step)[0])}
+
+    def finish(result: Result, folder: Path) -> dict[str, Path]:
+        out = shear_test_result(p, result, lower, upper)
+        return _final_files(out, folder, plot)
+
+    return RunSpec("shear", model, "arc-length", options, Path(folder),
+                   recorders=[ShearCurveRecorder(lower, upper, p.pull)], vtk=vtk,
+                   vtk_every=vtk_every, vtk_steps=vtk_steps, deformed=deformed,
+                   field_data=field_data, checkpoint_every=checkpoint_every,
+                   identity=repr(sorted(asdict(p).items())), finish=finish)
+
+
+def shear_test_result(p: ShearTest, result: Result, lower: Beam, upper: Beam
+                      ) -> ShearTestResult:
+    """The curves of a solved shear test (see :func:`run_shear_test`)."""
     return ShearTestResult(p, result, lower, upper, *_curves(result, lower, upper, p.pull),
-                           located=list(result.located_extrema))
+                           located=list(getattr(result, "located_extrema", [])))
 
 
 def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
-                     plot: bool = True) -> dict[str, Path]:
+                     plot: bool = True, *, vtk_every: int = 1, vtk_steps="all",
+                     deformed: bool = False) -> dict[str, Path]:
     """Write the curve (CSV, PNG), the bond history and the layers (npz, VTK).
 
     Files: ``curve.csv``, ``curve.png`` (needs matplotlib), ``bond.npz`` (gap,
     traction and bond factor along the bond at every step),
     ``layers.npz`` (node positions and quaternions of both layers at every
     step), ``parameters.csv`` and, with ``vtk``, a ``vtk/`` folder with
-    ``.vtu`` files and ``.pvd`` series for ParaView (needs meshio).
+    ``.vtu`` files and ``.pvd`` series for ParaView (``vtk_every``,
+    ``vtk_steps`` and ``deformed`` as in :class:`skfem_reissner.runs.RunSpec`).
+    The same writer streams these files while the test runs
+    (``skfem-reissner demo``); here a finished result is written at once,
+    replacing the files of an earlier run in the same folder.
 
     Returns
     -------
     dict
         Name -> path of everything written.
     """
+    r = out.result
+    spec = RunSpec("shear", r.model, "arc-length", {}, Path(folder),
+                   recorders=[ShearCurveRecorder(out.lower, out.upper, out.params.pull)],
+                   vtk=vtk, vtk_every=vtk_every, vtk_steps=vtk_steps, deformed=deformed,
+                   field_data=lambda res, s: {"imposed_displacement": float(out.imposed[s]),
+                                              "force": float(out.force[s])},
+                   finish=lambda res, folder: _final_files(out, folder, plot))
+    writer = RunWriter(spec)
+    writer.begin()
+    for step in range(len(r.states)):
+        writer.stored(r, step)
+    return writer.finish(r, keep_checkpoint=False)
+
+
+def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Path]:
+    """``parameters.csv``, ``bond.npz``, ``layers.npz`` and ``curve.png``."""
     folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     r = out.result
     files: dict[str, Path] = {}
-    path = folder / "curve.csv"
-    with path.open("w", newline="") as fh:
-        wr = csv.writer(fh)
-        wr.writerow(["step", "load_factor", "imposed_displacement", "force_clamp",
-                     "force_grip", "displacement_lower_overlap_end",
-                     "displacement_upper_overlap_end", "newton_iterations"])
-        for i in range(len(r.load_factors)):
-            wr.writerow([i, r.load_factors[i], out.imposed[i], out.force[i], out.force_grip[i],
-                         out.lower_end[i], out.upper_start[i], r.iterations[i]])
-    files["curve"] = path
     path = folder / "parameters.csv"
-    with path.open("w", newline="") as fh:
-        wr = csv.writer(fh)
-        for key, val in asdict(out.params).items():
-            wr.writerow([key, val])
+    buf = io.StringIO()
+    wr = csv.writer(buf)
+    for key, val in asdict(out.params).items():
+        wr.writerow([key, val])
+    _write_bytes(path, buf.getvalue().encode())
     files["parameters"] = path
     steps = range(len(r.load_factors))
     data = [r.interface(0, s) for s in steps]
     law = r.model.interfaces[0].law
     path = folder / "bond.npz"
+    buf = io.BytesIO()
     np.savez_compressed(
-        path,
+        buf,
         arclength=data[0]["arclength"],
         imposed_displacement=out.imposed,
         gap=np.array([d["gap"] for d in data]),
         traction=np.array([d["traction"] for d in data]),
         bond_factor=np.array([law.bond_factor(d["gap"].T, d.get("history")) for d in data]),
     )
+    _write_bytes(path, buf.getvalue())
     files["bond"] = path
     path = folder / "layers.npz"
+    buf = io.BytesIO()
     np.savez_compressed(
-        path,
+        buf,
         imposed_displacement=out.imposed,
         **{f"{b.name}_positions": np.array([r.positions(b, s) for s in steps])
            for b in (out.lower, out.upper)},
         **{f"{b.name}_quaternions": np.array([r.quaternions(b, s) for s in steps])
            for b in (out.lower, out.upper)},
     )
+    _write_bytes(path, buf.getvalue())
     files["layers"] = path
     if plot:
         try:
             files["plot"] = _plot_png(out, folder / "curve.png")
         except ImportError as err:  # pragma: no cover - matplotlib missing
             log.warning("no plot (matplotlib is an optional extra): %s", err)
-    if vtk:
-        try:
-            from .vtk import write_vtu
-        except ImportError as err:  # pragma: no cover - optional
-            log.warning("no VTK output: %s", err)
-        else:
-            files["vtk"] = Path(write_vtu(r, folder / "vtk", prefix="shear"))
+        except OSError as err:
+            raise OutputError(folder / "curve.png", str(err)) from None
     return files
+
+
+def _write_bytes(path: Path, data: bytes) -> None:
+    """Write a file atomically (temporary file, then rename); errors name the file."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        tmp.write_bytes(data)
+        tmp.replace(path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(path, err.strerror or str(err)) from None
 
 
 def _plot_png(out: ShearTestResult, path: Path) -> Path:

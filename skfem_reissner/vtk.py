@@ -1125,9 +1125,9 @@ def _increasing_or_raise(times: np.ndarray, steps: Sequence[int], what: str) -> 
         i = int(bad[0])
         raise ValueError(
             f"the {what} of the written steps do not increase (step {steps[i]}: "
-            f"{times[i]!r}, step {steps[i + 1]}: {times[i + 1]!r}), so ParaView cannot order "
-            "the series by them; use time='step' (the default) and read the load factor "
-            "from the FieldData")
+            f"{float(times[i])!r}, step {steps[i + 1]}: {float(times[i + 1])!r}), so ParaView "
+            "cannot order the series by them; use time='step' (the default) and read the "
+            "load factor from the FieldData")
 
 
 def _write_vtu_times(result: Result, chosen: list[int], time: Any) -> np.ndarray:

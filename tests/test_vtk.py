@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import errno
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -364,3 +366,418 @@ def test_write_vtu_time_when_load_factors_turn_back(roll, tmp_path):
         sv.write_vtu(back, tmp_path, solid=False, time="load_factor")
     sv.write_vtu(result, tmp_path, solid=False, time="step", steps=[0, -1])
     assert [e[0] for e in _pvd(tmp_path / "result_centerline.pvd")] == [0, n - 1]
+
+
+# --- output convention: reference points + displacement -------------------------
+
+
+def _section_points(result, beam, step, sec_pts):
+    """Section corners at every node from the result's positions and frames."""
+    r = result.positions(beam, step).T
+    R = np.moveaxis(rot.to_matrix(result.quaternions(beam, step)), -1, 0)
+    return r[:, None, :] + np.einsum("nij,kj->nki", R, sec_pts)
+
+
+def test_warp_by_displacement_gives_deformed(roll, layers, tmp_path):
+    result, beam = roll
+    last = len(result.states) - 1
+    sv.write_vtu(result, tmp_path / "roll", segments=3)
+    sv.write_vtu(layers, tmp_path / "layers", solid=False)
+    line = meshio.read(tmp_path / "roll" / f"result_strip_{last:04d}.vtu")
+    np.testing.assert_array_equal(line.points, result.positions(beam, 0).T)
+    np.testing.assert_allclose(line.points + line.point_data["displacement"],
+                               result.positions(beam).T, rtol=0, atol=1e-12)
+    solid = meshio.read(tmp_path / "roll" / f"result_strip_solid_{last:04d}.vtu")
+    warped = (solid.points + solid.point_data["displacement"]).reshape(-1, 4, 3)
+    corners = 0.5 * np.array([[0, -W, -H], [0, W, -H], [0, W, H], [0, -W, H]])
+    # the sections at the nodes are stations 0, 3, 6, ... (3 slices per element)
+    np.testing.assert_allclose(warped[::3], _section_points(result, beam, last, corners),
+                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(solid.points.reshape(-1, 4, 3)[::3],
+                               _section_points(result, beam, 0, corners), rtol=0, atol=1e-12)
+    # interface: points of A then their partners on B, at step 0, warped onto the current
+    last = len(layers.states) - 1
+    itf = meshio.read(tmp_path / "layers" / f"result_interface0_{last:04d}.vtu")
+    d, d0 = layers.interface(0, last), layers.interface(0, 0)
+    np.testing.assert_array_equal(itf.points, np.concatenate([d0["points_a"].T,
+                                                              d0["points_b"].T]))
+    np.testing.assert_allclose(itf.points + itf.point_data["displacement"],
+                               np.concatenate([d["points_a"].T, d["points_b"].T]),
+                               rtol=0, atol=1e-12)
+    assert np.abs(itf.point_data["displacement"]).max() > 1e-6  # the layers did move
+
+
+def test_deformed_points_as_before(roll, layers, tmp_path):
+    result, beam = roll
+    last = len(result.states) - 1
+    sv.write_vtu(result, tmp_path, segments=3, deformed=True)
+    line = meshio.read(tmp_path / f"result_strip_{last:04d}.vtu")
+    np.testing.assert_array_equal(line.points, result.positions(beam).T)
+    np.testing.assert_allclose(line.point_data["displacement"], result.displacements(beam).T)
+    solid = meshio.read(tmp_path / f"result_strip_solid_{last:04d}.vtu")
+    corners = 0.5 * np.array([[0, -W, -H], [0, W, -H], [0, W, H], [0, -W, H]])
+    np.testing.assert_allclose(solid.points.reshape(-1, 4, 3)[::3],
+                               _section_points(result, beam, last, corners), atol=1e-12)
+    ref = sv.solid_mesh(result, beam, step=0, segments=3)
+    np.testing.assert_allclose(solid.points - solid.point_data["displacement"], ref.points,
+                               atol=1e-12)
+    sv.write_vtu(layers, tmp_path / "layers", solid=False, deformed=True, ribbon=False)
+    last = len(layers.states) - 1
+    itf = meshio.read(tmp_path / "layers" / f"result_interface0_{last:04d}.vtu")
+    np.testing.assert_array_equal(itf.points, layers.interface(0)["points_a"].T)
+
+
+def test_station_kinematics_match_interior_points():
+    from skfem_reissner.beam_kernels import interior_point_kinematics
+
+    # a helix: initial curvature and chord offsets enter the interior kinematics
+    beam = sr.Beam(sr.helix_mesh(0.5, 0.3, 1.5, 6), sr.Section(1, 1, 1, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.moment(beam, "end", [0.4, 0.3, 1.0])
+    model.force(beam, "end", [0.1, -0.2, 0.3])
+    with np.errstate(over="ignore"):  # unused closed-form branch of a series in the solver
+        result = sr.solve(model, kernel="numpy")
+    assert result.converged
+    assert np.abs(beam.geometry.curvature).max() > 0.1
+    xi = np.linspace(0, 1, 5)
+    p, R = sv._station_kinematics(result, beam, -1, xi)
+    s = result.states[-1]
+    t = beam.mesh.t
+    elems = np.repeat(np.arange(beam.nelems), 3)
+    kin = interior_point_kinematics(
+        beam.geometry, elems, np.tile(xi[1:-1], beam.nelems), np.zeros((elems.size, 3)),
+        s.positions[:, t[0, elems]].T, s.quaternions[:, t[0, elems]].T,
+        s.strains[:, elems].T, s.curvatures[:, elems].T)
+    inner = np.ones(p.shape[0], dtype=bool)
+    inner[::4] = False
+    np.testing.assert_allclose(p[inner], kin["p"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(R[inner], kin["Rx"], rtol=0, atol=1e-14)
+    np.testing.assert_allclose(p[::4], result.positions(beam).T, rtol=0, atol=1e-15)
+
+
+# --- field data, timesteps, names -------------------------------------------------
+
+
+def test_field_data_read_back(layers, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    result = layers
+    n = len(result.states)
+    imposed = np.linspace(0.0, 0.3, n)
+    sv.write_vtu(result, tmp_path, field_data={"imposed_displacement": imposed,
+                                               "force": -np.arange(n) * 1.5, "run": 7})
+    for s in range(n):
+        for f in (f"result_top_{s:04d}.vtu", f"result_bottom_solid_{s:04d}.vtu",
+                  f"result_interface0_{s:04d}.vtu"):
+            for fd in (meshio.read(tmp_path / f).field_data, pv.read(tmp_path / f).field_data):
+                assert set(fd.keys()) == {"step", "load_factor", "imposed_displacement",
+                                          "force", "run"}
+                assert int(fd["step"][0]) == s and np.asarray(fd["step"]).dtype.kind == "i"
+                assert float(fd["load_factor"][0]) == result.load_factors[s]
+                assert float(fd["imposed_displacement"][0]) == imposed[s]
+                assert float(fd["force"][0]) == -1.5 * s
+                assert int(fd["run"][0]) == 7
+    with pytest.raises(ValueError, match="one value per stored step"):
+        sv.write_vtu(result, tmp_path / "bad", field_data={"force": [1.0, 2.0, 3.0, 4.0]})
+    with pytest.raises(ValueError, match="written anyway"):
+        sv.write_vtu(result, tmp_path / "bad", field_data={"step": 1.0})
+    with pytest.raises(ValueError, match="must be a number"):
+        sv.VtkSeries(result.model, tmp_path / "bad").write_step(
+            result, 0, field_data={"label": "x"})
+    # the in-memory meshes carry step and load factor too
+    mesh = sv.centerline_mesh(result, result.model.beams[0], step=1)
+    assert mesh.field_data["step"][0] == 1
+    assert mesh.field_data["load_factor"][0] == result.load_factors[1]
+
+
+@pytest.fixture(scope="module")
+def unloading():
+    """A roll-up loaded to 1 then unloaded to 0.5: the load factors go down."""
+    sec = sr.Section.rectangle(W, H, E=1e5, nu=0.3)
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sec, name="strip")
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
+    result = sr.solve(model, load_factors=[1.0, 0.5], kernel="numpy")
+    assert result.converged and np.any(np.diff(result.load_factors) < 0)
+    return result
+
+
+def test_timesteps_increase_when_unloading(unloading, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    result = unloading
+    n = len(result.states)
+    for time in ("step", "auto"):
+        sv.write_vtu(result, tmp_path / time, time=time)
+        for kind in ("centerline", "solid"):
+            times = [e[0] for e in _pvd(tmp_path / time / f"result_{kind}.pvd")]
+            assert times == list(range(n))
+        reader = pv.get_reader(tmp_path / time / "result_solid.pvd")
+        np.testing.assert_allclose(reader.time_values, np.arange(n))
+    # the load factor is data: it goes down in the files
+    lfs = [float(meshio.read(tmp_path / "step" / f"result_strip_{s:04d}.vtu")
+                 .field_data["load_factor"][0]) for s in range(n)]
+    np.testing.assert_array_equal(lfs, result.load_factors)
+    k = int(np.flatnonzero(np.diff(result.load_factors) <= 0)[0])
+    with pytest.raises(ValueError, match=rf"do not increase \(step {k}: .*step {k + 1}:"):
+        sv.write_vtu(result, tmp_path / "lf", time="load_factor")
+    assert not list((tmp_path / "lf").glob("*"))  # refused before writing anything
+    # a caller's times: per written step or per stored step; they must increase
+    sv.write_vtu(result, tmp_path / "own", steps=[0, -1], time=[0.0, 2.5])
+    assert [e[0] for e in _pvd(tmp_path / "own" / "result_centerline.pvd")] == [0.0, 2.5]
+    sv.write_vtu(result, tmp_path / "own", time=np.arange(n) ** 2.0)
+    assert [e[0] for e in _pvd(tmp_path / "own" / "result_centerline.pvd")] == [
+        float(s * s) for s in range(n)]
+    bad = np.arange(n, dtype=float)
+    bad[2] = bad[1]
+    with pytest.raises(ValueError, match=r"step 1: 1\.0, step 2: 1\.0"):
+        sv.write_vtu(result, tmp_path / "own2", time=bad)
+    # streaming: a time that does not fit between the neighbours is refused
+    series = sv.VtkSeries(result.model, tmp_path / "series", solid=False)
+    series.write_step(result, 0, time=0.0)
+    series.write_step(result, 2, time=1.0)
+    with pytest.raises(ValueError, match="step 1 has timestep 1.5, the later step 2"):
+        series.write_step(result, 1, time=1.5)
+    with pytest.raises(ValueError, match="step 2 has timestep -1.0, the earlier step 0"):
+        series.write_step(result, 2, time=-1.0)  # rewriting a step checks its time too
+    assert not (tmp_path / "series" / "result_strip_0001.vtu").exists()
+    series.write_step(result, 1, time=0.5)
+    assert [e[0] for e in _pvd(series.collection())] == [0.0, 0.5, 1.0]
+
+
+def test_names_from_model(tmp_path):
+    EA, EI, big = 1e4, 1.0, 1e9
+    sec = sr.Section(EA, big, big, 1.0, EI, EI)
+    top = sr.Beam(sr.line_mesh([0, 0, 0.1], [1, 0, 0.1], 4), sec, name="top")
+    bot = sr.Beam(sr.line_mesh([0, 0, -0.1], [1, 0, -0.1], 4), sec, name="Top solid")
+    model = sr.Model([top, bot])
+    model.clamp(bot, "start")
+    model.clamp(top, "start")
+    law = Linear([1e3, big, big])
+    names = ["adhesive", "adhesive", None, "top", "solid", "glue / 2!"]
+    for name in names:
+        model.interface(top, bot, law, name=name)
+    model.force(top, "end", [0.01, 0, 0])
+    result = sr.solve(model, kernel="numpy")
+    series = sv.VtkSeries(model, tmp_path)
+    written = series.write_step(result, 1)
+    layers, itfs = sv._output_names(model)
+    # "Top solid" would write Top_solid_0001.vtu, the solid of "top" (ignoring case)
+    assert layers == ["top", "Top_solid_1"]
+    assert itfs == ["adhesive", "adhesive_1", "interface2", "top_3", "solid_4", "glue_2"]
+    assert [f.name for f in written] == [
+        "result_top_0001.vtu", "result_top_solid_0001.vtu", "result_Top_solid_1_0001.vtu",
+        "result_Top_solid_1_solid_0001.vtu", *(f"result_{n}_0001.vtu" for n in itfs)]
+    pvds = sorted(p.name for p in tmp_path.glob("*.pvd"))
+    assert pvds == sorted(["result_centerline.pvd", "result_solid.pvd",
+                           *(f"result_{n}.pvd" for n in itfs)])
+    assert len({f.name.casefold() for f in series.files}) == len(series.files) == 4 + 6 + 8
+    assert _pvd(tmp_path / "result_adhesive_1.pvd") == [(1.0, 0, "result_adhesive_1_0001.vtu")]
+
+
+def test_shear_test_interface_named(tmp_path):
+    from skfem_reissner.shear_test import ShearTest, build_shear_test
+
+    model = build_shear_test(ShearTest(nelems=4))[0]
+    assert model.interfaces[0].name == "adhesive"
+    result = sr.solve(model, steps=1, kernel="numpy")
+    sv.write_vtu(result, tmp_path, prefix="shear")
+    assert (tmp_path / "shear_adhesive.pvd").is_file()
+    assert (tmp_path / "shear_adhesive_0001.vtu").is_file()
+    assert not list(tmp_path.glob("*interface*"))
+
+
+# --- reading back -------------------------------------------------------------------
+
+
+def _same_as_meshes(grid, ref, cell_type):
+    """A grid read back (meshio or pyvista) has exactly the arrays of ``ref``."""
+    if isinstance(grid, meshio.Mesh):
+        np.testing.assert_array_equal(grid.points, ref.points)
+        assert [c.type for c in grid.cells] == [c.type for c in ref.cells]
+        for c, r in zip(grid.cells, ref.cells):
+            np.testing.assert_array_equal(c.data, r.data)
+        assert set(grid.point_data) == set(ref.point_data)
+        for k, v in ref.point_data.items():
+            np.testing.assert_array_equal(grid.point_data[k], v)
+        assert set(grid.cell_data) == set(ref.cell_data)
+        for k, v in ref.cell_data.items():
+            for a, b in zip(grid.cell_data[k], v):
+                np.testing.assert_array_equal(a, b)
+        return
+    np.testing.assert_array_equal(grid.points, ref.points)
+    assert set(grid.point_data.keys()) == set(ref.point_data)
+    for k, v in ref.point_data.items():
+        np.testing.assert_array_equal(grid.point_data[k], v)
+    assert set(grid.cell_data.keys()) == set(ref.cell_data)
+    for k, v in ref.cell_data.items():
+        np.testing.assert_array_equal(grid.cell_data[k], np.concatenate(v))
+    conn = np.concatenate([c.data.ravel() for c in ref.cells])
+    np.testing.assert_array_equal(grid.cell_connectivity, conn)
+    assert grid.n_cells == sum(len(c.data) for c in ref.cells)
+    assert set(np.unique(grid.celltypes)) == set(cell_type)
+
+
+def test_read_back_same_as_meshes(roll, layers, tmp_path):
+    pv = pytest.importorskip("pyvista")
+    result, beam = roll
+    s = 1
+    sv.write_vtu(result, tmp_path / "roll", steps=[s], segments=3, circle_points=8)
+    res, layer = layers, layers.model.beams[1]
+    sv.write_vtu(res, tmp_path / "layers", steps=[s], segments=3, circle_points=8)
+    tube_res, tube = _roll(sr.Section.tube(0.03, 0.02, E=1e5, nu=0.3), steps=1)
+    sv.write_vtu(tube_res, tmp_path / "tube", segments=2, circle_points=8)
+    cases = [
+        (tmp_path / "roll" / f"result_strip_{s:04d}.vtu",
+         sv.centerline_mesh(result, beam, s), [3]),
+        (tmp_path / "roll" / f"result_strip_solid_{s:04d}.vtu",
+         sv.solid_mesh(result, beam, s, segments=3, circle_points=8), [12]),
+        (tmp_path / "layers" / f"result_bottom_solid_{s:04d}.vtu",
+         sv.solid_mesh(res, layer, s, segments=3), [12]),
+        (tmp_path / "layers" / f"result_interface0_{s:04d}.vtu",
+         sv.interface_mesh(res, 0, s, ribbon=True), [1, 9]),
+        (tmp_path / "tube" / "result_strip_solid_0001.vtu",
+         sv.solid_mesh(tube_res, tube, 1, segments=2, circle_points=8), [12]),
+    ]
+    for path, ref, types in cases:
+        _same_as_meshes(meshio.read(path), ref, types)
+        grid = pv.read(path)
+        _same_as_meshes(grid, ref, types)
+        if 12 in types:
+            assert np.all(grid.compute_cell_sizes()["Volume"] > 0)
+
+
+# --- streaming and atomic writing ---------------------------------------------------
+
+
+def _listed_files_complete(folder):
+    """Every file of every .pvd in ``folder`` exists and reads."""
+    listed = []
+    for pvd in folder.glob("*.pvd"):
+        for _, _, f in _pvd(pvd):
+            meshio.read(folder / f)
+            listed.append(f)
+    return listed
+
+
+def test_series_step_twice_no_duplicates(roll, tmp_path):
+    result = roll[0]
+    series = sv.VtkSeries(result.model, tmp_path, prefix="r", segments=2)
+    first = series.write_step(result, 0)
+    assert [f.name for f in first] == ["r_strip_0000.vtu", "r_strip_solid_0000.vtu"]
+    series.write_step(result, -1)
+    series.write_step(result, -1, field_data={"again": 1.0})
+    series.write_step(result, 0)
+    last = len(result.states) - 1
+    for kind in ("centerline", "solid"):
+        entries = _pvd(tmp_path / f"r_{kind}.pvd")
+        assert [e[0] for e in entries] == [0.0, float(last)]
+        assert len({e[2] for e in entries}) == 2
+    assert series.steps == [0, last]
+    names = [f.name for f in series.files]
+    assert len(names) == len(set(names)) == 6
+    assert set(names) == {p.name for p in tmp_path.iterdir()}
+    fd = meshio.read(tmp_path / f"r_strip_{last:04d}.vtu").field_data
+    assert fd["again"][0] == 1.0
+    # a result of another model is refused
+    other = _roll(steps=1)[0]
+    with pytest.raises(ValueError, match="not a result of this model"):
+        series.write_step(other, 0)
+
+
+def test_atomic_write_failure_mid_file(roll, tmp_path, monkeypatch):
+    result = roll[0]
+    series = sv.VtkSeries(result.model, tmp_path, segments=2)
+    series.write_step(result, 0)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    calls = {"n": 0}
+    real = sv._write_chunk
+
+    def failing(fh, chunk):
+        calls["n"] += 1
+        if calls["n"] == 60:  # inside the second file of the step (the solid)
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real(fh, chunk)
+
+    monkeypatch.setattr(sv, "_write_chunk", failing)
+    target = tmp_path / "result_strip_solid_0001.vtu"
+    with pytest.raises(OSError) as info:
+        series.write_step(result, 1)
+    assert info.value.filename == str(target)
+    assert info.value.errno == errno.ENOSPC
+    assert not target.exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".") or "tmp" in p.name]
+    # the centerline of step 1 is complete (written before); the collections are unchanged
+    assert (tmp_path / "result_strip_0001.vtu").is_file()
+    for name, data in before.items():
+        assert (tmp_path / name).read_bytes() == data
+    assert sorted(_listed_files_complete(tmp_path)) == ["result_strip_0000.vtu",
+                                                        "result_strip_solid_0000.vtu"]
+    # overwriting an existing file that fails leaves the old file intact
+    calls["n"] = 0
+    with pytest.raises(OSError):
+        series.write_step(result, 0)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()
+            if p.name in before} == before
+    # a failing .pvd leaves the previous collection
+    monkeypatch.setattr(sv, "_write_chunk", real)
+    series.write_step(result, 1)
+    pvd = tmp_path / "result_centerline.pvd"
+    old = pvd.read_bytes()
+    monkeypatch.setattr(sv, "_write_chunk", lambda fh, c: (_ for _ in ()).throw(
+        OSError(errno.EIO, "I/O error")))
+    with pytest.raises(OSError) as info:
+        series.write_collections()
+    assert info.value.filename == str(pvd)
+    assert pvd.read_bytes() == old
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+    monkeypatch.setattr(sv, "_write_chunk", real)
+    assert len(_listed_files_complete(tmp_path)) == 4
+
+
+def test_atomic_write_read_only_folder(roll, tmp_path):
+    if hasattr(os, "geteuid") and os.geteuid() == 0:
+        pytest.skip("root writes into read-only folders")
+    result = roll[0]
+    series = sv.VtkSeries(result.model, tmp_path, solid=False)
+    series.write_step(result, 0)
+    tmp_path.chmod(0o555)
+    try:
+        with pytest.raises(PermissionError) as info:
+            series.write_step(result, 1)
+        assert info.value.filename == str(tmp_path / "result_strip_0001.vtu")
+    finally:
+        tmp_path.chmod(0o755)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result_centerline.pvd",
+                                                         "result_strip_0000.vtu"]
+    assert _listed_files_complete(tmp_path) == ["result_strip_0000.vtu"]
+
+
+def test_write_vtu_interrupted_leaves_complete_series(roll, tmp_path, monkeypatch):
+    result = roll[0]
+    assert len(result.states) == 3
+    real = sv._atomic_write
+    vtus = []
+
+    def interrupted(path, chunks):
+        if path.suffix == ".vtu":
+            vtus.append(path)
+            if len(vtus) == 3:  # Ctrl-C in the middle of the third file
+
+                def cut(chunks):
+                    it = iter(chunks)
+                    yield next(it)
+                    raise KeyboardInterrupt
+
+                chunks = cut(chunks)
+        real(path, chunks)
+
+    monkeypatch.setattr(sv, "_atomic_write", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sv.write_vtu(result, tmp_path, solid=False)
+    monkeypatch.setattr(sv, "_atomic_write", real)
+    # the collections were written after the first and the second step
+    assert sorted(_listed_files_complete(tmp_path)) == ["result_strip_0000.vtu",
+                                                        "result_strip_0001.vtu"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "result_centerline.pvd", "result_strip_0000.vtu", "result_strip_0001.vtu"]

@@ -637,7 +637,12 @@ def _mesh(rd: _Reader, t: dict, where: str):
 def _stiffness(rd: _Reader, t: dict, where: str) -> float | list[float]:
     k = rd._get(t, "k", where, None)
     if isinstance(k, list):
-        return rd.vector(t, "k", where)
+        if len(k) != 3:
+            raise rd.fail(f"{where}.k", f"must be a number or a list of 3 numbers, got {k!r}")
+        values = rd.vector(t, "k", where)
+        if any(v < 0 for v in values):
+            raise rd.fail(f"{where}.k", f"must not be negative, got {k!r}")
+        return values
     return rd.number(t, "k", where, nonnegative=True)
 
 
@@ -664,6 +669,16 @@ def _law(rd: _Reader, t: Any, where: str):
         with rd.guard(w):
             law = _laws.Unilateral(law, uk, comp, sign)
     return law
+
+
+def _index(rd: _Reader, value: Any, size: int, what: str, key: str) -> int:
+    """An index of an element or an interface point (negative: from the end)."""
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise rd.fail(key, f"{what} {value!r} is not an integer index")
+    if not -size <= value < size:
+        raise rd.fail(key, f"{what} {value} out of range for {size} {what}s (0..{size - 1}, "
+                           f"or -{size}..-1 from the end)")
+    return value % size
 
 
 def _node(rd: _Reader, beam: Beam, value: Any, key: str) -> int:
@@ -700,8 +715,10 @@ def _offset(rd: _Reader, t: dict, key: str, where: str) -> list[float] | None:
     if key not in t:
         return None
     v = t[key]
-    n = len(v) if isinstance(v, list) and len(v) in (2, 3) else 3
-    return rd.vector(t, key, where, n)
+    if not isinstance(v, list) or len(v) not in (2, 3):
+        raise rd.fail(f"{where}.{key}", "must be a list of 2 (section plane) or 3 numbers, "
+                                        f"got {v!r}")
+    return rd.vector(t, key, where, len(v))
 
 
 def _solver(rd: _Reader, s: dict) -> tuple[str, dict[str, Any]]:
@@ -812,7 +829,7 @@ def _recorders(rd: _Reader, data: dict, beams: dict[str, Beam], model: Model,
             if at == "all":
                 points = list(range(npoints))
             elif isinstance(at, list) and at:
-                points = [rd.check(key_at, _checks.index, p, npoints, "point") for p in at]
+                points = [_index(rd, p, npoints, "point", key_at) for p in at]
                 if len(set(points)) != len(points):
                     raise rd.fail(key_at, f"lists a point twice: {at!r}")
             else:
@@ -837,8 +854,7 @@ def _recorders(rd: _Reader, data: dict, beams: dict[str, Beam], model: Model,
                 if at == "all":
                     where_at: list[Any] = list(range(beam.nelems))
                 else:
-                    where_at = [rd.check(key_at, _checks.index, e, beam.nelems, "element")
-                                for e in items]
+                    where_at = [_index(rd, e, beam.nelems, "element", key_at) for e in items]
                     if len(set(where_at)) != len(where_at):
                         raise rd.fail(key_at, f"lists an element twice: {at!r}")
             else:

@@ -62,6 +62,7 @@ components in the material basis ``(G1, G2, G3)`` of the section.
 from __future__ import annotations
 
 import bisect
+import functools
 import os
 import re
 from collections.abc import Iterable, Mapping, Sequence
@@ -128,6 +129,8 @@ class _Grid:
     point_data: dict[str, np.ndarray]
     cell_data: dict[str, np.ndarray] = field(default_factory=dict)  # over all cells
     field_data: dict[str, np.ndarray] = field(default_factory=dict)
+    #: ``(connectivity, offsets, types)`` of the VTK file, if computed before
+    vtk_cells: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def to_meshio(self) -> meshio.Mesh:
         import meshio
@@ -294,8 +297,9 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
     R = np.empty((nst, 3, 3))
     node_ids = np.arange(ne + 1) * (m + 1)
     chain = np.concatenate([t[0, :1], t[1]])
+    Rn = np.moveaxis(rot.to_matrix(q), -1, 0)  # (nnodes, 3, 3)
     p[node_ids] = r[:, chain].T
-    R[node_ids] = np.moveaxis(rot.to_matrix(q[:, chain]), -1, 0)
+    R[node_ids] = Rn[chain]
     if m:
         geom = beam.geometry
         elems = np.repeat(np.arange(ne), m)
@@ -306,7 +310,7 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
         gl = geom.strain_is_global(elems)
         strain = s.strains[:, es][:, elems]
         a = (_E1 + geom.chord_offset[elems]).T + np.where(gl, 0.0, strain)
-        Ra = np.moveaxis(rot.to_matrix(q[:, ea]), -1, 0)  # (k, 3, 3)
+        Ra = Rn[ea]  # (k, 3, 3)
         w = np.einsum("nij,jn->ni", Ra, rot.tangent_map_apply(phix, a))
         ids = (np.arange(ne)[:, None] * (m + 1) + 1 + np.arange(m)[None, :]).ravel()
         p[ids] = r[:, ea].T + x[:, None] * w + np.where(gl[:, None], x[:, None] * strain.T, 0.0)
@@ -338,7 +342,8 @@ class _Builder:
         self.deformed = bool(deformed)
         self._initial: Any = None
         self._solid: dict[int, tuple[np.ndarray, ...]] = {}
-        self._interface: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._interface: dict[int, tuple[Any, ...]] = {}
+        self._lines: dict[int, tuple[Any, ...]] = {}  # connectivity only: kept
 
     def _check(self, result: Result) -> None:
         if result.model is not self.model:
@@ -376,8 +381,11 @@ class _Builder:
             "G2": R[:, 1].T,
             "G3": R[:, 2].T,
         }
-        return _Grid(points, [("line", np.ascontiguousarray(beam.mesh.t.T, dtype=np.int64))],
-                     point_data, dict(fields))
+        lines = self._lines.get(ib)
+        if lines is None:
+            cells = [("line", np.ascontiguousarray(beam.mesh.t.T, dtype=np.int64))]
+            lines = self._lines[ib] = (cells, _vtk_cells(cells))
+        return _Grid(points, list(lines[0]), point_data, dict(fields), vtk_cells=lines[1])
 
     def _solid_reference(self, result: Result, ib: int) -> tuple[np.ndarray, ...]:
         cached = self._solid.get(ib)
@@ -396,8 +404,8 @@ class _Builder:
         lower = first[:, None, None] * npts + sec_cells[None, :, :]
         cells = np.concatenate([lower, lower + npts], axis=2).reshape(-1, 2 * sec_cells.shape[1])
         elem_of_cell = np.repeat(np.arange(ne), seg * sec_cells.shape[0])
-        cached = (sec_pts, xi, np.ascontiguousarray(cells, dtype=np.int64), elem_of_cell,
-                  points0)
+        blocks = [("hexahedron", np.ascontiguousarray(cells, dtype=np.int64))]
+        cached = (sec_pts, xi, blocks, elem_of_cell, points0, _vtk_cells(blocks))
         self._solid[ib] = cached
         return cached
 
@@ -405,7 +413,7 @@ class _Builder:
               fields: dict[str, np.ndarray]) -> _Grid:
         self._check(result)
         beam = self.model.beams[ib]
-        sec_pts, xi, cells, elem_of_cell, points0 = self._solid_reference(result, ib)
+        sec_pts, xi, blocks, elem_of_cell, points0, vtk_cells = self._solid_reference(result, ib)
         if step == 0:
             current = points0
         else:
@@ -413,7 +421,8 @@ class _Builder:
             current = (p[:, None, :] + np.einsum("sij,kj->ski", R, sec_pts)).reshape(-1, 3)
         points, disp = self._points(current, points0)
         cell_data = {k: v[elem_of_cell] for k, v in fields.items()}
-        return _Grid(points, [("hexahedron", cells)], {"displacement": disp}, cell_data)
+        return _Grid(points, list(blocks), {"displacement": disp}, cell_data,
+                     vtk_cells=vtk_cells)
 
     def _interface_reference(self, result: Result, i: int):
         cached = self._interface.get(i)
@@ -424,15 +433,19 @@ class _Builder:
         pa0 = np.ascontiguousarray(np.asarray(d0["points_a"], dtype=float).T)
         pb0 = pa0 if "points_b" not in d0 else np.asarray(d0["points_b"], dtype=float).T
         m = pa0.shape[0]
-        quads = _ribbon_quads(spec, d0["arclength"], m)
-        cached = (pa0, np.ascontiguousarray(pb0), quads)
+        cells = [("vertex", np.arange(m, dtype=np.int64)[:, None])]
+        if self.ribbon:
+            quads = _ribbon_quads(spec, d0["arclength"], m)
+            if quads.size:
+                cells.append(("quad", quads))
+        cached = (pa0, np.ascontiguousarray(pb0), cells, _vtk_cells(cells))
         self._interface[i] = cached
         return cached
 
     def interface(self, result: Result, i: int, step: int) -> _Grid:
         self._check(result)
         spec = self.model.interfaces[i]
-        pa0, pb0, quads = self._interface_reference(result, i)
+        pa0, pb0, cells, vtk_cells = self._interface_reference(result, i)
         data = result.interface(i, step)
         pa = np.asarray(data["points_a"], dtype=float).T
         m = pa.shape[0]
@@ -457,18 +470,15 @@ class _Builder:
             h = np.asarray(history, dtype=float).reshape(m, -1)
             if h.shape[1] > 1:
                 pdata["history"] = h
-        cells = [("vertex", np.arange(m, dtype=np.int64)[:, None])]
         if self.ribbon:
             points, disp = self._points(np.concatenate([pa, pb]), np.concatenate([pa0, pb0]))
             pdata = {k: np.concatenate([v, v]) for k, v in pdata.items()}
             pdata["side"] = np.repeat([0.0, 1.0], m)
-            if quads.size:
-                cells.append(("quad", quads))
         else:
             points, disp = self._points(pa, pa0)
             pdata["side"] = np.zeros(m)
         pdata["displacement"] = disp
-        return _Grid(np.ascontiguousarray(points), cells, pdata)
+        return _Grid(np.ascontiguousarray(points), list(cells), pdata, vtk_cells=vtk_cells)
 
 
 
@@ -783,9 +793,43 @@ def _atomic_write(path: Path, chunks: Iterable[bytes | memoryview]) -> None:
                 pass
 
 
+def _vtk_cells(cells: Sequence[tuple[str, np.ndarray]]
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Connectivity, offsets and cell types of cell blocks, as a ``.vtu`` stores them."""
+    if not cells:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64), np.zeros(0, np.uint8)
+    conn = np.concatenate([np.asarray(c, dtype=np.int64).reshape(-1) for _, c in cells])
+    sizes = np.concatenate([np.full(c.shape[0], _CELL_TYPES[k][1]) for k, c in cells])
+    types = np.concatenate([np.full(c.shape[0], _CELL_TYPES[k][0], dtype=np.uint8)
+                            for k, c in cells])
+    return conn, np.cumsum(sizes, dtype=np.int64), types
+
+
+#: VTK names of the array types written as they are.
+_VTK_TYPES = {np.dtype(k): v for k, v in (("<f8", "Float64"), ("<f4", "Float32"),
+                                          ("<i8", "Int64"), ("<i4", "Int32"),
+                                          ("u1", "UInt8"))}
+
+
+@functools.lru_cache(maxsize=1024)
+def _tag(vtype: str, name: str | None, ncomp: int, ntuples: int) -> str:
+    """Start of a ``DataArray`` element (up to the value of its offset)."""
+    attrs = f'type="{vtype}"'
+    if name is not None:
+        attrs += f" Name={quoteattr(name)}"
+    if ncomp > 1:
+        attrs += f' NumberOfComponents="{ncomp}"'
+    if ntuples >= 0:
+        attrs += f' NumberOfTuples="{ntuples}"'
+    return f'<DataArray {attrs} format="appended" offset="'
+
+
 def _vtk_array(a: np.ndarray) -> tuple[np.ndarray, str]:
     """``a`` as a contiguous little-endian array of a VTK type, and that type's name."""
     a = np.asarray(a)
+    vtype = _VTK_TYPES.get(a.dtype)
+    if vtype is not None and a.flags.c_contiguous:
+        return a, vtype
     kind = a.dtype.kind
     if kind == "b":
         a = a.astype(np.uint8)
@@ -815,27 +859,13 @@ def _vtu_chunks(grid: _Grid) -> list[bytes | memoryview]:
     def array(a: np.ndarray, name: str | None = None, tuples: bool = False) -> int:
         """Index of the array; its element is filled in once the offsets are known."""
         a, vtype = _vtk_array(a)
-        attrs = f'type="{vtype}"'
-        if name is not None:
-            attrs += f" Name={quoteattr(name)}"
-        if a.ndim > 1:
-            attrs += f' NumberOfComponents="{int(np.prod(a.shape[1:]))}"'
-        if tuples:
-            attrs += f' NumberOfTuples="{a.shape[0]}"'
+        ncomp = 1 if a.ndim < 2 else a.shape[1] if a.ndim == 2 else int(np.prod(a.shape[1:]))
         arrays.append(a)
-        tags.append(f'<DataArray {attrs} format="appended" offset="')
+        tags.append(_tag(vtype, name, ncomp, a.shape[0] if tuples else -1))
         return len(tags) - 1
 
     points = np.asarray(grid.points, dtype=float).reshape(-1, 3)
-    ncells = sum(c.shape[0] for _, c in grid.cells)
-    if grid.cells:
-        conn = np.concatenate([np.asarray(c, dtype=np.int64).reshape(-1) for _, c in grid.cells])
-        sizes = np.concatenate([np.full(c.shape[0], _CELL_TYPES[k][1]) for k, c in grid.cells])
-        types = np.concatenate([np.full(c.shape[0], _CELL_TYPES[k][0], dtype=np.uint8)
-                                for k, c in grid.cells])
-    else:
-        conn = sizes = np.zeros(0, dtype=np.int64)
-        types = np.zeros(0, dtype=np.uint8)
+    conn, offsets, types = grid.vtk_cells or _vtk_cells(grid.cells)
     out: list[str | int] = [
         '<?xml version="1.0"?>',
         ('<VTKFile type="UnstructuredGrid" version="1.0" byte_order="LittleEndian" '
@@ -847,19 +877,22 @@ def _vtu_chunks(grid: _Grid) -> list[bytes | memoryview]:
         out += [array(np.asarray(v).reshape(-1), k, tuples=True)
                 for k, v in grid.field_data.items()]
         out.append("</FieldData>")
-    out.append(f'<Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{ncells}">')
+    out.append(f'<Piece NumberOfPoints="{points.shape[0]}" NumberOfCells="{types.size}">')
     for tag, data in (("PointData", grid.point_data), ("CellData", grid.cell_data)):
         out.append(f"<{tag}>")
         out += [array(v, k) for k, v in data.items()]
         out.append(f"</{tag}>")
     out += ["<Points>", array(points), "</Points>", "<Cells>",
-            array(conn, "connectivity"), array(np.cumsum(sizes, dtype=np.int64), "offsets"),
+            array(conn, "connectivity"), array(offsets, "offsets"),
             array(types, "types"), "</Cells>", "</Piece>", "</UnstructuredGrid>",
             '<AppendedData encoding="raw">', "_"]
-    nbytes = np.array([a.nbytes for a in arrays], dtype=np.int64)
     # offsets of the arrays laid out last to first
-    offsets = np.concatenate([np.cumsum((nbytes + 8)[::-1])[::-1][1:], [0]])
-    head = "\n".join(f'{tags[x]}{offsets[x]}"/>' if isinstance(x, int) else x
+    at = [0] * len(arrays)
+    pos = 0
+    for i in range(len(arrays) - 1, -1, -1):
+        at[i] = pos
+        pos += 8 + arrays[i].nbytes
+    head = "\n".join(f'{tags[x]}{at[x]}"/>' if isinstance(x, int) else x
                      for x in out).encode("utf-8")
     blocks: list[bytes | memoryview] = [head]
     for a in reversed(arrays):
@@ -869,20 +902,22 @@ def _vtu_chunks(grid: _Grid) -> list[bytes | memoryview]:
     return blocks
 
 
+_PVD_HEAD = ('<?xml version="1.0"?>\n'
+             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+             "  <Collection>\n")
+_PVD_TAIL = "  </Collection>\n</VTKFile>\n"
+
+
+def _pvd_lines(entries: Iterable[tuple[float, int, str]]) -> str:
+    """The ``DataSet`` lines of ``(timestep, part, relative file)`` entries."""
+    return "".join(f'    <DataSet timestep="{float(t)!r}" group="" part="{int(p)}" '
+                   f"file={quoteattr(f)}/>\n" for t, p, f in entries)
+
+
 def _pvd_text(entries: Iterable[tuple[float, int, str]]) -> str:
     """A ``.pvd`` collection of ``(timestep, part, relative file)``."""
-    lines = ['<?xml version="1.0"?>',
-             '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">',
-             "  <Collection>"]
-    lines += [f'    <DataSet timestep="{float(t)!r}" group="" part="{int(p)}" '
-              f"file={quoteattr(f)}/>" for t, p, f in entries]
-    lines += ["  </Collection>", "</VTKFile>", ""]
-    return "\n".join(lines)
+    return _PVD_HEAD + _pvd_lines(entries) + _PVD_TAIL
 
-
-def _write_pvd(path: Path, entries: Iterable[tuple[float, int, str]]) -> None:
-    """Write a ``.pvd`` collection atomically."""
-    _atomic_write(path, [_pvd_text(entries).encode("utf-8")])
 
 
 class VtkSeries:
@@ -979,7 +1014,9 @@ class VtkSeries:
         self._layers, itf_names = _output_names(model)
         self._itfs = itf_names if self.interfaces else []
         kinds = ["centerline"] + (["solid"] if self.solid else []) + self._itfs
-        self._entries: dict[str, dict[int, list[tuple[int, str]]]] = {k: {} for k in kinds}
+        # the .pvd lines of each collection and step (so that rewriting a
+        # collection costs a join, not a formatting of every entry)
+        self._entries: dict[str, dict[int, str]] = {k: {} for k in kinds}
         self._times: dict[int, float] = {}
         self._steps: list[int] = []  # written steps, sorted
         self._files: dict[Path, None] = {}
@@ -1004,15 +1041,17 @@ class VtkSeries:
     def _check_time(self, step: int, t: float) -> None:
         if not np.isfinite(t):
             raise ValueError(f"the timestep of step {step} must be finite, got {t!r}")
-        others = [s for s in self._steps if s != step]
-        k = bisect.bisect_left(others, step)
-        if k > 0 and not self._times[others[k - 1]] < t:
-            p = others[k - 1]
+        steps = self._steps
+        k = bisect.bisect_left(steps, step)
+        if k > 0 and not self._times[steps[k - 1]] < t:
+            p = steps[k - 1]
             raise ValueError(
                 f"the timesteps do not increase: step {step} has timestep {t!r}, the earlier "
                 f"step {p} has {self._times[p]!r}")
-        if k < len(others) and not t < self._times[others[k]]:
-            n = others[k]
+        if k < len(steps) and steps[k] == step:
+            k += 1
+        if k < len(steps) and not t < self._times[steps[k]]:
+            n = steps[k]
             raise ValueError(
                 f"the timesteps do not increase: step {step} has timestep {t!r}, the later "
                 f"step {n} has {self._times[n]!r}")
@@ -1096,7 +1135,7 @@ class VtkSeries:
             bisect.insort(self._steps, s)
         self._times[s] = t
         for kind, entries in new.items():
-            self._entries[kind][s] = entries
+            self._entries[kind][s] = _pvd_lines((t, part, f) for part, f in entries)
         if collections:
             self.write_collections()
         return written
@@ -1112,8 +1151,8 @@ class VtkSeries:
         out = []
         for kind, by_step in self._entries.items():
             path = self.collection(kind)
-            _write_pvd(path, [(self._times[s], part, f) for s in self._steps
-                              for part, f in by_step.get(s, ())])
+            text = _PVD_HEAD + "".join(by_step.get(s, "") for s in self._steps) + _PVD_TAIL
+            _atomic_write(path, [text.encode("utf-8")])
             self._files[path] = None
             out.append(path)
         return out

@@ -126,7 +126,7 @@ def copy_example(name: str, folder: str | Path = ".") -> Path:
     >>> import tempfile
     >>> from pathlib import Path
     >>> from skfem_reissner.examples import copy_example
-    >>> with tempfile.TemporaryDirectory(dir=".") as folder:
+    >>> with tempfile.TemporaryDirectory() as folder:
     ...     scene = copy_example("shear_test_mesh", folder)
     ...     print(scene.name, sorted(p.name for p in (Path(folder) / "meshes").iterdir()))
     shear_test_mesh.toml ['shear_lower.msh', 'shear_upper.msh']

@@ -382,3 +382,72 @@ def test_missing_and_unreadable_files(tmp_path):
     good.write_text(BASE)
     with pytest.raises(SceneError, match=r"--set: overrides must be a list"):
         load_scene(good, "solver.steps=2")
+
+
+RICH = (BASE.replace(LAW, 'law = { kind = "tanh", k = 1e3, d0 = 0.1, w = 0.01, '
+                          "unilateral = { k = 1.0, component = 2, sign = 1 } }")
+        .replace(CUTOFF, CUTOFF + '\nregion = [[0.0, 1.0]]\nframe = "global"\norder = 2')
+        .replace(STEPS, STEPS + "max_iterations = 20\nmax_steps = 100\n")
+        .replace(FOLDER, FOLDER + "\nvtk = true\nevery = 2\ndeformed = false\n"
+                                  "checkpoint_every = 3")
+        + rec(NODE_REC + "components = [1, 3]") + rec(ITF_REC + "summary = true")
+        + rec('kind = "element"\nlayer = "lower"\nat = [0]\nquantity = "strain"')
+        + rec('kind = "reaction"\nlayer = "upper"\nat = "end"\nquantity = "moment"')
+        + '\n[curve]\nlayer = "upper"\nat = "end"\ncomponent = 1\nname = "c"\n')
+
+
+def _leaves(data, prefix=()):
+    """Dotted paths of every value in scene data."""
+    if isinstance(data, dict):
+        for k, v in data.items():
+            yield from _leaves(v, (*prefix, k))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            yield from _leaves(v, (*prefix, str(i)))
+    if prefix:
+        yield ".".join(prefix)
+
+
+def test_every_value_of_a_scene_replaced_by_a_wrong_type_is_a_scene_error(tmp_path):
+    """Whatever key gets a bool, a string, a fraction or a table: only SceneError, one line."""
+    import tomllib
+
+    path = tmp_path / "rich.toml"
+    path.write_text(RICH)
+    scene = load_scene(path)
+    assert len(scene.recorders) == 5 and scene.curve.name == "c"
+    leaves = list(_leaves(tomllib.loads(RICH)))
+    assert len(leaves) > 100
+    refused = 0
+    for leaf in leaves:
+        for value in ("true", '"x"', "2.5", "{}"):
+            try:
+                load_scene(path, [f"{leaf}={value}"])
+            except SceneError as err:
+                msg = str(err)
+                assert msg.startswith(f"{path}: ") and "\n" not in msg, (leaf, value, msg)
+                refused += 1
+    # a few values fit (a folder "x", a length 2.5, a count of steps 2.5 does not): most do not
+    assert refused > 0.9 * 4 * len(leaves)
+
+
+def test_bad_mesh_files_name_the_mesh_keys(tmp_path):
+    import numpy as np
+
+    import skfem_reissner as sr
+
+    mesh = sr.line_mesh([0, 0, 0], [1, 0, 0], 4)
+    mesh = mesh.with_subdomains({"bonded": np.arange(4)})
+    sr.save_mesh(mesh, tmp_path / "lower.msh")
+    (tmp_path / "junk.msh").write_text("this is not a mesh\n")
+    path = tmp_path / "bad.toml"
+    for spec, key in (('mesh = { file = "lower.msh", group = "plates" }', "layers[0].mesh.group"),
+                      ('mesh = { file = "junk.msh" }', "layers[0].mesh.file"),
+                      ('mesh = { file = "lower.msh", group = 1 }', "layers[0].mesh.group"),
+                      ('mesh = { file = "lower.msh", name = "x" }', "layers[0].mesh.name")):
+        path.write_text(BASE.replace(LOWER_LINE, spec))
+        with pytest.raises(SceneError) as err:
+            load_scene(path)
+        assert str(err.value).startswith(f"{path}: {key}: ") and "\n" not in str(err.value)
+    path.write_text(BASE.replace(LOWER_LINE, 'mesh = { file = "lower.msh", group = "bonded" }'))
+    assert load_scene(path).model.beams[0].nelems == 4

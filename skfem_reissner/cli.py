@@ -97,11 +97,11 @@ def _positive(text: str) -> int:
     return v
 
 
-def _progress(args: argparse.Namespace, total: float | None = 1.0):
+def _progress(args: argparse.Namespace, total: float | None, interfaces: bool):
     from .progress import Progress, announce_compilation
 
     p = Progress(sys.stderr, verbose=args.verbose, total=total)
-    announce_compilation(p)
+    announce_compilation(p, interfaces=interfaces)
     return p
 
 
@@ -123,7 +123,8 @@ def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0):
     """Run a spec under signal handling; (outcome or None, exit code)."""
     from .runs import EXIT_FAILED, OutputError, execute, stop_on_signals
 
-    with stop_on_signals() as stop, _progress(args, total) as progress:
+    with stop_on_signals() as stop, _progress(args, total,
+                                              bool(spec.model.interfaces)) as progress:
         stop.on_first = lambda signum: progress.note(
             "stopping after the current step (again to abandon it)")
         try:

@@ -184,12 +184,12 @@ def test_shear_test_curve_is_positive_in_tension():
         assert rows[i, 1] == result.reaction(upper, "end", i)[0]
 
 
-def test_scene_paths_and_output_defaults(tmp_path, monkeypatch):
+def test_scene_paths_and_output_defaults(tmp_path):
     path = _cantilever(tmp_path)
     path.write_text(path.read_text().replace(f'folder = "{(tmp_path / "out").as_posix()}"', ""))
-    monkeypatch.chdir(tmp_path / "..")
     scene = load_scene(path)
     # relative folders are taken from the working directory, not from the scene file
+    assert Path(os.getcwd()) != tmp_path
     assert scene.folder == Path(os.getcwd()) / "out" / "cantilever"
     assert scene.vtk is True and scene.vtk_every == 1 and scene.vtk_steps == "all"
     assert scene.deformed is False and scene.checkpoint_every == 10

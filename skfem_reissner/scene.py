@@ -412,7 +412,11 @@ class _Reader:
             if not _checks.is_real(c):
                 raise self.fail(k, f"must be a list of {n} numbers{free}, got {v!r} "
                                    f"(component {i + 1} is {c!r})")
-            out.append(self.check(k, _checks.real, c))
+            try:
+                out.append(_checks.real(_ARG, c))
+            except _checks.InputError as err:
+                raise self.fail(k, f"component {i + 1} "
+                                   + str(err).replace(f"{_ARG} ", "", 1)) from None
         return out
 
     def string(self, table: dict, key: str, where: str, choices=None, default=None):

@@ -34,8 +34,9 @@ Output convention
 * **Names.** Files are named after the model: layers by ``beam.name``
   (``beam{i}`` without a name), interfaces by the name given to
   ``Model.interface`` / ``Model.foundation`` (``interface{i}`` without a
-  name), made file-safe, and a name that would collide with another one (or
-  with a collection ``centerline`` / ``solid``) gets the suffix ``_{i}``.
+  name), made file-safe; a name that would collide with another one (or
+  with a collection ``centerline`` / ``solid``), also ignoring case, gets
+  its index as a suffix (``_{i}``).
 * **Timesteps.** The timestep of a ``.pvd`` entry is a path parameter that
   strictly increases: by default the step index. The load factor is data
   (``load_factor`` above), since along a path past a limit point (a
@@ -50,10 +51,12 @@ data (little endian, 64-bit headers, uncompressed), written by this module
 (not by meshio: writing costs about as much as copying the arrays). Each
 file is written under a temporary name in the same folder and then renamed
 (:func:`os.replace`), and the ``.pvd`` collections likewise, after the files
-they list: an interruption at any moment leaves complete ``.vtu`` files and
-``.pvd`` collections that list only complete files. A write error (a full
-disk, a read-only folder) is raised as an :class:`OSError` whose
-``filename`` is the file that could not be written.
+they list: a run interrupted at any moment (Ctrl-C, a kill, an error) leaves
+complete ``.vtu`` files and ``.pvd`` collections that list only complete
+files. (The files are not forced to the disk one by one, so a power failure
+may still lose the latest steps.) A write error (a full disk, a read-only
+folder) is raised as an :class:`OSError` whose ``filename`` is the file that
+could not be written; the temporary file is removed.
 
 Vectors named ``*_global`` have global components, ``*_material``
 components in the material basis ``(G1, G2, G3)`` of the section.

@@ -735,19 +735,32 @@ def test_atomic_write_failure_mid_file(roll, tmp_path, monkeypatch):
     assert len(_listed_files_complete(tmp_path)) == 4
 
 
-def test_atomic_write_read_only_folder(roll, tmp_path):
-    if hasattr(os, "geteuid") and os.geteuid() == 0:
-        pytest.skip("root writes into read-only folders")
+@pytest.mark.parametrize("how", ["chmod", "refused open"])
+def test_atomic_write_read_only_folder(roll, tmp_path, monkeypatch, how):
     result = roll[0]
     series = sv.VtkSeries(result.model, tmp_path, solid=False)
     series.write_step(result, 0)
-    tmp_path.chmod(0o555)
+    if how == "chmod":
+        if hasattr(os, "geteuid") and os.geteuid() == 0:
+            pytest.skip("root writes into read-only folders")
+        tmp_path.chmod(0o555)
+    else:  # as a read-only folder looks to the writer: no new file can be made in it
+        real_open = os.open
+
+        def refuse(path, *args, **kw):
+            if str(path).startswith(str(tmp_path)):
+                raise PermissionError(errno.EACCES, "Permission denied", str(path))
+            return real_open(path, *args, **kw)
+
+        monkeypatch.setattr(sv.os, "open", refuse)
     try:
         with pytest.raises(PermissionError) as info:
             series.write_step(result, 1)
         assert info.value.filename == str(tmp_path / "result_strip_0001.vtu")
+        assert "Permission denied" in str(info.value)
     finally:
         tmp_path.chmod(0o755)
+        monkeypatch.undo()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result_centerline.pvd",
                                                          "result_strip_0000.vtu"]
     assert _listed_files_complete(tmp_path) == ["result_strip_0000.vtu"]

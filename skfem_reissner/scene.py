@@ -490,7 +490,7 @@ def apply_overrides(data: dict, items: Sequence[str], path: Path) -> dict:
     skfem_reissner.scene.SceneError: s.toml: --set interfaces.1.law.k=2: index 1 out of range: interfaces has 1 item
     """
     rd = _Reader(Path(path))
-    if isinstance(items, (str, bytes)) or not isinstance(items, (list, tuple)):
+    if isinstance(items, (str, bytes)) or not isinstance(items, Sequence):
         raise rd.fail("--set", f"overrides must be a list of 'key=value' strings, got {items!r}")
     out = _copy(data)
     for item in items:

@@ -119,7 +119,19 @@ def _finish_line(outcome, what: str, resume_cmd: str, stop) -> None:
           f"{r.message}")
 
 
-def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0):
+def _checkpoint(spec, args, where: str):
+    """The checkpoint to resume (``--resume``), or None; raises _Usage."""
+    if not args.resume:
+        return None
+    from .runs import load_checkpoint
+
+    try:
+        return load_checkpoint(spec)
+    except (OSError, ValueError, EOFError) as err:
+        raise _Usage(f"{where}--resume: {err}") from None
+
+
+def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0, cp=None):
     """Run a spec under signal handling; (outcome or None, exit code)."""
     from .runs import EXIT_FAILED, OutputError, execute, stop_on_signals
 
@@ -128,7 +140,8 @@ def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0):
         stop.on_first = lambda signum: progress.note(
             "stopping after the current step (again to abandon it)")
         try:
-            outcome = execute(spec, resume=args.resume, stop=stop, progress=progress)
+            outcome = execute(spec, resume=cp if cp is not None else False, stop=stop,
+                              progress=progress)
         except OutputError as err:
             progress.close()
             print(f"error: {err}; the outputs written before are complete "
@@ -170,13 +183,11 @@ def _demo(args: argparse.Namespace) -> int:
     cmd = "skfem-reissner demo " + " ".join(
         [str(folder)] + [f"--set {s}" for s in args.set or []])
     try:
-        outcome, code = _execute(spec, args, "shear test", cmd)
-    except FileNotFoundError as err:
-        print(f"error: --resume: {err}", file=sys.stderr)
+        cp = _checkpoint(spec, args, "error: ")
+    except _Usage as err:
+        print(err, file=sys.stderr)
         return 2
-    except ValueError as err:
-        print(f"error: --resume: {err}", file=sys.stderr)
-        return 2
+    outcome, code = _execute(spec, args, "shear test", cmd, cp=cp)
     if outcome is None:
         return code
     lower, upper = spec.model.beams
@@ -214,7 +225,7 @@ def _run(args: argparse.Namespace) -> int:
         print(err, file=sys.stderr)
         return 2
     try:
-        check_folder(scene.folder)
+        check_folder(scene.folder, create=not args.check)
     except OutputError as err:
         print(f"{scene.path}: output.folder: {err}", file=sys.stderr)
         return 2
@@ -230,12 +241,11 @@ def _run(args: argparse.Namespace) -> int:
                    + ([f"-o {args.output}"] if args.output is not None else []))
     total = scene.solver_options.get("max_load_factor", 1.0)
     try:
-        outcome, code = _execute(spec, args, str(scene.path), cmd, total)
-    except (FileNotFoundError, ValueError) as err:
-        if not args.resume:
-            raise
-        print(f"error: --resume: {err}", file=sys.stderr)
+        cp = _checkpoint(spec, args, f"{scene.path}: ")
+    except _Usage as err:
+        print(err, file=sys.stderr)
         return 2
+    outcome, code = _execute(spec, args, str(scene.path), cmd, total, cp=cp)
     if outcome is not None:
         for name, path in outcome.files.items():
             print(f"  {name:10s} {path}")
@@ -273,13 +283,21 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="log every step of the solvers")
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (exit 2)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
     from . import __version__
 
-    parser = argparse.ArgumentParser(prog="skfem-reissner", description=_DESCRIPTION,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(prog="skfem-reissner", description=_DESCRIPTION,
+                     formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND",
+                                parser_class=_Parser)
     demo = sub.add_parser("demo", help="run the adhesive shear test and write its output",
                           description="Run the adhesive shear test; write curve.csv, "
                           "curve.png, bond.npz, layers.npz and VTK series into FOLDER.")

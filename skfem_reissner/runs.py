@@ -63,6 +63,7 @@ __all__ = [
     "StopRequest",
     "check_folder",
     "execute",
+    "load_checkpoint",
     "read_csv",
     "stop_on_signals",
 ]
@@ -91,11 +92,13 @@ def _reason(err: BaseException) -> str:
     return err.strerror or str(err) if isinstance(err, OSError) else str(err)
 
 
-def check_folder(folder: str | Path) -> Path:
+def check_folder(folder: str | Path, create: bool = True) -> Path:
     """Make sure an output folder exists and is writable (before solving).
 
     Returns the folder; raises :class:`OutputError` naming the path that
     stands in the way (a regular file, a folder without write permission).
+    With ``create=False`` nothing is created: a missing folder passes if
+    its nearest existing parent is a writable folder.
 
     Examples
     --------
@@ -117,6 +120,11 @@ def check_folder(folder: str | Path) -> Path:
         if parent.exists() and not parent.is_dir():
             raise OutputError(folder, f"{parent} is a regular file" if parent != folder
                               else "a regular file is in the way") from None
+    if not create and not folder.exists():
+        parent = next(p for p in folder.parents if p.exists())
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise OutputError(folder, f"{parent} is not writable")
+        return folder
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as err:
@@ -495,8 +503,17 @@ class RunWriter(StepObserver):
         return self.files
 
 
-def _load_checkpoint(spec: RunSpec) -> Checkpoint:
-    """The last checkpoint of a run's folder with its step records."""
+def load_checkpoint(spec: RunSpec) -> Checkpoint:
+    """The last checkpoint of a run's folder with its step records.
+
+    Raises
+    ------
+    FileNotFoundError
+        If the folder holds no checkpoint.
+    ValueError
+        If the checkpoint is of another input (``spec.identity``) or
+        incomplete.
+    """
     cdir = Path(spec.folder) / _CHECKPOINT_DIR
     path = cdir / "checkpoint.pkl"
     if not path.is_file():
@@ -526,15 +543,16 @@ def _load_checkpoint(spec: RunSpec) -> Checkpoint:
     return cp
 
 
-def execute(spec: RunSpec, *, resume: bool = False, stop: StopRequest | None = None,
-            progress: Any = None) -> RunOutcome:
+def execute(spec: RunSpec, *, resume: bool | Checkpoint = False,
+            stop: StopRequest | None = None, progress: Any = None) -> RunOutcome:
     """Solve a run, streaming its outputs; optionally resume its last checkpoint.
 
     Parameters
     ----------
     spec : RunSpec
-    resume : bool
-        Continue from ``<folder>/checkpoint`` (the same input is required).
+    resume : bool or Checkpoint
+        Continue from ``<folder>/checkpoint`` (the same input is required),
+        or from a checkpoint loaded by :func:`load_checkpoint`.
     stop : StopRequest, optional
         A flag (e.g. from :func:`stop_on_signals`): when raised the run stops
         after the current step, keeps a checkpoint and returns.
@@ -573,7 +591,10 @@ def execute(spec: RunSpec, *, resume: bool = False, stop: StopRequest | None = N
     stop = stop if stop is not None else StopRequest()
     spec.folder = Path(spec.folder)
     check_folder(spec.folder)
-    cp = _load_checkpoint(spec) if resume else None
+    if isinstance(resume, Checkpoint):
+        cp = resume
+    else:
+        cp = load_checkpoint(spec) if resume else None
     writer = RunWriter(spec, stop, progress)
     writer.begin(cp)
     opts = dict(spec.options)

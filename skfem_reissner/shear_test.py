@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _checks
 from .laws import TanhAdhesive, TanhDamage
 from .meshes import line_mesh
 from .model import Beam, Model
@@ -88,14 +89,21 @@ class ShearTest:
     max_steps: int = 3000
 
     def __post_init__(self) -> None:
-        for name in ("length", "overlap", "width", "thickness", "E", "k", "d0", "w", "pull"):
-            v = getattr(self, name)
-            if not (np.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be positive, got {v}")
+        for name in ("length", "overlap", "width", "thickness", "E", "k", "d0", "w", "pull",
+                     "initial_increment", "max_arc_length"):
+            object.__setattr__(self, name, _checks.real(f"ShearTest: {name}", getattr(self, name),
+                                                        positive=True))
+        object.__setattr__(self, "nu", _checks.real("ShearTest: nu", self.nu))
+        if not -1.0 < self.nu < 0.5:
+            raise _checks.InputError(f"ShearTest: nu must lie in (-1, 0.5), got {self.nu}")
+        for name, low in (("nelems", 2), ("order", 1), ("max_steps", 1)):
+            object.__setattr__(self, name, _checks.integer(f"ShearTest: {name}",
+                                                           getattr(self, name), minimum=low))
+        object.__setattr__(self, "irreversible",
+                           _checks.boolean("ShearTest: irreversible", self.irreversible))
         if self.overlap > self.length:
-            raise ValueError(f"overlap {self.overlap} exceeds the beam length {self.length}")
-        if int(self.nelems) < 2:
-            raise ValueError(f"nelems must be at least 2, got {self.nelems}")
+            raise _checks.InputError(
+                f"ShearTest: overlap {self.overlap} exceeds the beam length {self.length}")
 
 
 @dataclass

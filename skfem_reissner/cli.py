@@ -100,7 +100,8 @@ def _positive(text: str) -> int:
 def _progress(args: argparse.Namespace, total: float | None, interfaces: bool):
     from .progress import Progress, announce_compilation
 
-    p = Progress(sys.stderr, verbose=args.verbose, total=total)
+    # off a terminal one line per step (pipes, CI, notebooks); on one a live bar
+    p = Progress(sys.stderr, verbose=True, total=total)
     announce_compilation(p, interfaces=interfaces)
     return p
 

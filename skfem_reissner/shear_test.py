@@ -305,7 +305,7 @@ def shear_test_result(p: ShearTest, result: Result, lower: Beam, upper: Beam
 
 def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
                      plot: bool = True, *, vtk_every: int = 1, vtk_steps="all",
-                     deformed: bool = False) -> dict[str, Path]:
+                     deformed: bool = False, progress=None) -> dict[str, Path]:
     """Write the curve (CSV, PNG), the bond history and the layers (npz, VTK).
 
     Files: ``curve.csv``, ``curve.png`` (needs matplotlib), ``bond.npz`` (gap,
@@ -316,7 +316,9 @@ def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
     ``vtk_steps`` and ``deformed`` as in :class:`skfem_reissner.runs.RunSpec`).
     The same writer streams these files while the test runs
     (``skfem-reissner demo``); here a finished result is written at once,
-    replacing the files of an earlier run in the same folder.
+    replacing the files of an earlier run in the same folder;
+    ``progress.writing(done, total)`` (e.g. of
+    :class:`skfem_reissner.progress.Progress`) is told of every step written.
 
     Returns
     -------
@@ -332,8 +334,11 @@ def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
                    finish=lambda res, folder: _final_files(out, folder, plot))
     writer = RunWriter(spec)
     writer.begin()
-    for step in range(len(r.states)):
+    n = len(r.states)
+    for step in range(n):
         writer.stored(r, step)
+        if progress is not None:
+            progress.writing(step + 1, n)
     return writer.finish(r, keep_checkpoint=False)
 
 

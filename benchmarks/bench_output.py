@@ -1,7 +1,7 @@
 """Cost of the ParaView output of the shear test against its solve.
 
 Run: ``python benchmarks/bench_output.py [--nelems N] [--every N] [--repeat R]
-[--folder DIR]``. Solves the shear-test demo (``ShearTest()``, 100 elements
+[--solve-repeat R] [--git-baseline REV] [--folder DIR]``. Solves the shear-test demo (``ShearTest()``, 100 elements
 per beam by default) once, then times (median of ``--repeat``, default 3)
 
 * the new writer: :func:`skfem_reissner.vtk.write_vtu` of the default
@@ -12,6 +12,8 @@ per beam by default) once, then times (median of ``--repeat``, default 3)
   (:func:`~skfem_reissner.vtk.centerline_mesh`, ``solid_mesh``,
   ``interface_mesh``, points deformed) and written with ``meshio.write``
   (zlib-compressed base64, meshio's default), plus the ``.pvd`` files;
+* with ``--git-baseline REV``: ``write_vtu`` of ``skfem_reissner/vtk.py`` as
+  it was at that git revision (same result, same steps);
 
 and prints the solve time (after a warm-up run of ``ShearTest(nelems=4)``
 that compiles the numba kernels), both write times, the ratios write /
@@ -24,11 +26,14 @@ compare the ratios of one run.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import shutil
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
+import types
 from pathlib import Path
 
 import numpy as np
@@ -88,6 +93,20 @@ def _write_old(result, folder: Path, steps) -> None:
         (folder / f"shear_{kind}.pvd").write_text(sv._pvd_text(entries), encoding="utf-8")
 
 
+def _module_at(rev: str) -> types.ModuleType:
+    """``skfem_reissner/vtk.py`` of a git revision, imported inside the package."""
+    root = Path(__file__).resolve().parents[1]
+    src = subprocess.run(["git", "show", f"{rev}:skfem_reissner/vtk.py"], cwd=root,
+                         capture_output=True, text=True, check=True).stdout
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "vtk_at_revision.py"
+        path.write_text(src, encoding="utf-8")
+        spec = importlib.util.spec_from_file_location("skfem_reissner._vtk_at_revision", path)
+        mod = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(mod)
+    return mod
+
+
 def _breakdown(result, steps, repeat: int, t_total: float) -> dict[str, float]:
     """Median time of each part of the new writer over all written steps."""
     model = result.model
@@ -129,25 +148,34 @@ def main(argv: list[str] | None = None) -> int:
                     help="elements per beam (default %(default)s)")
     ap.add_argument("--every", type=int, default=1,
                     help="write every N-th step and the last (default every step)")
-    ap.add_argument("--repeat", type=int, default=3, help="timed runs (median)")
+    ap.add_argument("--repeat", type=int, default=3, help="timed writes (median)")
+    ap.add_argument("--solve-repeat", type=int, default=1,
+                    help="timed solves (median; default one)")
+    ap.add_argument("--git-baseline", metavar="REV", default=None,
+                    help="also time write_vtu of skfem_reissner/vtk.py at this git revision "
+                         "(e.g. the one before the raw-binary writer)")
     ap.add_argument("--folder", type=Path, default=None,
                     help="where to write (default: a temporary folder, removed at the end)")
     args = ap.parse_args(argv)
-    if args.every < 1 or args.repeat < 1:
-        ap.error("--every and --repeat must be >= 1")
+    if min(args.every, args.repeat, args.solve_repeat) < 1:
+        ap.error("--every, --repeat and --solve-repeat must be >= 1")
 
     t0 = time.perf_counter()
     run_shear_test(ShearTest(nelems=4))  # compiles the numba kernels, if any
     print(f"warm-up (ShearTest(nelems=4)): {time.perf_counter() - t0:.2f} s")
-    t0 = time.perf_counter()
-    out = run_shear_test(ShearTest(nelems=args.nelems))
-    t_solve = time.perf_counter() - t0
+    solves = []
+    for _ in range(args.solve_repeat):
+        t0 = time.perf_counter()
+        out = run_shear_test(ShearTest(nelems=args.nelems))
+        solves.append(time.perf_counter() - t0)
+    t_solve = statistics.median(solves)
     r = out.result
     n = len(r.states)
     steps = sorted(set(range(0, n, args.every)) | {n - 1})
     field_data = {"imposed_displacement": out.imposed, "force": out.force}
     print(f"shear test, {args.nelems} elements per beam: {n - 1} steps, solve {t_solve:.2f} s "
-          f"(converged={r.converged})")
+          f"(median of {len(solves)}: {', '.join(f'{t:.2f}' for t in solves)}; "
+          f"converged={r.converged})")
 
     root = Path(tempfile.mkdtemp(prefix="bench_output_")) if args.folder is None \
         else args.folder
@@ -162,6 +190,15 @@ def main(argv: list[str] | None = None) -> int:
               f"{mb_new:.1f} MB")
         print(f"old (meshes + meshio.write, zlib):       {t_old:.2f} s, {files_old} files, "
               f"{mb_old:.1f} MB")
+        if args.git_baseline:
+            mod = _module_at(args.git_baseline)
+            rev_dir = root / "rev"
+            t_rev = _median_time(lambda: mod.write_vtu(r, _fresh(rev_dir), prefix="shear",
+                                                       steps=steps), args.repeat)
+            files_rev, mb_rev = _size(rev_dir)
+            print(f"write_vtu at {args.git_baseline}:{' ' * max(0, 23 - len(args.git_baseline))}"
+                  f"{t_rev:.2f} s, {files_rev} files, {mb_rev:.1f} MB "
+                  f"(write / solve {t_rev / t_solve:.2f}, new / this {t_new / t_rev:.2f})")
         print(f"write / solve: new {t_new / t_solve:.2f}, old {t_old / t_solve:.2f}")
         print(f"new / old write time: {t_new / t_old:.2f}")
         print("where the new writer's time goes (medians, all written steps):")

@@ -139,7 +139,6 @@ Examples
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import re
@@ -1160,56 +1159,47 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
                  overrides=tuple(overrides))
 
 
-def run_scene(path: str | Path, progress=None) -> tuple[Any, dict[str, Path]]:
+def run_scene(path: str | Path, progress=None, *, overrides: Sequence[str] = (),
+              resume: bool = False, stop=None) -> tuple[Any, dict[str, Path]]:
     """Load, solve and write a scene; returns the result and the files written.
 
-    A run that stops part-way still writes every converged step.
-    ``progress(step, load_factor, iterations)`` is called after each step.
+    The outputs stream into ``scene.folder`` as the solver goes (see
+    :mod:`skfem_reissner.runs`): an interrupted or failed run keeps every
+    converged step. ``progress(step, load_factor, iterations)`` is called
+    after each step; ``overrides`` are ``"dotted.key=value"`` items
+    (:func:`apply_overrides`); ``resume`` continues the last checkpoint in
+    the output folder; ``stop`` is a :class:`skfem_reissner.runs.StopRequest`.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> text = "\\n".join([
+    ...     '[sections.s]', 'kind = "circle"', 'radius = 0.01', 'E = 2e11', 'nu = 0.3',
+    ...     '[[layers]]', 'name = "rod"', 'section = "s"',
+    ...     'line = { start = [0, 0, 0], end = [1, 0, 0], nelems = 4 }',
+    ...     '[[supports]]', 'layer = "rod"', 'at = "start"', 'type = "clamp"',
+    ...     '[[loads]]', 'layer = "rod"', 'at = "end"', 'force = [0, -10.0, 0]'])
+    >>> with tempfile.TemporaryDirectory() as tmp:
+    ...     scene = Path(tmp) / "rod.toml"
+    ...     _ = scene.write_text(text)
+    ...     result, files = run_scene(scene, overrides=[
+    ...         "output.vtk=false", f"output.folder={str(Path(tmp) / 'out')!r}"])
+    ...     sorted(files), files["steps"].read_text().count("\\n")
+    (['steps'], 3)
+    >>> result.converged
+    True
     """
-    from .solver import solve, solve_path
+    from .runs import execute, scene_spec
 
-    scene = load_scene(path)
-    rd = _Reader(scene.path)
-    s = scene.solver
-    method = rd.string(s, "method", "solver", {"newton", "arc-length"}, "newton")
-    opts = {k: s[k] for k in ("max_iterations",) if k in s}
-    if method == "newton":
-        result = solve(scene.model, steps=rd.integer(s, "steps", "solver", 1),
-                       progress=progress, **opts)
-    else:
-        for k in ("initial_increment", "max_arc_length", "max_load_factor"):
-            if k in s:
-                opts[k] = rd.number(s, k, "solver")
-        for k in ("max_steps",):
-            if k in s:
-                opts[k] = rd.integer(s, k, "solver")
-        if "constraint" in s:
-            opts["constraint"] = rd.string(s, "constraint", "solver",
-                                           {"cylindrical", "normal-plane"})
-        result = solve_path(scene.model, progress=progress, **opts)
-    folder = scene.path.parent / scene.output.get("folder", f"out/{scene.path.stem}")
-    folder.mkdir(parents=True, exist_ok=True)
-    files = {"steps": _write_steps(result, scene, folder / "steps.csv")}
-    if scene.output.get("vtk", True):
-        from .vtk import write_vtu
+    class _Steps:
+        def step(self, step, load_factor, iterations):
+            if progress is not None:
+                progress(step, load_factor, iterations)
 
-        files["vtk"] = Path(write_vtu(result, folder / "vtk", prefix=scene.path.stem))
-    return result, files
+        def note(self, text):
+            log.info("%s", text)
 
-
-def _write_steps(result, scene: Scene, path: Path) -> Path:
-    """Load factor, iterations and the reaction at every support per step."""
-    supports = [(name, s.node) for s in scene.model.supports
-                for name, b in scene.beams.items() if b is s.beam]
-    with path.open("w", newline="") as fh:
-        wr = csv.writer(fh)
-        head = ["step", "load_factor", "iterations"]
-        for name, node in supports:
-            head += [f"{name}@{node}:{c}" for c in ("F1", "F2", "F3", "M1", "M2", "M3")]
-        wr.writerow(head)
-        for i in range(len(result.load_factors)):
-            row = [i, result.load_factors[i], result.iterations[i]]
-            for name, node in supports:
-                row += list(result.reaction(scene.beams[name], node, i))
-            wr.writerow(row)
-    return path
+    scene = load_scene(path, overrides)
+    outcome = execute(scene_spec(scene), resume=resume, stop=stop, progress=_Steps())
+    return outcome.result, outcome.files

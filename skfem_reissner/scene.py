@@ -74,6 +74,7 @@ refused. The format (all lengths in the scene's units):
     frame = "global"              # or "interface"
     cutoff = 0.2
     order = 2                     # Gauss points per element, 1..8
+    name = "adhesive"             # optional: names the output files (else interface<i>)
 
     [[recorders]]                 # any number; see skfem_reissner.recorders
     name = "tip"                  # optional: file stem <folder>/<name>.csv
@@ -206,7 +207,7 @@ _SUPPORT = {"layer", "at", "type", "dofs", "displacement", "rotation"}
 _LOAD = {"layer", "at", "force", "moment", "follower", "distributed_force",
          "distributed_moment"}
 _INTERFACE = {"a", "b", "law", "offset_a", "offset_b", "offset", "region", "frame",
-              "cutoff", "order"}
+              "cutoff", "order", "name"}
 _LAW_KINDS = {"linear": {"kind", "k", "unilateral"},
               "tanh": {"kind", "k", "d0", "w", "unilateral"},
               "damage": {"kind", "k", "d0", "w", "unilateral"}}
@@ -1102,6 +1103,7 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
                 model.distributed_force(b, vectors["distributed_force"])
             if "distributed_moment" in vectors:
                 model.distributed_moment(b, vectors["distributed_moment"])
+    itf_names: set = set()
     for i, t in enumerate(rd.tables(data, "interfaces")):
         where = f"interfaces[{i}]"
         rd.keys(t, _INTERFACE, where)
@@ -1111,6 +1113,10 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
         law = _law(rd, t["law"], f"{where}.law")
         region = _region(rd, t["region"], a, f"{where}.region") if "region" in t else None
         order = rd.integer(t, "order", where, 2, minimum=1, maximum=8)
+        itf_name = _stem(rd, t["name"], f"{where}.name") if "name" in t else None
+        if itf_name is not None and itf_name in itf_names:
+            raise rd.fail(f"{where}.name", f"interface {itf_name!r} defined twice")
+        itf_names.add(itf_name)
         if "b" in t:
             b = layer(t, where, "b")
             if b is a:
@@ -1124,7 +1130,7 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
             off_a, off_b = _offset(rd, t, "offset_a", where), _offset(rd, t, "offset_b", where)
             with rd.guard(where):
                 model.interface(a, b, law, offset_a=off_a, offset_b=off_b, region=region,
-                                frame=frame, cutoff=cutoff, order=order)
+                                frame=frame, cutoff=cutoff, order=order, name=itf_name)
         else:
             for k in ("offset_a", "offset_b", "frame", "cutoff"):
                 if k in t:
@@ -1132,7 +1138,8 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
                                                   "(give b); a foundation takes offset")
             off = _offset(rd, t, "offset", where)
             with rd.guard(where):
-                model.foundation(a, law, region=region, offset=off, order=order)
+                model.foundation(a, law, region=region, offset=off, order=order,
+                                 name=itf_name)
     if method == "arc-length" and model.distributed_loads:
         raise rd.fail("solver.method", "arc-length path following does not take distributed "
                                        "loads; use method = \"newton\"")

@@ -7,7 +7,9 @@ per beam by default) once, then times (median of ``--repeat``, default 3)
 * the new writer: :func:`skfem_reissner.vtk.write_vtu` of the default
   output (every step, or every N-th and the last with ``--every N``:
   centerline, solid and interface of both layers, FieldData
-  ``imposed_displacement`` and ``force`` as the demo writes them);
+  ``imposed_displacement`` and ``force`` as the demo writes them), and the
+  same streamed as during a run (one :meth:`VtkSeries.write_step` per step,
+  each rewriting every ``.pvd``);
 * the baseline: the same meshes built with the public builders
   (:func:`~skfem_reissner.vtk.centerline_mesh`, ``solid_mesh``,
   ``interface_mesh``, points deformed) and written with ``meshio.write``
@@ -65,6 +67,13 @@ def _size(folder: Path) -> tuple[int, float]:
 
 def _write_new(result, folder: Path, steps, field_data) -> None:
     sv.write_vtu(result, _fresh(folder), prefix="shear", steps=steps, field_data=field_data)
+
+
+def _write_streamed(result, folder: Path, steps, field_data) -> None:
+    """As during a run: one ``write_step`` per step, every ``.pvd`` rewritten each time."""
+    series = sv.VtkSeries(result.model, _fresh(folder), prefix="shear")
+    for s in steps:
+        series.write_step(result, s, field_data={k: float(v[s]) for k, v in field_data.items()})
 
 
 def _write_old(result, folder: Path, steps) -> None:
@@ -182,12 +191,16 @@ def main(argv: list[str] | None = None) -> int:
     try:
         new_dir, old_dir = root / "new", root / "old"
         t_new = _median_time(lambda: _write_new(r, new_dir, steps, field_data), args.repeat)
+        t_stream = _median_time(lambda: _write_streamed(r, root / "stream", steps, field_data),
+                                args.repeat)
         t_old = _median_time(lambda: _write_old(r, old_dir, steps), args.repeat)
         files_new, mb_new = _size(new_dir)
         files_old, mb_old = _size(old_dir)
         print(f"written steps: {len(steps)} (every {args.every})")
         print(f"new writer (raw binary .vtu, VtkSeries): {t_new:.2f} s, {files_new} files, "
               f"{mb_new:.1f} MB")
+        print(f"  streamed (VtkSeries.write_step per step, .pvd rewritten each step): "
+              f"{t_stream:.2f} s (write / solve {t_stream / t_solve:.2f})")
         print(f"old (meshes + meshio.write, zlib):       {t_old:.2f} s, {files_old} files, "
               f"{mb_old:.1f} MB")
         if args.git_baseline:

@@ -590,8 +590,11 @@ def test_shear_test_interface_named(tmp_path):
 # --- reading back -------------------------------------------------------------------
 
 
-def _same_as_meshes(grid, ref, cell_type):
+def _same_as_meshes(grid, ref, cell_types):
     """A grid read back (meshio or pyvista) has exactly the arrays of ``ref``."""
+    assert set(grid.field_data.keys()) == set(ref.field_data) == {"step", "load_factor"}
+    for k, v in ref.field_data.items():
+        np.testing.assert_array_equal(np.ravel(grid.field_data[k]), v)
     if isinstance(grid, meshio.Mesh):
         np.testing.assert_array_equal(grid.points, ref.points)
         assert [c.type for c in grid.cells] == [c.type for c in ref.cells]
@@ -615,7 +618,7 @@ def _same_as_meshes(grid, ref, cell_type):
     conn = np.concatenate([c.data.ravel() for c in ref.cells])
     np.testing.assert_array_equal(grid.cell_connectivity, conn)
     assert grid.n_cells == sum(len(c.data) for c in ref.cells)
-    assert set(np.unique(grid.celltypes)) == set(cell_type)
+    assert set(np.unique(grid.celltypes)) == set(cell_types)
 
 
 def test_read_back_same_as_meshes(roll, layers, tmp_path):

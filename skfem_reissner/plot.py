@@ -153,7 +153,8 @@ def plot_step(
         plotter = pyvista.Plotter()
     grids = []
     for beam in result.model.beams:
-        mesh = solid_mesh(result, beam, step) if solid else centerline_mesh(result, beam, step)
+        mesh = (solid_mesh(result, beam, step, deformed=True) if solid
+                else centerline_mesh(result, beam, step, deformed=True))
         grids.append(to_pyvista(mesh))
     umax = max(float(np.linalg.norm(g.point_data["displacement"], axis=1).max())
                for g in grids)

@@ -50,6 +50,19 @@ def test_plot_step_adds_layers(roll):
         plotter.close()
 
 
+def test_plot_step_shows_the_deformed_shape(roll):
+    """The rolled-up strip (a half circle of diameter 2/pi) is drawn as it is."""
+    pv = pytest.importorskip("pyvista", reason="pyvista is not installed (pip install pyvista)")
+    plotter = pv.Plotter(off_screen=True)
+    try:
+        plot.plot_step(roll, plotter=plotter, solid=False)
+        beam = roll.model.beams[0]
+        assert np.allclose(plotter.meshes[0].points, roll.positions(beam).T, atol=1e-12)
+        assert plotter.meshes[0].points[:, 1].max() == pytest.approx(2 / np.pi, rel=1e-6)
+    finally:
+        plotter.close()
+
+
 def test_screenshot(roll, tmp_path):
     pytest.importorskip("pyvista", reason="pyvista is not installed (pip install pyvista)")
     ok, reason = plot.rendering_available()

@@ -138,8 +138,9 @@ def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0, 
 
     with stop_on_signals() as stop, _progress(args, total,
                                               bool(spec.model.interfaces)) as progress:
-        stop.on_first = lambda signum: progress.note(
-            "stopping after the current step (again to abandon it)")
+        if progress.interactive:  # off a terminal the one closing line says it all
+            stop.on_first = lambda signum: progress.note(
+                "stopping after the current step (again to abandon it)")
         try:
             outcome = execute(spec, resume=cp if cp is not None else False, stop=stop,
                               progress=progress)

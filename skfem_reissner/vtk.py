@@ -1211,6 +1211,7 @@ def write_vtu(
     time: str | Sequence[float] = "step",
     deformed: bool = False,
     field_data: Mapping[str, float | Sequence[float]] | None = None,
+    progress: Any = None,
 ) -> Path:
     """Write the steps of a result as ``.vtu`` files and ``.pvd`` series.
 
@@ -1253,6 +1254,9 @@ def write_vtu(
     field_data : dict, optional
         Extra FieldData: name -> a number (the same in every file) or a
         sequence with one number per stored step.
+    progress : object, optional
+        ``progress.writing(done, total)`` after every written step (e.g.
+        :class:`skfem_reissner.progress.Progress`).
 
     Returns
     -------
@@ -1311,5 +1315,7 @@ def write_vtu(
                           collections=k + 1 == next_collections)
         if k + 1 == next_collections:
             next_collections *= 2
+        if progress is not None:
+            progress.writing(k + 1, len(chosen))
     series.write_collections()
     return Path(folder)

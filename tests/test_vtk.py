@@ -797,3 +797,11 @@ def test_write_vtu_interrupted_leaves_complete_series(roll, tmp_path, monkeypatc
                                                         "result_strip_0001.vtu"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [
         "result_centerline.pvd", "result_strip_0000.vtu", "result_strip_0001.vtu"]
+
+
+def test_write_vtu_reports_its_progress(roll, tmp_path):
+    result, _ = roll
+    calls = []
+    progress = type("P", (), {"writing": lambda self, done, total: calls.append((done, total))})
+    sv.write_vtu(result, tmp_path, steps=[0, 2], progress=progress())
+    assert calls == [(1, 2), (2, 2)]

@@ -957,6 +957,18 @@ def _read(path: Path) -> dict:
         raise SceneError(f"{path}: cannot be read: {err}") from err
 
 
+def _moves_something(model: Model) -> bool:
+    """Whether a load or a prescribed motion of the model is not zero."""
+    loads = [*model.point_loads, *model.distributed_loads]
+    if any(np.any(ld.force != 0) or np.any(ld.moment != 0) for ld in loads):
+        return True
+    for sup in model.supports:
+        for v in (sup.displacement, sup.rotation):
+            if v is not None and np.any(np.nan_to_num(np.asarray(v, dtype=float)) != 0):
+                return True
+    return False
+
+
 def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     """Read and check a scene file; build its model (nothing is solved).
 
@@ -1140,6 +1152,9 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
             with rd.guard(where):
                 model.foundation(a, law, region=region, offset=off, order=order,
                                  name=itf_name)
+    if not _moves_something(model):
+        raise rd.fail("loads", "the scene has no loads and no prescribed displacements or "
+                               "rotations other than zero: nothing to solve")
     if method == "arc-length" and model.distributed_loads:
         raise rd.fail("solver.method", "arc-length path following does not take distributed "
                                        "loads; use method = \"newton\"")

@@ -182,6 +182,8 @@ BAD = [
     (["run", "S"], _scene_variant('layer = "beam"\nat = "end"', 'layer = "bean"\nat = "end"'),
      "loads[0].layer"),
     (["run", "S"], _scene_variant("[output]", "[output]\nvtk = \"no\""), "output.vtk"),
+    (["run", "S"], _scene_variant("force = [0, 0, -1000.0]", "force = [0, 0, 0.0]"),
+     "nothing to solve"),
     (["example", "nosuch"], None, "nosuch"),
 ]
 

@@ -176,7 +176,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-__all__ = ["Scene", "SceneError", "apply_overrides", "load_scene", "run_scene"]
+__all__ = ["Scene", "SceneError", "apply_overrides", "load_scene", "run_scene",
+           "scene_from_dict"]
 
 log = logging.getLogger(__name__)
 
@@ -315,8 +316,9 @@ class Scene:
 class _Reader:
     """Typed look-ups in the tables of one scene file; errors name the key."""
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, base: Path | None = None) -> None:
         self.path = path
+        self.base = path.parent if base is None else Path(base)
 
     def fail(self, key: str, problem: str) -> SceneError:
         text = " ".join(str(problem).split())
@@ -626,7 +628,7 @@ def _mesh(rd: _Reader, t: dict, where: str):
     rd.keys(g, {"file", "group"}, w)
     from .mesh_io import load_mesh
 
-    file = rd.path.parent / rd.string(g, "file", w)
+    file = rd.base / rd.string(g, "file", w)
     if not file.is_file():
         raise rd.fail(f"{w}.file", f"mesh file {file} not found")
     group = rd.string(g, "group", w, default=False) or None
@@ -1002,9 +1004,62 @@ def load_scene(path: str | Path, overrides: Sequence[str] = ()) -> Scene:
     if not isinstance(path, (str, Path)):
         raise SceneError(f"{path!r}: the scene must be a file path")
     path = Path(path)
-    rd = _Reader(path)
-    data = _read(path)
-    data = apply_overrides(data, overrides, path)
+    return _build(_Reader(path), _read(path), path, overrides)
+
+
+def scene_from_dict(data: dict, base: str | Path, name: str = "scene",
+                    overrides: Sequence[str] = ()) -> Scene:
+    """Check a scene given as parsed TOML data; build its model (nothing is solved).
+
+    The same checks as :func:`load_scene`, for scene data that are not in a
+    file (e.g. made by a program).
+
+    Parameters
+    ----------
+    data : dict
+        The scene as :func:`tomllib.loads` gives it (not changed).
+    base : str or Path
+        The folder that mesh files (``layers.*.mesh.file``) are relative to.
+    name : str
+        The scene's name: the start of error messages, the stem of the
+        default output folder ``out/<name>`` and of the ``.vtu`` files;
+        ``Scene.path`` is ``base / name``.
+    overrides : sequence of str
+        ``"dotted.key=value"`` changes applied first (:func:`apply_overrides`).
+
+    Returns
+    -------
+    Scene
+
+    Raises
+    ------
+    SceneError
+        ``"<name>: <key>: <problem>"``, as :func:`load_scene`.
+
+    Examples
+    --------
+    >>> data = {"sections": {"s": {"kind": "circle", "radius": 0.1, "E": 2.1e5, "nu": 0.3}},
+    ...         "layers": [{"name": "beam", "section": "s",
+    ...                     "line": {"start": [0, 0, 0], "end": [1, 0, 0], "nelems": 4}}],
+    ...         "supports": [{"layer": "beam", "at": "start", "type": "clamp"}],
+    ...         "loads": [{"layer": "beam", "at": "end", "force": [0, 0, -1.0]}]}
+    >>> scene = scene_from_dict(data, ".", "rod", ["layers.0.line.nelems=6"])
+    >>> scene.model.beams[0].nelems, scene.folder.name, scene.path.name
+    (6, 'rod', 'rod')
+    >>> scene_from_dict(data, ".", "rod", ["solver.steps=0"])
+    Traceback (most recent call last):
+    ...
+    skfem_reissner.scene.SceneError: rod: solver.steps: must be an integer >= 1, got 0
+    """
+    if not isinstance(data, dict):
+        raise SceneError(f"{name}: the scene data must be a dict (parsed TOML), got "
+                         f"{type(data).__name__}")
+    return _build(_Reader(Path(name), Path(base)), data, Path(base) / name, overrides)
+
+
+def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Scene:
+    """The checked scene of TOML data (``rd`` names it in messages; ``path`` is Scene.path)."""
+    data = apply_overrides(data, overrides, rd.path)
     rd.keys(data, _TOP, "")
     solver = rd.table(data, "solver")
     rd.keys(solver, _SOLVER, "solver")

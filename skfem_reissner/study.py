@@ -280,7 +280,7 @@ def evaluate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str, 
     6.1
     >>> bad = evaluate(data, {"sections.s.EI3": -1.0})
     >>> bad.row["status"], bad.row["message"]
-    ('failed', 'scene: sections.s.EI3: must be > 0, got -1.0')
+    ('failed', 'scene: sections.s.EI3: must be a positive finite number, got -1.0')
     """
     t0 = time.perf_counter()
     params = dict(params)

@@ -28,6 +28,7 @@ from .solver import (
     Result,
     State,
     StepObserver,
+    load_result,
     solve,
 )
 
@@ -59,6 +60,7 @@ __all__ = [
     "line_basis",
     "line_mesh",
     "load_mesh",
+    "load_result",
     "mesh_length",
     "node_frames",
     "node_tangents",

@@ -294,16 +294,27 @@ class Model:
                         f"beams[{i}]); names label messages and output files")
                 names[b.name] = i
         self.beams = beams
+        self._index_beams()
+        self.supports: list[_Support] = []
+        self.point_loads: list[_PointLoad] = []
+        self.distributed_loads: list[_DistributedLoad] = []
+        self.interfaces: list = []
+
+    def _index_beams(self) -> None:
+        """Node and element offsets of the beams (keyed by the beam objects)."""
+        beams = self.beams
         offsets = np.cumsum([0] + [b.nnodes for b in beams])
         self._node_offset = {id(b): int(o) for b, o in zip(beams, offsets)}
         eoffsets = np.cumsum([0] + [b.nelems for b in beams])
         self._elem_offset = {id(b): int(o) for b, o in zip(beams, eoffsets)}
         self.nnodes = int(offsets[-1])
         self.nelems = int(eoffsets[-1])
-        self.supports: list[_Support] = []
-        self.point_loads: list[_PointLoad] = []
-        self.distributed_loads: list[_DistributedLoad] = []
-        self.interfaces: list = []
+
+    def __setstate__(self, state: dict) -> None:
+        # the offsets are keyed by the beams' identities, which a copy or an
+        # unpickled model does not share: index the beams again
+        self.__dict__.update(state)
+        self._index_beams()
 
     # -- numbering -------------------------------------------------------
     @property

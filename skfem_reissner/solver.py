@@ -13,6 +13,7 @@ import logging
 import time
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,7 +31,7 @@ from .beam_kernels import (
 from .model import DOF_NAMES, Beam, Model, Where
 
 __all__ = ["Checkpoint", "MechanismError", "NewtonSettings", "Result", "State", "StepObserver",
-           "apply_increment", "solve"]
+           "apply_increment", "load_result", "solve"]
 
 log = logging.getLogger(__name__)
 
@@ -238,6 +239,64 @@ class Result:
         for name in self._RECORD:
             getattr(self, name).append(record[name])
 
+    def __getstate__(self) -> dict:
+        # callbacks and the compiled system stay behind (they are rebuilt or
+        # belong to the run); the model travels with its beams
+        state = self.__dict__.copy()
+        state.pop("_compiled", None)
+        state["progress"] = None
+        state["observer"] = None
+        return state
+
+    _STATE_FIELDS = ("positions", "quaternions", "strains", "curvatures", "forces", "moments")
+
+    def save(self, path: str | Path) -> Path:
+        """Write the result to an ``.npz`` file (:func:`load_result` reads it).
+
+        The steps are arrays (``positions`` (nsteps, 3, nnodes), ...,
+        ``load_factors``, ``iterations``, ``reactions``, the interface data as
+        ``interface<i>_<key>``); the model and the rest (messages, located
+        points) are stored pickled inside the file, so load only files you
+        trust.
+
+        Examples
+        --------
+        >>> import tempfile, pathlib, skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+        >>> model = sr.Model([beam]); model.clamp(beam, "start")
+        >>> model.force(beam, "end", [0, 0.1, 0])
+        >>> result = sr.solve(model)
+        >>> with tempfile.TemporaryDirectory() as tmp:
+        ...     path = result.save(pathlib.Path(tmp) / "result.npz")
+        ...     again = sr.load_result(path)
+        >>> bool((again.positions(again.model.beams[0]) == result.positions(beam)).all())
+        True
+        """
+        import pickle
+
+        path = Path(path)
+        arrays: dict[str, np.ndarray] = {}
+        n = len(self.states)
+        for name in self._STATE_FIELDS:
+            arrays[name] = np.array([getattr(st, name) for st in self.states])
+        arrays["load_factors"] = np.asarray(self.load_factors_list, dtype=float)
+        arrays["iterations"] = np.asarray(self.iterations, dtype=np.int64)
+        arrays["reactions"] = np.array(self.reactions_list)
+        nitf = len(self.interface_data[0]) if n else 0
+        for i in range(nitf):
+            for key in self.interface_data[0][i]:
+                arrays[f"interface{i}_{key}"] = np.array([d[i][key] for d in self.interface_data])
+        rest = {k: v for k, v in self.__getstate__().items()
+                if k not in ("states", "load_factors_list", "iterations", "reactions_list",
+                             "interface_data")}
+        rest["_interface_keys"] = [list(self.interface_data[0][i]) for i in range(nitf)]
+        arrays["_rest"] = np.frombuffer(pickle.dumps(rest, protocol=pickle.HIGHEST_PROTOCOL),
+                                        dtype=np.uint8)
+        with open(path, "wb") as fh:
+            np.savez_compressed(fh, **arrays)
+        return path
+
+
     def strain_energy(self, step: int = -1) -> float:
         """Stored energy of the beams and of the interfaces with a potential.
 
@@ -358,6 +417,35 @@ class Result:
             "force_mid_material": np.einsum("nji,jn->in", Rm, N),
             "moment_mid_material": np.einsum("nji,jn->in", Rm, Mmid),
         }
+
+
+
+def load_result(path: str | Path) -> Result:
+    """Read a result written by :meth:`Result.save` (a file you trust: the model
+    inside it is pickled).
+
+    Examples
+    --------
+    See :meth:`Result.save`.
+    """
+    import pickle
+
+    with np.load(Path(path), allow_pickle=False) as data:
+        rest = pickle.loads(data["_rest"].tobytes())
+        keys = rest.pop("_interface_keys")
+        result = Result(rest.pop("model"))
+        n = data["load_factors"].size
+        fields_ = {name: data[name] for name in Result._STATE_FIELDS}
+        result.states = [State(*(fields_[name][i] for name in Result._STATE_FIELDS))
+                         for i in range(n)]
+        result.load_factors_list = [float(v) for v in data["load_factors"]]
+        result.iterations = [int(v) for v in data["iterations"]]
+        result.reactions_list = list(data["reactions"])
+        itf = [{key: data[f"interface{i}_{key}"] for key in ks} for i, ks in enumerate(keys)]
+        result.interface_data = [[{key: a[s] for key, a in d.items()} for d in itf]
+                                 for s in range(n)]
+    result.__dict__.update(rest)
+    return result
 
 
 class _Compiled:

@@ -10,6 +10,7 @@ SIGTERM (outputs complete up to the last converged step; resume with
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import logging
 import sys
@@ -27,6 +28,8 @@ Geometrically exact 3-D Reissner beams with contact between layers.
   skfem-reissner run SCENE.toml         check, solve and write a scene
   skfem-reissner run SCENE.toml --check check a scene, solve nothing
   skfem-reissner example NAME [FOLDER]  copy a shipped scene (list them: example --list)
+  skfem-reissner sweep SCENE.toml --vary interfaces.0.law.k=6e4,1.25e5 -o DIR
+  skfem-reissner calibrate SCENE.toml measured.csv --fit interfaces.0.law.k=5e4:5e5
 
 Results are streamed as the solver goes: CSV rows and VTK files of every
 converged step. Ctrl-C (or SIGTERM) stops after the current step, keeps
@@ -318,6 +321,20 @@ def _parser() -> argparse.ArgumentParser:
                           "interfaces.0.law.k=2e5")
     run.add_argument("--check", action="store_true", help="check the scene, solve nothing")
     _common(run)
+    sw = sub.add_parser("sweep", help="a parameter study of a scene (dask.distributed)",
+                        description="Run a scene over a grid, a list or a Latin hypercube of "
+                        "scene values on a local or remote Dask cluster; writes results.csv "
+                        "and a plot of the summaries (needs pip install skfem-reissner[sweep]).")
+    cal = sub.add_parser("calibrate", help="fit scene values to a measured curve",
+                         description="Fit scene values (within bounds) so that the scene's "
+                         "force-displacement curve matches a measured one (least squares, "
+                         "the Jacobian's columns in parallel on Dask).")
+    for p, module, adder in ((sw, "sweep", "add_sweep_arguments"),
+                             (cal, "calibrate", "add_calibrate_arguments")):
+        try:
+            getattr(importlib.import_module(f".{module}", __package__), adder)(p)
+        except ImportError as err:  # the study modules import dask lazily; this is a guard
+            p.set_defaults(_missing=str(err))
     ex = sub.add_parser("example", help="copy a shipped example scene",
                         description="Copy a shipped example scene (and its meshes).")
     ex.add_argument("name", nargs="?")
@@ -343,4 +360,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _demo(args)
     if args.command == "run":
         return _run(args)
+    if args.command in ("sweep", "calibrate"):
+        if getattr(args, "_missing", None):
+            print(f"error: {args.command}: {args._missing}", file=sys.stderr)
+            return 2
+        module = importlib.import_module(f".{'sweep' if args.command == 'sweep' else 'calibrate'}",
+                                         __package__)
+        return getattr(module, f"{args.command}_main")(args)
     return _example(args)

@@ -1001,6 +1001,8 @@ def solve_path(
         elapsed0 = resume.elapsed
 
     def on_step(state, lam, its, lin):
+        log.info("path point %d: load factor %.6g converged in %d iterations",
+                 len(result.states), lam, its)
         for itf in comp.interfaces:
             itf.update_history(comp, state)
         _store(result, comp, state, lam, its, lin.R, [getattr(lin, "scaled", 0.0)], lin.mu)

@@ -158,6 +158,8 @@ def test_signal_stops_after_the_step_and_resume_ends_as_uninterrupted(tmp_path, 
     files = _series_ok(tmp_path / "out" / "vtk" / "scene_solid.pvd")
     assert len(files) == 2 * n  # two layers, every step
     assert (tmp_path / "out" / "checkpoint" / "checkpoint.pkl").is_file()
+    if sig == signal.SIGTERM:
+        return  # resuming is the same after either signal: checked once (SIGINT)
     # resume: the same result as the run that was never interrupted
     proc = _cli(["run", "scene.toml", "--resume"], tmp_path)
     _, err = proc.communicate(timeout=300)

@@ -47,6 +47,7 @@ __all__ = [
     "add_sweep_arguments",
     "grid",
     "latin_hypercube",
+    "local_cluster",
     "parameter_sets",
     "parse_vary",
     "read_results",
@@ -411,6 +412,37 @@ def _cores() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
+def local_cluster(workers: int | None = None, **options: Any) -> Any:
+    """A ``LocalCluster`` for studies: one single-threaded process per core.
+
+    The worker processes get :data:`WORKER_ENV` (one numba, OpenMP, MKL
+    and OpenBLAS thread each) through dask's
+    ``distributed.nanny.pre-spawn-environ``, so that it is set before the
+    process imports anything (a worker process imports the main module of
+    the program that started it, and numba reads its thread count when it
+    is imported). As dask documents for that setting, the variables are
+    also set in this process while the cluster is started and restarts
+    workers. ``options`` go to ``LocalCluster``.
+
+    Examples
+    --------
+    >>> with local_cluster(1) as cluster:
+    ...     len(cluster.workers)
+    1
+    """
+    import dask
+    from distributed import LocalCluster
+
+    n = workers if workers is not None else _cores()
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"sweep: workers must be an integer >= 1, got {workers!r}")
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
+    kw = {"threads_per_worker": 1, "processes": True, "dashboard_address": "127.0.0.1:0",
+          "scheduler_kwargs": {"dashboard": False}, **options}
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+        return LocalCluster(n_workers=n, **kw)
+
+
 def _task(scene: Any, params: dict[str, Any], keep: str | None,
           curve: str | None) -> dict[str, Any]:
     """What a worker runs: one evaluation, only its row travels back."""
@@ -518,7 +550,7 @@ def sweep(scene: Any, vary: Any, *, client: Any = None, workers: int | None = No
 def _run(scene: Any, sets: list[dict[str, Any]], todo: list[int], *, client: Any,
          workers: int | None, scheduler: str | None, folder: Path | None, retries: int,
          curve: str | None, results: _ResultsFile | None) -> dict[int, dict[str, Any]]:
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
 
     cluster = None
     own = client is None
@@ -526,11 +558,8 @@ def _run(scene: Any, sets: list[dict[str, Any]], todo: list[int], *, client: Any
         if scheduler is not None:
             client = Client(scheduler)
         else:
-            n = workers if workers is not None else _cores()
-            if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-                raise ValueError(f"sweep: workers must be an integer >= 1, got {workers!r}")
-            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                   dashboard_address=None, env=dict(WORKER_ENV))
+            saved = {k: os.environ.get(k) for k in WORKER_ENV}
+            cluster = local_cluster(workers)
             client = Client(cluster)
     rows: dict[int, dict[str, Any]] = {}
     try:
@@ -573,6 +602,11 @@ def _run(scene: Any, sets: list[dict[str, Any]], todo: list[int], *, client: Any
             client.close()
             if cluster is not None:
                 cluster.close()
+                for k, v in saved.items():  # what the workers' environment set here
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
     return rows
 
 

@@ -24,6 +24,7 @@ from skfem_reissner.sweep import (
     WORKER_ENV,
     add_sweep_arguments,
     latin_hypercube,
+    local_cluster,
     read_results,
     sweep,
     sweep_main,
@@ -87,16 +88,24 @@ def scene_file(tmp_path):
 @pytest.fixture(scope="module")
 def client():
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
-    # one lost worker is rescheduled by dask, a second loss of the same task is final
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                               dashboard_address=None, env=dict(WORKER_ENV))
+    # dask does not reschedule the runs of a lost worker here (its default does, 3 times):
+    # sweep's own retries take them up
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = local_cluster(2)
         c = Client(cluster)
+    # one numba thread per worker, set before the worker imported numba
+    assert set(c.run(numba_threads).values()) == {1}
     yield c
     c.close()
     cluster.close()
+
+
+def numba_threads():
+    import numba
+
+    return numba.config.NUMBA_NUM_THREADS
 
 
 def records(table):

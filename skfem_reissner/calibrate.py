@@ -419,6 +419,21 @@ def _cores() -> int:
         return max(os.cpu_count() or 1, 1)
 
 
+def _evaluate_on_worker(scene: Any, params: dict[str, float]) -> Evaluation:
+    """What a worker runs: one evaluation on one numba thread.
+
+    ``NUMBA_NUM_THREADS`` in the worker's environment may come after numba
+    was imported there; the thread count is set again for the task's thread.
+    """
+    try:
+        import numba
+
+        numba.set_num_threads(1)
+    except (ImportError, ValueError):  # pragma: no cover - no numba: numpy kernels
+        pass
+    return evaluate(scene, params)
+
+
 def _failed(params: Mapping[str, Any], message: str) -> Evaluation:
     return Evaluation({**dict(params), "status": "failed", "message": message}, None)
 
@@ -443,7 +458,7 @@ class _Runs:
         if self.client is None or len(todo) == 0:
             done = [evaluate(self.scene, sets[i]) for i in todo]
         else:
-            futures = self.client.map(evaluate, [self.scene] * len(todo),
+            futures = self.client.map(_evaluate_on_worker, [self.scene] * len(todo),
                                       [sets[i] for i in todo], pure=False, retries=1)
             done = []
             for i, fut in zip(todo, futures):

@@ -68,6 +68,20 @@ __all__ = [
     "save_mesh",
     "solve",
     "solve_path",
+    "sweep",
     "validate_line_mesh",
     "with_end_boundaries",
 ]
+
+#: Modules of optional extras (dask), imported when first used; each module is
+#: also callable as its main function: ``sr.sweep(scene, vary)``,
+#: ``sr.calibrate(scene, measured, fit)``.
+_LAZY = ("sweep", "calibrate")
+
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -84,9 +84,6 @@ FIT_CSV = "fit.csv"
 FIT_PNG = "fit.png"
 #: Fewest measured points taken.
 MIN_POINTS = 5
-#: Environment of the worker processes of the cluster that :func:`local_client` starts.
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "OPENBLAS_NUM_THREADS": "1"}
 
 
 # -- the measured curve ------------------------------------------------------
@@ -387,8 +384,8 @@ class _Stop(Exception):
 def local_client(workers: int) -> Iterator[Any]:
     """A ``dask.distributed`` client of a local cluster of ``workers`` processes.
 
-    One thread per process and one numba / BLAS thread in each
-    (:data:`WORKER_ENV`); the cluster is closed on exit.
+    The cluster of :func:`skfem_reissner.sweep.local_cluster`: one thread
+    per process, one numba / BLAS thread in each; closed on exit.
 
     Examples
     --------
@@ -396,20 +393,14 @@ def local_client(workers: int) -> Iterator[Any]:
     ...     client.submit(sum, [1, 2]).result()
     3
     """
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from .sweep import local_cluster
 
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be an integer >= 1, got {workers!r}")
-    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                           dashboard_address=None, env=dict(WORKER_ENV))
-    try:
-        client = Client(cluster)
-        try:
-            yield client
-        finally:
-            client.close()
-    finally:
-        cluster.close()
+    with local_cluster(workers) as cluster, Client(cluster) as client:
+        yield client
 
 
 def _cores() -> int:
@@ -417,21 +408,6 @@ def _cores() -> int:
         return max(len(os.sched_getaffinity(0)), 1)
     except AttributeError:  # pragma: no cover - not Linux
         return max(os.cpu_count() or 1, 1)
-
-
-def _evaluate_on_worker(scene: Any, params: dict[str, float]) -> Evaluation:
-    """What a worker runs: one evaluation on one numba thread.
-
-    ``NUMBA_NUM_THREADS`` in the worker's environment may come after numba
-    was imported there; the thread count is set again for the task's thread.
-    """
-    try:
-        import numba
-
-        numba.set_num_threads(1)
-    except (ImportError, ValueError):  # pragma: no cover - no numba: numpy kernels
-        pass
-    return evaluate(scene, params)
 
 
 def _failed(params: Mapping[str, Any], message: str) -> Evaluation:
@@ -458,7 +434,7 @@ class _Runs:
         if self.client is None or len(todo) == 0:
             done = [evaluate(self.scene, sets[i]) for i in todo]
         else:
-            futures = self.client.map(_evaluate_on_worker, [self.scene] * len(todo),
+            futures = self.client.map(evaluate, [self.scene] * len(todo),
                                       [sets[i] for i in todo], pure=False, retries=1)
             done = []
             for i, fut in zip(todo, futures):

@@ -537,7 +537,7 @@ def _write(result: CalibrationResult, folder: Path) -> dict[str, Path]:
     files = {}
     doc = {"parameters": {p: {"value": v, "ci95": [_json_number(c) for c in result.ci95[p]]}
                           for p, v in result.parameters.items()},
-           "cost": result.cost, "evaluations": result.evaluations,
+           "cost": _json_number(result.cost), "evaluations": result.evaluations,
            "converged": result.converged, "message": result.message}
     files["json"] = folder / FIT_JSON
     files["json"].write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
@@ -714,7 +714,8 @@ def calibrate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str,
     x_start = _start(variables, scene, x0)
     params0 = {v.path: x for v, x in zip(variables, x_start)}
     _check_scene(scene, params0)
-    if client is not None and client is not False and (workers or scheduler):
+    given = [client is not None and client is not False, bool(workers), scheduler is not None]
+    if sum(given) > 1:
         raise ValueError("give one of client, workers and scheduler")
     serial = client is False or workers == 0
     if not serial and client is None and scheduler is None and workers is None:

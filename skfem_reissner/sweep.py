@@ -656,7 +656,8 @@ def parse_vary(items: Sequence[str], lhs: bool = False) -> dict[str, Any]:
     ``PATH=v1,v2,...`` (each value read as TOML, else kept as text),
     ``PATH=lo:hi:log:count`` or ``PATH=lo:hi:lin:count`` (``count`` values
     spaced evenly, in the logarithm for ``log``); with ``lhs``:
-    ``PATH=lo:hi`` or ``PATH=lo:hi:log``.
+    ``PATH=lo:hi`` or ``PATH=lo:hi:log`` (a range, as a tuple), or one value
+    ``PATH=v`` (kept in every set, as a list of one value).
 
     Raises
     ------
@@ -667,8 +668,8 @@ def parse_vary(items: Sequence[str], lhs: bool = False) -> dict[str, Any]:
     --------
     >>> parse_vary(["interfaces.0.law.k=1e5,2e5", "law=tanh", "x=1:100:log:3"])
     {'interfaces.0.law.k': [100000.0, 200000.0], 'law': ['tanh'], 'x': [1.0, 10.0, 100.0]}
-    >>> parse_vary(["x=0:2"], lhs=True)
-    {'x': (0.0, 2.0, 'lin')}
+    >>> parse_vary(["x=0:2", "n=24"], lhs=True)
+    {'x': (0.0, 2.0, 'lin'), 'n': [24]}
     """
     from .scene import _override_value
 
@@ -683,10 +684,13 @@ def parse_vary(items: Sequence[str], lhs: bool = False) -> dict[str, Any]:
             raise _ArgumentError(f"--vary {item}: {path} is varied twice")
         text = text.strip()
         m = _RANGE.match(text)
+        if lhs and m is None and len(_split_values(text)) == 1:
+            out[path] = [_override_value(text)]  # a value kept in every set
+            continue
         if lhs:
             if m is None or m["count"] is not None:
                 raise _ArgumentError(f"--vary {item}: with --lhs give a range PATH=lo:hi or "
-                                     "PATH=lo:hi:log")
+                                     "PATH=lo:hi:log (or one value, kept in every run)")
             scale = m["scale"] or "lin"
             if scale not in ("lin", "log"):
                 raise _ArgumentError(f"--vary {item}: the scale is lin or log, got {scale!r}")
@@ -782,8 +786,14 @@ def sweep_main(args: argparse.Namespace) -> int:
         if args.workers is not None and args.workers < 1:
             raise _ArgumentError(f"--workers must be >= 1, got {args.workers}")
         vary = parse_vary(args.vary, lhs=args.lhs is not None)
-        sets = latin_hypercube(vary, args.lhs, args.seed) if args.lhs is not None \
-            else grid(vary)
+        if args.lhs is not None:
+            fixed = {k: v[0] for k, v in vary.items() if isinstance(v, list)}
+            ranges = {k: v for k, v in vary.items() if k not in fixed}
+            if not ranges:
+                raise _ArgumentError("--lhs needs at least one range --vary PATH=lo:hi")
+            sets = [{**p, **fixed} for p in latin_hypercube(ranges, args.lhs, args.seed)]
+        else:
+            sets = grid(vary)
         scene = Path(args.scene)
         load_scene(scene)  # a scene that cannot be read stops here, before any cluster
     except (ValueError, TypeError, SceneError) as err:

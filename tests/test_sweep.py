@@ -7,6 +7,7 @@ import csv
 import functools
 import math
 import os
+import pickle
 import signal
 import socket
 import subprocess
@@ -163,6 +164,8 @@ def test_evaluate_a_file_gives_the_beam_stiffness_and_the_reactions(scene_file):
     u, f = ev.curve
     assert u.tolist() == pytest.approx([0.0, 5e-4, 1e-3])
     assert f[-1] == row["peak_force"]
+    again = pickle.loads(pickle.dumps(ev))
+    assert again.row == row and np.array_equal(again.curve[1], f)
 
 
 def test_evaluate_bad_values_and_failed_runs_are_rows(scene_file):
@@ -223,6 +226,7 @@ def run_main(argv, capsys):
     (["--vary", "x=1,2", "--lhs", "4"], "with --lhs give a range"),
     (["--vary", "x=2:1", "--lhs", "4"], "lo < hi"),
     (["--vary", "x=1,2", "--vary", "x=3"], "varied twice"),
+    (["--vary", "x=3", "--lhs", "2"], "at least one range"),
     ([], "at least one --vary"),
 ])
 def test_sweep_main_bad_arguments_exit_2_with_one_line(scene_file, capsys, argv, words):

@@ -825,6 +825,17 @@ def _fit(scene: Any, client: Any, variables: list[_Variable], x_start: list[floa
         z_best = res.x
         converged = bool(res.status > 0)
         message = str(res.message)
+        # a step that stops moving at a kink of the curve's dependence on the
+        # values (a drop passing a measured point) is not a minimum: the
+        # gradient J^T r is then not small against |J| |r|
+        grad = float(np.max(np.abs(res.jac.T @ res.fun))) if res.fun.size else 0.0
+        size = float(np.linalg.norm(res.jac, 2) * np.linalg.norm(res.fun))
+        if converged and 2.0 * res.cost > 1e-16 * res.fun.size and grad > 1e-3 * size:
+            converged = False
+            message = (f"the fit stopped where the curve does not depend smoothly on the "
+                       f"values (gradient {grad / size:.2g} of its scale after '{message}'): "
+                       f"not a minimum; start closer (e.g. from the best row of a sweep), "
+                       f"fit fewer values or follow the path with a constant arc length")
         if state["z"] is None or not np.array_equal(state["z"], z_best):
             try:
                 jac(z_best)

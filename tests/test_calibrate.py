@@ -425,3 +425,19 @@ def test_parse_fit():
                                                                 D0: (0.02, 0.12)}
     with pytest.raises(ValueError, match="given twice"):
         parse_fit([f"{K}=1:2", f"{K}=1:3"])
+
+
+def test_a_fit_stuck_at_a_kink_is_not_called_converged():
+    """The force depends on k through |k - 2| (a kink, as a drop passing a measured
+    point makes one): the fit stops at k = 2 with a gradient that does not vanish,
+    which is not a minimum of a smooth fit, and says so."""
+    u = np.linspace(0.1, 1.0, 10)
+
+    def scene(k, d0):
+        return {"curve": (np.linspace(0, 1, 11), np.linspace(0, 1, 11)
+                          * (1.0 + abs(k - 2.0) + 0.0 * d0))}
+
+    r = calibrate(scene, (u, 0.9 * u), {"k": (1.0, 3.0), "d0": (0.1, 0.2)}, workers=0,
+                  x0={"k": 2.6, "d0": 0.15})
+    assert r.parameters["k"] == pytest.approx(2.0, abs=1e-3)
+    assert not r.converged and "smoothly" in r.message

@@ -64,6 +64,7 @@ from typing import Any
 
 import numpy as np
 
+from ._modules import make_callable
 from .study import Evaluation, evaluate
 
 __all__ = [
@@ -977,3 +978,6 @@ def calibrate_main(args: argparse.Namespace) -> int:
     print(f"results in {output / FIT_JSON}")
     return 0 if result.converged else 1
 
+
+
+make_callable(__name__)  # sr.calibrate(scene, measured, fit) calls calibrate()

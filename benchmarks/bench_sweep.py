@@ -23,7 +23,10 @@ shared with other work), and the scheduling overhead per run,
 ``(workers * wall_cluster - sum of the run times) / runs``: worker time that
 no run used (scheduling, shipping rows, the idle tail at the end), also
 relative to the median run time. The load average before and after tells
-whether the machine was shared.
+whether the machine was shared; when it was, the runs on the cluster are
+slower than the serial ones (other programs take the cores the workers need)
+and the speed-up is also given as it would be with the serial run times
+(speed-up times the ratio of the median run times).
 """
 
 from __future__ import annotations
@@ -117,6 +120,7 @@ def main(argv: list[str] | None = None) -> dict:
         "same_rows": same, "serial_wall": ws, "cluster_wall": wc, "speedup": ws / wc,
         "cluster_start": start, "median_run_serial": run_s, "median_run_cluster": run_c,
         "overhead_per_run": over, "overhead_relative": over / run_c,
+        "run_slowdown": run_c / run_s, "speedup_same_run_times": ws / wc * run_c / run_s,
         "load_before": load_before, "load_after": load_after, "cores": os.cpu_count(),
     }
     print(f"shear test, {args.nelems} elements per layer, {runs} values of "
@@ -124,7 +128,8 @@ def main(argv: list[str] | None = None) -> dict:
           f"{out['converged']} converged; rows equal to the serial ones: {same}")
     print(f"serial  : {ws:8.1f} s  (median run {run_s:.2f} s)")
     print(f"cluster : {wc:8.1f} s  (median run {run_c:.2f} s; cluster start {start:.1f} s)")
-    print(f"speed-up: {ws / wc:8.2f} x")
+    print(f"speed-up: {ws / wc:8.2f} x  ({ws / wc * run_c / run_s:.2f} x had the runs on the "
+          f"cluster been as fast as the serial ones; they took {run_c / run_s:.2f} x as long)")
     print(f"overhead: {over * 1e3:8.1f} ms per run = {100 * over / run_c:.1f} % of a run")
     print(f"load average before {load_before[0]:.1f}, after {load_after[0]:.1f}")
     if args.json is not None:

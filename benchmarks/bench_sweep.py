@@ -7,8 +7,10 @@ The study: the example shear test (``skfem_reissner/examples/shear_test.toml``,
 coarsened to ``--nelems`` elements per layer, default 24, and without
 ``.vtu`` output) for ``--runs`` values of the adhesive stiffness
 ``interfaces.0.law.k`` (default 32, 8 with ``--quick``), spaced
-logarithmically over 0.8e5 ... 2e5. Each run follows the whole path
-(about 130 arc-length steps, 2-4 s on one core).
+logarithmically over 0.8e5 ... 1.4e5 (the example has 1.25e5). Each run
+follows the whole path (105-135 arc-length steps, 2-3 s on one core); on
+this coarse mesh stiffer bonds make the path stop early or late, which
+would make the runs' lengths uneven.
 
 * **serial**: :func:`skfem_reissner.study.evaluate` of every set in turn in
   this process, with one numba thread (as each worker has);
@@ -75,7 +77,7 @@ def main(argv: list[str] | None = None) -> dict:
     fixed = {"layers.0.line.nelems": args.nelems, "layers.1.line.nelems": args.nelems,
              "output.vtk": False}
     sets = [{"interfaces.0.law.k": float(k), **fixed}
-            for k in np.geomspace(0.8e5, 2e5, runs)]
+            for k in np.geomspace(0.8e5, 1.4e5, runs)]
     load_before = os.getloadavg()
     numba.set_num_threads(1)
     _warm()

@@ -422,7 +422,9 @@ def local_cluster(workers: int | None = None, **options: Any) -> Any:
     the program that started it, and numba reads its thread count when it
     is imported). As dask documents for that setting, the variables are
     also set in this process while the cluster is started and restarts
-    workers. ``options`` go to ``LocalCluster``.
+    workers. The workers' statistical profiler is off
+    (``distributed.worker.profile.enabled``: it takes 15-20 % of a run's
+    time). ``options`` go to ``LocalCluster``.
 
     Examples
     --------
@@ -439,7 +441,10 @@ def local_cluster(workers: int | None = None, **options: Any) -> Any:
     environ = {**dask.config.get("distributed.nanny.pre-spawn-environ", {}), **WORKER_ENV}
     kw = {"threads_per_worker": 1, "processes": True, "dashboard_address": "127.0.0.1:0",
           "scheduler_kwargs": {"dashboard": False}, **options}
-    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ}):
+    # the workers' statistical profiler samples the running run's stack every 10 ms:
+    # 15-20 % of a run's time, for a dashboard that studies do not need
+    with dask.config.set({"distributed.nanny.pre-spawn-environ": environ,
+                          "distributed.worker.profile.enabled": False}):
         return LocalCluster(n_workers=n, **kw)
 
 

@@ -96,17 +96,18 @@ def client():
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = local_cluster(2)
         c = Client(cluster)
-    # one numba thread per worker, set before the worker imported numba
-    assert set(c.run(numba_threads).values()) == {1}
+    # one numba thread per worker, set before the worker imported numba; no profiler
+    assert set(c.run(numba_threads).values()) == {(1, False)}
     yield c
     c.close()
     cluster.close()
 
 
 def numba_threads():
+    import dask
     import numba
 
-    return numba.config.NUMBA_NUM_THREADS
+    return numba.config.NUMBA_NUM_THREADS, dask.config.get("distributed.worker.profile.enabled")
 
 
 def records(table):

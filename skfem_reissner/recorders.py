@@ -530,6 +530,24 @@ class CurveRecorder(Recorder):
         f = result.reaction(self.beam, self.node, step)[self.component]
         return [float(self.sign * u), float(self.sign * f)]
 
+    def monitor(self, point: Any) -> float:
+        """The curve's force at a path point (``monitor=`` of
+        :func:`skfem_reissner.solve_path`: its maxima are located between the
+        path points)."""
+        return float(self.sign * point.reaction(self.beam, self.node)[self.component])
+
+    def located_peak(self, result: Any) -> tuple[float, float] | None:
+        """(displacement, force) of the largest located maximum of the force
+        (a result of a path followed with :meth:`monitor`), or None."""
+        best = None
+        for loc in getattr(result, "located_extrema", []):
+            if loc.kind != "maximum" or loc.point is None:
+                continue
+            if best is None or loc.value > best[1]:
+                u = loc.point.displacements(self.beam)[self.component, self.node]
+                best = (float(self.sign * u), float(loc.value))
+        return best
+
     def title(self) -> str:
         """A plot title: ``<beam>@<node>, direction <c>``."""
         return f"{_label(self.beam)}@{self.label}, direction {self.component + 1}"

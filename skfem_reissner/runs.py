@@ -655,9 +655,12 @@ def scene_spec(scene: Any) -> RunSpec:
         def finish(result: Result, folder: Path) -> dict[str, Path]:
             return _curve_png(curve, result, folder / f"{curve.name}.png",
                               f"{scene.path.stem}: {curve.name}")
+    options = dict(scene.solver_options)
+    if curve is not None and scene.method == "arc-length":
+        options["monitor"] = curve.monitor  # the curve's peaks located between path points
     return RunSpec(
         name=scene.path.stem, model=scene.model, method=scene.method,
-        options=dict(scene.solver_options), folder=Path(scene.folder), recorders=recorders,
+        options=options, folder=Path(scene.folder), recorders=recorders,
         vtk=scene.vtk, vtk_every=scene.vtk_every, vtk_steps=scene.vtk_steps,
         deformed=scene.deformed, checkpoint_every=scene.checkpoint_every,
         identity=scene.text, finish=finish)

@@ -374,3 +374,14 @@ def test_stop_on_signals_restores_the_handlers():
         with pytest.raises(KeyboardInterrupt):
             os.kill(os.getpid(), signal.SIGINT)
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_the_curve_peak_of_a_path_scene_is_located(reference):
+    """A scene's curve is monitored: its peak is located between the path points
+    (above every sampled point, by less than the sampling error of the path)."""
+    _, out = reference
+    rows = _numbers(out.files["curve"])
+    sampled = rows[:, 3].max()  # step, load_factor, displacement, force
+    located = [x.value for x in out.result.located_extrema if x.kind == "maximum"]
+    assert located and max(located) >= sampled
+    assert max(located) <= sampled * (1 + 1e-3)

@@ -808,7 +808,7 @@ def sweep_main(args: argparse.Namespace) -> int:
     try:
         table = sweep(scene, sets, workers=args.workers, scheduler=args.scheduler,
                       output=output, keep_outputs=args.keep_outputs)
-    except (OSError, TimeoutError, ValueError) as err:
+    except (OSError, TimeoutError, ValueError, RuntimeError) as err:
         return fail(f"could not run the study: {type(err).__name__}: {err}", 1)
     rows = table.to_dict("records") if hasattr(table, "to_dict") else table
     ok = sum(r.get("status") == "converged" for r in rows)

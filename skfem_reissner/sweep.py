@@ -806,10 +806,22 @@ def sweep_main(args: argparse.Namespace) -> int:
     output = Path(args.output) if args.output else Path("out") / f"sweep_{scene.stem}"
     t0 = time.perf_counter()
     try:
+        import distributed  # noqa: F401
+    except ImportError:
+        return fail("needs dask.distributed: pip install 'dask[distributed]'", 1)
+    # the cluster's own notes (workers starting, stopping) are not the study's
+    levels = {name: lg.level for name, lg in logging.Logger.manager.loggerDict.items()
+              if isinstance(lg, logging.Logger) and name.split(".")[0] == "distributed"}
+    for name in levels:
+        logging.getLogger(name).setLevel(logging.WARNING)
+    try:
         table = sweep(scene, sets, workers=args.workers, scheduler=args.scheduler,
                       output=output, keep_outputs=args.keep_outputs)
     except (OSError, TimeoutError, ValueError, RuntimeError) as err:
         return fail(f"could not run the study: {type(err).__name__}: {err}", 1)
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
     rows = table.to_dict("records") if hasattr(table, "to_dict") else table
     ok = sum(r.get("status") == "converged" for r in rows)
     print(f"sweep {scene.name}: {len(rows)} rows, {ok} converged, {len(rows) - ok} failed, "

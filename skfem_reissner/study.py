@@ -16,7 +16,10 @@ The row
 3. the summaries. With a force--displacement curve (the scene's
    ``[curve]`` or its default curve, see :mod:`skfem_reissner.scene`):
 
-   * ``peak_force``: the largest force along the path,
+   * ``peak_force``: the largest force along the path; for a path followed
+     by arc length its maximum located between the path points (the
+     force is monitored, see :func:`skfem_reissner.solve_path`), so that it
+     does not jump with the path's step sizes from run to run,
    * ``displacement_at_peak``: the displacement where it is first reached,
    * ``initial_stiffness``: the slope of the first path segment whose
      displacement changes,
@@ -308,8 +311,11 @@ def evaluate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str, 
             from .path import solve_path
             from .solver import solve
 
+            options = dict(sc.solver_options)
+            if sc.method == "arc-length" and sc.curve is not None:
+                options["monitor"] = sc.curve.monitor  # peaks located between path points
             solver = solve if sc.method == "newton" else solve_path
-            result = solver(sc.model, **dict(sc.solver_options))
+            result = solver(sc.model, **options)
     except Exception as err:  # noqa: BLE001 - a solve that fails is a failed row
         status["message"] = _one_line(err)
     if result is not None:
@@ -323,6 +329,9 @@ def evaluate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str, 
             points = _curve_of(sc, result)
             if points is not None:
                 summaries.update(curve_summaries(*points))
+                peak = sc.curve.located_peak(result)
+                if peak is not None and peak[1] >= summaries["peak_force"]:
+                    summaries["displacement_at_peak"], summaries["peak_force"] = peak
             summaries.update(_result_summaries(sc, result))
         except Exception as err:  # noqa: BLE001 - a recorder that cannot read the result
             status["status"] = "failed"

@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from ._modules import make_callable
 from .study import CURVE_COLUMNS, STATUS_COLUMNS, evaluate
 
 __all__ = [
@@ -827,3 +828,6 @@ def sweep_main(args: argparse.Namespace) -> int:
     print(f"sweep {scene.name}: {len(rows)} rows, {ok} converged, {len(rows) - ok} failed, "
           f"{time.perf_counter() - t0:.1f} s; results in {output / RESULTS_CSV}")
     return 0
+
+
+make_callable(__name__)  # sr.sweep(scene, vary) calls sweep()

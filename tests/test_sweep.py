@@ -428,3 +428,47 @@ def test_sweep_main_cannot_reach_a_scheduler_exit_1(scene_file, tmp_path, capsys
                                  "--scheduler", f"tcp://127.0.0.1:{free_port()}",
                                  "-o", str(tmp_path / "none")], capsys)
     assert code == 1 and len(err.splitlines()) == 1 and "could not run the study" in err
+
+
+def test_the_peak_of_a_path_scene_is_located_not_sampled(tmp_path):
+    """An arc-length scene's curve is monitored: the row's peak is the located
+    maximum, above every path point and smooth in the values (it does not jump
+    with the path's step sizes)."""
+    from skfem_reissner.study import evaluate
+
+    text = """
+[solver]
+method = "arc-length"
+initial_increment = 0.04
+max_arc_length = 1.0
+[sections.s]
+kind = "stiffness"
+EA = 1.0e6
+GA2 = 1.0e6
+GA3 = 1.0e6
+GJ = 1.0e5
+EI2 = 1.0e5
+EI3 = 1.0e5
+[[layers]]
+name = "strip"
+section = "s"
+line = { start = [0, 0, 0], end = [20, 0, 0], nelems = 4 }
+[[supports]]
+layer = "strip"
+at = "end"
+type = "prescribe"
+displacement = [0.15, 0.0, 0.0]
+rotation = [0.0, 0.0, 0.0]
+[[interfaces]]
+a = "strip"
+law = { kind = "tanh", k = 1300.0, d0 = 0.065, w = 0.02 }
+"""
+    scene = tmp_path / "strip.toml"
+    scene.write_text(text)
+    rows = [evaluate(scene, {"interfaces.0.law.d0": d0}) for d0 in (0.065, 0.065 * 1.0001)]
+    for ev in rows:
+        assert ev.row["status"] == "converged"
+        assert ev.row["peak_force"] >= ev.curve[1].max()
+    # a peak force proportional to d0 changes by the relative step, not by a jump
+    ratio = rows[1].row["peak_force"] / rows[0].row["peak_force"] - 1.0
+    assert 0.5e-4 < ratio < 1.5e-4

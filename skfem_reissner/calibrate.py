@@ -65,7 +65,7 @@ from typing import Any
 import numpy as np
 
 from ._modules import make_callable
-from .study import Evaluation, evaluate
+from .study import Evaluation, evaluate, evaluate_on_one_thread
 
 __all__ = [
     "CalibrationResult",
@@ -435,7 +435,7 @@ class _Runs:
         if self.client is None or len(todo) == 0:
             done = [evaluate(self.scene, sets[i]) for i in todo]
         else:
-            futures = self.client.map(evaluate, [self.scene] * len(todo),
+            futures = self.client.map(evaluate_on_one_thread, [self.scene] * len(todo),
                                       [sets[i] for i in todo], pure=False, retries=1)
             done = []
             for i, fut in zip(todo, futures):

@@ -340,6 +340,28 @@ def evaluate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str, 
     return Evaluation({**row, **status, **summaries}, points)
 
 
+def evaluate_on_one_thread(*args: Any, **kwargs: Any) -> Evaluation:
+    """:func:`evaluate` with the compiled kernels on one thread (what a worker
+    of a study runs: one run per core).
+
+    ``numba.set_num_threads`` holds for the calling thread only, and leaves
+    the process's environment (and so numba's configuration in the process
+    that started the cluster) alone.
+
+    Examples
+    --------
+    >>> evaluate_on_one_thread(lambda x: {"y": 2 * x}, {"x": 3}).row["y"]
+    6
+    """
+    try:
+        import numba
+    except ImportError:  # pragma: no cover - numba is optional
+        pass
+    else:
+        numba.set_num_threads(1)
+    return evaluate(*args, **kwargs)
+
+
 def _evaluate_callable(fn: Callable[..., Mapping[str, Any]], params: dict[str, Any],
                        row: dict[str, Any], t0: float) -> Evaluation:
     status: dict[str, Any] = {"status": "failed", "message": ""}

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ._modules import make_callable
-from .study import CURVE_COLUMNS, STATUS_COLUMNS, evaluate
+from .study import CURVE_COLUMNS, STATUS_COLUMNS, evaluate_on_one_thread
 
 __all__ = [
     "add_sweep_arguments",
@@ -59,8 +59,9 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 #: Environment of the worker processes of the cluster that :func:`sweep` starts.
-WORKER_ENV = {"NUMBA_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1",
-              "OPENBLAS_NUM_THREADS": "1"}
+#: (numba's threads are limited per run, :func:`~skfem_reissner.study.evaluate_on_one_thread`:
+#: a NUMBA_NUM_THREADS set here would reach numba's configuration in this process too)
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 SUMMARY_PNG = "summary.png"
@@ -452,7 +453,7 @@ def local_cluster(workers: int | None = None, **options: Any) -> Any:
 def _task(scene: Any, params: dict[str, Any], keep: str | None,
           curve: str | None) -> dict[str, Any]:
     """What a worker runs: one evaluation, only its row travels back."""
-    return evaluate(scene, params, keep_outputs=keep, curve=curve).row
+    return evaluate_on_one_thread(scene, params, keep_outputs=keep, curve=curve).row
 
 
 def _failed_row(params: dict[str, Any], message: str) -> dict[str, Any]:

@@ -5,10 +5,7 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import sys
-
-os.environ.setdefault("NUMBA_NUM_THREADS", "1")  # small models: threads only cost
 
 import numpy as np
 import pytest

@@ -97,17 +97,22 @@ def client():
         cluster = local_cluster(2)
         c = Client(cluster)
     # one numba thread per worker, set before the worker imported numba; no profiler
-    assert set(c.run(numba_threads).values()) == {(1, False)}
+    assert {c.submit(numba_threads, pure=False, workers=[w]).result()
+            for w in c.scheduler_info()["workers"]} == {(1, False)}
     yield c
     c.close()
     cluster.close()
 
 
 def numba_threads():
+    """numba's threads in a run on a worker, and whether the worker profiles."""
     import dask
     import numba
 
-    return numba.config.NUMBA_NUM_THREADS, dask.config.get("distributed.worker.profile.enabled")
+    from skfem_reissner.study import evaluate_on_one_thread
+
+    row = evaluate_on_one_thread(lambda: {"n": numba.get_num_threads()}, {}).row
+    return row["n"], dask.config.get("distributed.worker.profile.enabled")
 
 
 def records(table):
@@ -472,3 +477,23 @@ law = { kind = "tanh", k = 1300.0, d0 = 0.065, w = 0.02 }
     # a peak force proportional to d0 changes by the relative step, not by a jump
     ratio = rows[1].row["peak_force"] / rows[0].row["peak_force"] - 1.0
     assert 0.5e-4 < ratio < 1.5e-4
+
+
+def test_the_process_that_starts_a_cluster_keeps_its_numba_threads(client, tmp_path):
+    """A study leaves this process's environment and numba's configuration
+    alone (a NUMBA_NUM_THREADS changed here would make every later parallel
+    kernel of this process fail)."""
+    import numba
+
+    import skfem_reissner as sr
+
+    before = (os.environ.get("NUMBA_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS)
+    with local_cluster(1):
+        assert os.environ.get("NUMBA_NUM_THREADS") == before[0]
+    numba.config.reload_config()
+    assert (os.environ.get("NUMBA_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS) == before
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sr.Section(1, 1, 1, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0, 0.1, 0])
+    assert sr.solve(model, kernel="numba").converged  # the compiled, parallel kernels run

@@ -44,6 +44,7 @@ from .solver import (
     StepObserver,
     _accept,
     _Compiled,
+    _histories,
     _increment,
     _linearize,
     _mechanism_message,
@@ -362,8 +363,7 @@ class _ModelPath:
 
     def save(self):
         """The interfaces' law histories (restored before re-solving from a point)."""
-        return [None if itf.history is None else np.array(itf.history, copy=True)
-                for itf in self.comp.interfaces]
+        return _histories(self.comp)
 
     def restore(self, token) -> None:
         """Put back histories saved by :meth:`save`."""
@@ -1032,8 +1032,7 @@ def solve_path(
                                           ("extrema", located_extrema))}
             return Checkpoint(
                 "path", len(result.states), {"walk": w.snapshot(), "arc": arc, **located},
-                [None if h is None else np.array(h, copy=True)
-                 for h in (itf.history for itf in comp.interfaces)],
+                _histories(comp),
                 elapsed0 + time.perf_counter() - t0,
                 [result.step_record(i) for i in range(len(result.states))])
 

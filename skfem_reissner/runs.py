@@ -140,13 +140,11 @@ def check_folder(folder: str | Path, create: bool = True) -> Path:
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write a file through a temporary file in the same folder and a rename."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    from .vtk import _atomic_write
+
     try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
+        _atomic_write(Path(path), [data])
     except OSError as err:
-        tmp.unlink(missing_ok=True)
         raise OutputError(path, _reason(err)) from None
 
 

@@ -29,7 +29,7 @@ from .meshes import line_mesh
 from .model import Beam, Model
 from .path import solve_path
 from .recorders import Recorder
-from .runs import OutputError, RunSpec, RunWriter
+from .runs import OutputError, RunSpec, RunWriter, _atomic_write_bytes
 from .section import Section
 from .solver import Result
 
@@ -352,7 +352,7 @@ def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Pa
     wr = csv.writer(buf)
     for key, val in asdict(out.params).items():
         wr.writerow([key, val])
-    _write_bytes(path, buf.getvalue().encode())
+    _atomic_write_bytes(path, buf.getvalue().encode())
     files["parameters"] = path
     steps = range(len(r.load_factors))
     data = [r.interface(0, s) for s in steps]
@@ -367,7 +367,7 @@ def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Pa
         traction=np.array([d["traction"] for d in data]),
         bond_factor=np.array([law.bond_factor(d["gap"].T, d.get("history")) for d in data]),
     )
-    _write_bytes(path, buf.getvalue())
+    _atomic_write_bytes(path, buf.getvalue())
     files["bond"] = path
     path = folder / "layers.npz"
     buf = io.BytesIO()
@@ -379,7 +379,7 @@ def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Pa
         **{f"{b.name}_quaternions": np.array([r.quaternions(b, s) for s in steps])
            for b in (out.lower, out.upper)},
     )
-    _write_bytes(path, buf.getvalue())
+    _atomic_write_bytes(path, buf.getvalue())
     files["layers"] = path
     if plot:
         try:
@@ -389,17 +389,6 @@ def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Pa
         except OSError as err:
             raise OutputError(folder / "curve.png", str(err)) from None
     return files
-
-
-def _write_bytes(path: Path, data: bytes) -> None:
-    """Write a file atomically (temporary file, then rename); errors name the file."""
-    tmp = path.with_name(f".{path.name}.tmp")
-    try:
-        tmp.write_bytes(data)
-        tmp.replace(path)
-    except OSError as err:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(path, err.strerror or str(err)) from None
 
 
 def _plot_png(out: ShearTestResult, path: Path) -> Path:

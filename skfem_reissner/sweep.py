@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from ._modules import make_callable
-from .study import CURVE_COLUMNS, STATUS_COLUMNS, evaluate_on_one_thread
+from .study import CURVE_COLUMNS, STATUS_COLUMNS, _plain, evaluate_on_one_thread
 
 __all__ = [
     "add_sweep_arguments",
@@ -174,14 +174,6 @@ def parameter_sets(vary: Any) -> list[dict[str, Any]]:
             raise TypeError(f"vary[{i}]: a parameter set is a dict, got {p!r}")
         sets.append({str(k): _plain(v) for k, v in p.items()})
     return sets
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    return value
 
 
 # -- the results file --------------------------------------------------------

@@ -439,35 +439,11 @@ def test_the_peak_of_a_path_scene_is_located_not_sampled(tmp_path):
     """An arc-length scene's curve is monitored: the row's peak is the located
     maximum, above every path point and smooth in the values (it does not jump
     with the path's step sizes)."""
+    from strip_scene import scene_text
+
     from skfem_reissner.study import evaluate
 
-    text = """
-[solver]
-method = "arc-length"
-initial_increment = 0.04
-max_arc_length = 1.0
-[sections.s]
-kind = "stiffness"
-EA = 1.0e6
-GA2 = 1.0e6
-GA3 = 1.0e6
-GJ = 1.0e5
-EI2 = 1.0e5
-EI3 = 1.0e5
-[[layers]]
-name = "strip"
-section = "s"
-line = { start = [0, 0, 0], end = [20, 0, 0], nelems = 4 }
-[[supports]]
-layer = "strip"
-at = "end"
-type = "prescribe"
-displacement = [0.15, 0.0, 0.0]
-rotation = [0.0, 0.0, 0.0]
-[[interfaces]]
-a = "strip"
-law = { kind = "tanh", k = 1300.0, d0 = 0.065, w = 0.02 }
-"""
+    text = scene_text(1300.0, 0.065)
     scene = tmp_path / "strip.toml"
     scene.write_text(text)
     rows = [evaluate(scene, {"interfaces.0.law.d0": d0}) for d0 in (0.065, 0.065 * 1.0001)]

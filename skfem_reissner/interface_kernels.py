@@ -38,7 +38,6 @@ from .fast_kernels import (
     _XS,
     _ZERO33,
     _coefficients,
-    _lu_solve,
     available,
     njit,
     prange,
@@ -47,8 +46,12 @@ from .fast_kernels import (
 __all__ = ["element_terms", "pair_rows", "pair_terms", "point_kinematics"]
 
 # fused multiply-adds (one rounding instead of two; no other fast-math
-# assumption) in the passes, whose small products dominate them
-_JITC = dict(_JIT, fastmath={"contract"})
+# assumption) in the passes, whose small products dominate them; numpy's
+# error model: a division by zero gives inf or nan instead of raising (an
+# exception raised inside a parallel loop does not reach the caller as
+# itself), and the wrappers turn non-finite results into a FloatingPointError
+# (see _finite), which the solver takes as a failed iteration (it cuts the step)
+_JITC = dict(_JIT, fastmath={"contract"}, error_model="numpy")
 
 # The 3-vector and 3 x 3 tuple helpers of fast_kernels, inlined into the
 # passes (numba IR) so that they are compiled with the passes' flags: called
@@ -65,8 +68,9 @@ _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "
             "_tangent_derivative", "_tangent_second_derivative", "_get")
 
 
-def _inlined(names: tuple[str, ...]) -> dict:
-    """Inlined, contracting copies of the helpers ``names`` of fast_kernels."""
+def _inlined(names: tuple[str, ...], inline: str = "always") -> dict:
+    """Copies of the helpers ``names`` of fast_kernels compiled with the
+    passes' flags (contracting, numpy's error model), inlined by default."""
     if not available:  # pragma: no cover - depends on the environment
         return {name: getattr(fast_kernels, name) for name in names}
     ns = dict(vars(fast_kernels))
@@ -74,7 +78,7 @@ def _inlined(names: tuple[str, ...]) -> dict:
     for name in names:
         f = getattr(fast_kernels, name).py_func
         g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)
-        out[name] = ns[name] = njit(inline="always", **_JITC)(g)
+        out[name] = ns[name] = njit(inline=inline, **_JITC)(g)
     return out
 
 
@@ -87,6 +91,8 @@ _tangent_derivative = _h["_tangent_derivative"]
 _tangent_second_derivative = _h["_tangent_second_derivative"]
 _to_matrix, _tr, _vadd, _vneg, _vsub = (_h["_to_matrix"], _h["_tr"], _h["_vadd"],
                                         _h["_vneg"], _h["_vsub"])
+# the dense solve of the end-force correction (a zero pivot gives inf / nan)
+_lu_solve = _inlined(("_lu_solve",), inline="never")["_lu_solve"]
 del _h
 
 # smallest singular value of T(phi) below which the closure blocks are solved
@@ -107,6 +113,20 @@ else:  # pragma: no cover
 def _chunks(n: int) -> int:
     """Number of chunks for a loop of ``n`` items (one when small)."""
     return _threads() if n >= 500 else 1
+
+
+def _finite(what: str, *arrays: np.ndarray) -> None:
+    """Raise :class:`FloatingPointError` if a pass produced inf or nan.
+
+    The passes compute with numpy's error model (a division by zero gives
+    inf or nan); this turns such a result into the error the solver treats
+    as a failed iteration, as it does for the numpy versions.
+    """
+    for a in arrays:
+        if not np.isfinite(a).all():
+            raise FloatingPointError(
+                f"non-finite {what} in the compiled interface pass (a diverging iterate: a "
+                "closure mismatch of half a turn, a singular end-force solve or an overflow)")
 
 
 def _buffer(store: dict, name: str, shape: tuple[int, ...]) -> np.ndarray:
@@ -277,6 +297,7 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
         state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
         out["p"], mats[0], Jp, out["x"], out["phix"], out["a"], mats[1], mats[2], out["ps"],
         mats[3], out["coefficients"], jacobian, frames, _chunks(m))
+    _finite("point kinematics", out["p"], out["coefficients"])
     if jacobian:
         out["Jp"] = Jp
     return out
@@ -738,6 +759,7 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
                   geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
                   state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
                   K, cel, mu, rows is not None, left, cp, pp, sl, m, _chunks(k))
+    _finite("end-force correction", cel, mu)
     return cel, mu
 
 
@@ -899,6 +921,7 @@ def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: 
     _pair_loop(X, elems, m, two_sided, np.ascontiguousarray(D), np.ascontiguousarray(fA),
                local, np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left,
                rows["cp"], right, middle, res, const, _chunks(npairs))
+    _finite("pair residual", res, const)
     if local:
         return FactoredBlocks(left, right), res, const
     return FactoredBlocks(left, middle=middle), res, const

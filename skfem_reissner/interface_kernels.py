@@ -15,6 +15,11 @@ Newton iteration,
    blocks, formed by the band assembly while it sums them), residual and
    constants, :func:`pair_terms`.
 
+The bond points move with the end points of their elements (see
+:mod:`~skfem_reissner.interfaces`): passes 1 and 2 run on the end points
+(with the points' forces spread on them), and :func:`interpolate_rows`
+forms the points' rows of the pair blocks from those of the end points.
+
 Each pass is one compiled loop, split into chunks over the two threads, that
 writes into arrays kept between iterations. They compute what the numpy
 versions in :mod:`~skfem_reissner.interfaces` compute, to round-off (the tests
@@ -43,7 +48,7 @@ from .fast_kernels import (
     prange,
 )
 
-__all__ = ["element_terms", "pair_rows", "pair_terms", "point_kinematics"]
+__all__ = ["element_terms", "interpolate_rows", "pair_rows", "pair_terms", "point_kinematics"]
 
 # fused multiply-adds (one rounding instead of two; no other fast-math
 # assumption) in the passes, whose small products dominate them; numpy's
@@ -684,6 +689,67 @@ def pair_rows(ptr: np.ndarray, order: np.ndarray, two_sided: bool,
     return {"left": store["pair_left"],
             "cp": _buffer(store, "pair_cp", (nsides * order.shape[0], 3)),
             "point_pair": store["point_pair"], "point_slot": store["point_slot"]}
+
+
+@njit(parallel=True, **_JITC)
+def _interpolate_rows_loop(end_left, end_cp, first, c, m, point_pair, point_slot, left, cp,
+                           nchunks):  # pragma: no cover - compiled
+    npts = first.shape[0]
+    for ch in prange(nchunks):
+        for n in range((npts * ch) // nchunks, (npts * (ch + 1)) // nchunks):
+            v = first[n]
+            t = c[n]
+            s = 1.0 - t
+            side = 1 if n >= m else 0
+            pt = n - side * m
+            row = left[point_pair[pt]]
+            r0 = 3 * point_slot[pt]
+            c0 = 12 * side
+            sg = -1.0 if side else 1.0
+            for i in range(3):
+                for j in range(12):
+                    row[r0 + i, c0 + j] = sg * (s * end_left[v, i, j] + t * end_left[v + 1, i, j])
+                cp[n, i] = s * end_cp[v, i] + t * end_cp[v + 1, i]
+
+
+def interpolate_rows(ends: dict, rows: dict, first: np.ndarray, c: np.ndarray, m: int) -> None:
+    """The rows ``Pc`` of the bond points and their constants, from their end points.
+
+    A bond point ``n`` at ``c[n]`` of its element moves as ``(1 - c) p_0 + c
+    p_1`` of the end points ``first[n]`` and ``first[n] + 1``
+    (:class:`~skfem_reissner.interfaces._EndPoints`), so its rows are that
+    combination of theirs: ``Pt`` in the columns 0..11 of its pair block on
+    side A (points below ``m``), ``-Pt`` in 12..23 on side B; the constants
+    ``cp`` likewise.
+
+    Parameters
+    ----------
+    ends : dict
+        The end points' rows: ``left`` (nv, 3, 12) and ``cp`` (nv, 3), as
+        :func:`element_terms` writes them with one point per block.
+    rows : dict
+        :func:`pair_rows` of the bond points (written in place).
+    first : ndarray of int, shape (npoints,)
+        The end point at ``xi = 0`` of each bond point's element (the other
+        is the next one).
+    c : ndarray, shape (npoints,)
+        Position of each bond point along its element (0 to 1).
+    m : int
+        Number of bond points of side A (the first ``m``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> ends = {"left": np.stack([np.full((3, 12), 1.0), np.full((3, 12), 3.0)]),
+    ...         "cp": np.array([[1.0, 1.0, 1.0], [3.0, 3.0, 3.0]])}
+    >>> rows = pair_rows(np.array([0, 1]), np.array([0]), False)
+    >>> interpolate_rows(ends, rows, np.array([0]), np.array([0.25]), 1)
+    >>> float(rows["left"][0, 0, 0]), float(rows["cp"][0, 0])
+    (1.5, 1.5)
+    """
+    _interpolate_rows_loop(ends["left"], ends["cp"], np.ascontiguousarray(first, dtype=np.int64),
+                           np.ascontiguousarray(c, dtype=float), m, rows["point_pair"],
+                           rows["point_slot"], rows["left"], rows["cp"], _chunks(first.shape[0]))
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,

@@ -1,16 +1,40 @@
 """Distributed contact: elastic foundations and bonds between layers.
 
-An interface is a set of integration points on the elements of layer A
-inside a bonded region, each paired with a fixed point (foundation) or with
-the material point of layer B closest to it in the initial configuration
-(found by a KD-tree search within a cutoff). Points sit on the layers at a
-section offset ``s`` (material basis), ``p = r(x) + R(x) s``, positioned with
-the element's own interior kinematics.
+An interface is a set of integration points (``order`` Gauss points per
+element) on the elements of layer A inside a bonded region, each paired with
+a fixed point (foundation) or with the material point of layer B closest to
+it in the initial configuration (found by a KD-tree search within a cutoff).
+Points sit on the layers at a section offset ``s`` (material basis).
+
+Bond points move with the ends of their elements
+-------------------------------------------------
+A point at ``xi`` (0 to 1) of its element moves as the linear interpolation
+of the element's two end points at the same offset,
+``p = (1 - xi) p(0) + xi p(L)`` with ``p(x) = r(x) + R(x) s`` the element's
+own interior kinematics (``p(0) = r_a + R_a s``; ``p(L) = r_b + R_b s`` once
+the element's closure holds), on both layers. So the gap is linear along an
+element of A between gaps that the end points of the two layers set, and the
+default two Gauss points integrate the energy of a linear law on it exactly.
+
+With the element's interior kinematics instead, the face-point gap of two
+layers side by side, ``w -/+ (b/2) theta``, would combine a transverse
+displacement ``w`` quadratic along the element with a twist ``theta`` that
+varies linearly: a stiff bond ties them at every Gauss point, more
+conditions than the element can meet without giving up its differential
+bending, and locks (the twisting of the pair about its bond line is then
+9 % too stiff on 64 elements at k = 1e8 EA/L^2 and 26 % at 1e10, without
+convergence). With the interpolated gap a rigid bond ties only the end
+points, and bonded layers converge at second order to the composite beam
+for any bond stiffness, in every mode (docs/verification.md).
+``order`` 1 (the element midpoint) leaves a gap alternating from node to
+node unresisted by the bond; the frame of A (``frame="interface"``) is the
+element's own at the point.
 
 Gap and traction
 ----------------
 ``Delta = p_B - p_A - Delta0`` (global basis, ``Delta0`` the initial gap
-vector, zero when the offsets put the points on facing surfaces), or, with
+vector, zero when the offsets put the points on facing surfaces and the end
+points of the two layers face each other), or, with
 ``frame="interface"``, ``Delta = R_A^T (p_B - p_A) - R0_A^T Delta0`` in the
 material frame of layer A at the point (component 1 tangential, 2 and 3
 normal). Foundations: ``Delta = p0_A - p_A``. The law gives the force per
@@ -18,7 +42,7 @@ unit length on A, ``t(Delta)``; B gets ``-t``.
 
 Condensation with interior points
 ---------------------------------
-An interior point depends on the element unknowns (strains), which are
+An end point at ``x = L`` depends on the element unknowns (strains), which are
 condensed element by element. To keep that local, the interface forces act on
 the nodes through the *total* derivative of the point along the closure
 conditions, ``dp/dx = P_x - P_s B_s^{-1} B_x`` (``P = dp/d(x, s)``, ``B``
@@ -29,15 +53,18 @@ with a consistent tangent, and the condensed system keeps 6 unknowns per node.
 
 Evaluation
 ----------
-Both sides are evaluated in one pass: the points of A and B are stacked
-(forces ``f`` and ``-f``) and the elements of both layers form one set, so
-each Newton iteration makes one kinematics call, one per-element pass for
-``mu`` and ``G(mu)`` (``B_s`` is formed directly; no element tangent is
-needed) and one per-pair pass. With numba these are the compiled passes of
-:mod:`~skfem_reissner.interface_kernels` (writing into arrays kept between
-iterations; the geometric tangent is added to the element matrices in
-place), otherwise numpy versions (same results to round-off; ``COMPILED =
-False`` selects them).
+Both sides are evaluated in one pass: the end points of the elements of A
+and B are stacked and the elements of both layers form one set, so each
+Newton iteration makes one kinematics call (of the end points; the
+points' positions, and their rows of the pair blocks, are interpolated from
+them), one per-element pass for the forces of the points spread on the end
+points (``f`` on A, ``-f`` on B), ``mu`` and ``G(mu)`` (``B_s`` is formed
+directly; no element tangent is needed) and one per-pair pass. With numba
+these are the compiled passes of :mod:`~skfem_reissner.interface_kernels`
+(writing into arrays kept between iterations; the geometric tangent is
+added to the element matrices in place), otherwise numpy versions (same
+results to round-off; ``COMPILED = False`` selects them). The interpolation
+between the end points is one object for both, :class:`_EndPoints`.
 """
 
 from __future__ import annotations
@@ -395,6 +422,61 @@ class _Grouping:
             self.unique.size, *shape)
 
 
+def _element_state(comp, state, elems: np.ndarray):
+    """``r_a, q_a, Gamma, kappa`` of the elements ``elems``, per element (rows)."""
+    ea = comp.ea[elems]
+    return (state.positions[:, ea].T, state.quaternions[:, ea].T, state.strains[:, elems].T,
+            state.curvatures[:, elems].T)
+
+
+class _EndPoints:
+    """The end points of the elements that carry bond points, and the linear
+    interpolation of the bond points between them.
+
+    Every element with bond points contributes its two end points (``xi`` 0
+    and 1, at the section offset of its points), in the order of
+    ``numpy.unique`` of the elements, end a first. A bond point at ``xi`` of
+    its element moves as ``p = (1 - xi) p_0 + xi p_1`` (see the module
+    docstring); :meth:`interpolate` forms that (and anything linear in the
+    end points' unknowns, such as their derivatives), :meth:`spread` is its
+    transpose (the point forces on the end points).
+
+    Examples
+    --------
+    >>> e = _EndPoints(np.array([3, 1, 3]), np.array([0.25, 0.5, 1.0]), np.zeros((3, 3)))
+    >>> e.elems.tolist(), e.xi.tolist()
+    ([1, 1, 3, 3], [0.0, 1.0, 0.0, 1.0])
+    >>> e.interpolate(np.array([0.0, 2.0, 4.0, 8.0])).tolist()
+    [5.0, 1.0, 8.0]
+    >>> e.spread(np.array([[1.0], [1.0], [1.0]])).ravel().tolist()
+    [0.5, 0.5, 0.75, 1.25]
+    """
+
+    def __init__(self, elems: np.ndarray, xi: np.ndarray, offsets: np.ndarray) -> None:
+        unique, first, inverse = np.unique(elems, return_index=True, return_inverse=True)
+        self.elems = np.repeat(unique, 2)
+        self.xi = np.tile([0.0, 1.0], unique.size)
+        self.offsets = np.repeat(offsets[first], 2, axis=0)
+        self.first = 2 * inverse
+        self.c = np.asarray(xi, dtype=float)
+        n, nv = elems.size, self.elems.size
+        cols = np.arange(n)
+        self._spread = csr_matrix(
+            (np.concatenate([1.0 - self.c, self.c]),
+             (np.concatenate([self.first, self.first + 1]), np.concatenate([cols, cols]))),
+            shape=(nv, n))
+
+    def interpolate(self, values: np.ndarray) -> np.ndarray:
+        """``(1 - xi) v_0 + xi v_1`` per bond point; ``values`` (nv, ...) per end point."""
+        c = self.c.reshape((-1,) + (1,) * (values.ndim - 1))
+        return (1.0 - c) * values[self.first] + c * values[self.first + 1]
+
+    def spread(self, values: np.ndarray) -> np.ndarray:
+        """Transpose of :meth:`interpolate`: values (n, ...) of the points summed on the ends."""
+        flat = values.reshape(values.shape[0], -1)
+        return np.asarray(self._spread @ flat).reshape((self.elems.size,) + values.shape[1:])
+
+
 class CompiledInterface:
     """Integration points of one interface, with residual and tangent."""
 
@@ -447,22 +529,15 @@ class CompiledInterface:
         self.weight = weight[mask]
         self.arclength = arclength[mask]
         self.offset_a = np.broadcast_to(spec.offset_a, (self.npoints, 3)).copy()
-        self.p0_a = pA0[mask]
         self.R0_a = kin0["Rx"][mask]
-        if self.foundation:
-            self.gap0 = np.zeros((self.npoints, 3))
-        else:
+        if not self.foundation:
             ob = model.element_slice(spec.beam_b).start
             self.elem_b = ob + eb[mask]
             self.xi_b = xib[mask]
             self.offset_b = np.broadcast_to(spec.offset_b, (self.npoints, 3)).copy()
-            self.p0_b = pB0[mask]
-            self.gap0 = self.p0_b - self.p0_a
         if spec.frame not in ("global", "interface"):
             raise ValueError(f"frame must be 'global' or 'interface', got {spec.frame!r}")
         self.local = spec.frame == "interface"
-        if self.local:
-            self.gap0_local = np.einsum("nji,nj->ni", self.R0_a, self.gap0)
         self.history = self.law.initial_history(self.npoints)
         if self.foundation:
             self._elems, self._xi, self._offsets = self.elem_a, self.xi_a, self.offset_a
@@ -470,8 +545,26 @@ class CompiledInterface:
             self._elems = np.concatenate([self.elem_a, self.elem_b])
             self._xi = np.concatenate([self.xi_a, self.xi_b])
             self._offsets = np.concatenate([self.offset_a, self.offset_b])
-        # elements of A and B are disjoint (two different beams)
-        self.group = _Grouping(self._elems)
+        # the bond points move with the end points of their elements (see the
+        # module docstring); their initial positions, and the initial gap, are
+        # those of the interpolation too
+        self.ends = _EndPoints(self._elems, self._xi, self._offsets)
+        e = self.ends
+        p0 = e.interpolate(interior_point_kinematics(
+            comp.geometry, e.elems, e.xi, e.offsets, *_element_state(comp, comp.initial, e.elems)
+        )["p"])
+        m = self.npoints
+        self.p0_a = p0[:m]
+        if self.foundation:
+            self.gap0 = np.zeros((m, 3))
+        else:
+            self.p0_b = p0[m:]
+            self.gap0 = self.p0_b - self.p0_a
+        if self.local:
+            self.gap0_local = np.einsum("nji,nj->ni", self.R0_a, self.gap0)
+        # elements of A and B are disjoint (two different beams); the
+        # per-element terms are those of the end points
+        self.group = _Grouping(e.elems)
         ug = self.group.unique
         self.unique_dofs = comp.edofs[ug]  # global dofs of the interface's elements
         g = comp.geometry
@@ -494,30 +587,38 @@ class CompiledInterface:
             self.pair_dofs = ed[self.elem_a[first]]
 
     # -- kinematics --------------------------------------------------------
-    def _kin(self, comp, state, elems, xi, offset):
+    def _kin(self, comp, state, elems, xi, offset, store="_store", frames=None):
         if _compiled():
-            if not hasattr(self, "_store"):
-                self._store = {}
+            if not hasattr(self, store):
+                setattr(self, store, {})
             # the compiled passes form the derivatives they need themselves, and
             # the point frames only in the interface frame
             return interface_kernels.point_kinematics(
-                comp.geometry, comp.ea, state, elems, xi, offset, self._store, jacobian=False,
-                frames=self.local)
-        r, q = state.positions, state.quaternions
-        ea = comp.ea[elems]
-        return interior_point_kinematics(
-            comp.geometry, elems, xi, offset, r[:, ea].T, q[:, ea].T,
-            state.strains[:, elems].T, state.curvatures[:, elems].T,
-        )
+                comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store),
+                jacobian=False, frames=self.local if frames is None else frames)
+        return interior_point_kinematics(comp.geometry, elems, xi, offset,
+                                         *_element_state(comp, state, elems))
 
     def _kin_all(self, comp, state):
-        """Kinematics of the points of both sides in one pass (A first, then B)."""
-        kin = self._kin(comp, state, self._elems, self._xi, self._offsets)
-        if self.foundation:
-            return kin, kin, None
+        """Kinematics of the end points, and of the bond points of A and B.
+
+        Returns ``(kin, kA, kB)``: ``kin`` of the end points (both sides, as
+        :attr:`ends` lists them), ``kA`` and ``kB`` the bond points of each
+        side (``kB`` None for a foundation): their positions ``p``
+        (interpolated between the end points); in the interface frame ``kA``
+        also has the frame of A at its points (``Rx``, ``x``, ``RaT_x``: the
+        element's own interior kinematics).
+        """
+        e = self.ends
+        kin = self._kin(comp, state, e.elems, e.xi, e.offsets)
+        pts = {"p": e.interpolate(kin["p"])}
         m = self.npoints
-        kA = {k: v[:m] for k, v in kin.items()}
-        kB = {k: v[m:] for k, v in kin.items()}
+        kA = {k: v[:m] for k, v in pts.items()}
+        kB = None if self.foundation else {k: v[m:] for k, v in pts.items()}
+        if self.local:
+            fr = self._kin(comp, state, self.elem_a, self.xi_a, self.offset_a,
+                           store="_store_frames", frames=True)
+            kA.update({k: fr[k] for k in ("Rx", "x", "RaT_x")})
         return kin, kA, kB
 
     def _gaps(self, comp, state):
@@ -664,8 +765,10 @@ class CompiledInterface:
         fA = w * t
         D = self.weight[:, None, None] * Kt
         m = self.npoints
-        # both sides at once: points of A, then of B (force -fA)
+        # both sides at once: points of A, then of B (force -fA), spread on
+        # the end points of their elements
         f = fA if self.foundation else np.concatenate([fA, -fA])
+        fe = self.ends.spread(f)
         elems = self._elems
         # per element: Q = d(P^T f) - G(mu), Kg = -W^T Q W, W = [I; -X1]
         grouping = self.group
@@ -680,27 +783,50 @@ class CompiledInterface:
             X = np.ascontiguousarray(X, dtype=float)
             Kt = np.zeros((comp.model.nelems, 12, 12)) if K is None else K
             # the per-element pass also writes the rows of the pair blocks
+            # the per-element pass writes the rows Pt (and constants) of the
+            # end points, one block each; the bond points' rows Pc of the pair
+            # blocks are their interpolation
+            ends = self._end_rows()
+            cel, mu = interface_kernels.element_terms(
+                kin, fe, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
+                state, X, Kt, self._store, rows=ends)
+            geo = [(uel, Kt[uel])] if K is None else []
             rows = interface_kernels.pair_rows(self._pairing.ptr, self._pairing.order,
                                                not self.foundation, self._store)
-            cel, mu = interface_kernels.element_terms(
-                kin, f, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
-                state, X, Kt, self._store, rows=rows)
-            geo = [(uel, Kt[uel])] if K is None else []
+            interface_kernels.interpolate_rows(ends, rows, self.ends.first, self.ends.c, m)
             pair, res, const = interface_kernels.pair_terms(
                 rows, X, elems, m, not self.foundation, D, fA, RxT, Cth,
                 self._pairing.ptr, self._pairing.order, self._store)
         else:
-            Jp = kin["Jp"]
-            Ps = Jp[:, :, 12:18]
-            Q = -grouping.sum(_point_load_tangent(kin, f))
-            PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, f))
+            Ps = kin["Jp"][:, :, 12:18]
+            Q = -grouping.sum(_point_load_tangent(kin, fe))
+            PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, fe))
             mu, G = self._end_force_terms(comp, state, PsTf, J)
             Q -= G
             Kg, cel = _project(Q, X, uel)
             geo = [(uel, Kg)]
+            Jp = self.ends.interpolate(kin["Jp"][:, :, :18])
             pair, res, const = self._pairs(Jp, X, m, D, fA, RxT, Cth)
         return {"geo": geo, "const_elem": [(uel, cel)], "mu": [(uel, mu)],
                 "pair": pair, "res": res, "pair_const": const}
+
+    def _end_rows(self) -> dict[str, np.ndarray]:
+        """Arrays into which the per-element pass writes the end points' rows.
+
+        The rows ``Pt`` (3 x 12, the nodal columns of its element) and the
+        constants ``cp`` of every end point, each in a pair block of its own
+        (:func:`~skfem_reissner.interface_kernels.pair_rows` with one point
+        per block, all on side A).
+        """
+        store = self._store
+        nv = self.ends.elems.size
+        if store.get("end_left") is None or store["end_left"].shape != (nv, 3, 12):
+            store["end_left"] = np.zeros((nv, 3, 12))
+            store["end_cp"] = np.zeros((nv, 3))
+            store["end_pair"] = np.arange(nv, dtype=np.int64)
+            store["end_slot"] = np.zeros(nv, dtype=np.int64)
+        return {"left": store["end_left"], "cp": store["end_cp"],
+                "point_pair": store["end_pair"], "point_slot": store["end_slot"]}
 
     def _pairs(self, Jp, X, m, D, fA, RxT, Cth):
         """Numpy version of :func:`~skfem_reissner.interface_kernels.pair_terms`."""

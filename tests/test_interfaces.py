@@ -344,8 +344,12 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
     (|phi| = 2 pi (1 - gap), smallest singular value of T about gap): the
     compiled pass solves with the closed-form block inverses while T keeps
     rank above 1e-6, with an LU below, and matches the numpy LU in both
-    regimes. Tolerance: the unit round-off amplified by the condition of T,
-    1 / gap (measured 8e-15 and 3e-11 relative)."""
+    regimes. The bond points move with the element's end points, and the one
+    at x = L carries T(L Omega) in its force vector P_s^T f as B_s does (the
+    product B_s^-T P_s^T f cancels): between the closed-form inverses and the
+    LU the round-off is amplified by the condition of T squared, 1 / gap^2
+    (measured 1.4e-12 relative at gap 1e-3, 1.0e-8 at 1e-5); between two LUs
+    (gap 1e-8) by about 1 / gap (measured 2.2e-10)."""
     from skfem_reissner import interfaces
     from skfem_reissner.solver import _Compiled
 
@@ -368,4 +372,5 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
         mus[compiled] = o["mu"][0][1]
     assert np.all(np.isfinite(mus[True]))
     scale = np.abs(mus[False]).max()
-    assert np.abs(mus[True] - mus[False]).max() <= 1e-16 / gap * scale
+    bound = 1e-16 / gap**2 if gap > 1e-6 else 1e-16 / gap
+    assert np.abs(mus[True] - mus[False]).max() <= bound * scale

@@ -19,11 +19,30 @@ way: it keeps the points whose displacement exceeds every earlier one (the
 rising branch, through the peak, up to where the path turns back, then the
 final, post-snap branch from where it passes that displacement again) and
 joins the branches by a vertical drop; the computed force is interpolated
-linearly at the measured displacements. The residuals are computed minus
-measured force at the measured points, divided by the measured peak force
-(the largest magnitude). A comparison by arc length along the curves would
-pair the measured points with points of the snap-back that the test never
-passed through.
+at the measured displacements by piecewise cubic Hermite polynomials
+(monotone between the points, flat at a peak, so that the interpolation
+error near the peak, where the curve bends most, stays small as the path
+steps move with the scene's values). The peak located between the path
+points (the study row's ``displacement_at_peak`` and ``peak_force``) is put
+into the path, so that the computed peak does not depend on where the path
+steps happen to fall.
+
+Read that way, a computed curve that drops suddenly (a bond that breaks)
+jumps at a measured point as the drop moves past it with the scene's
+values, and a least-squares fit stops at such a jump. So where both curves
+drop suddenly (the measured force falls by more than half its peak between
+two points, the computed path snaps back), :func:`branch_forces` compares
+them branch by branch: the measured points before the measured drop with
+the computed path up to where it turns back (rising branch, peak, the short
+descending branch), those after it with the computed path after the drop,
+each branch held constant beyond its ends. The computed force at every
+measured point then changes continuously with the values. Without a
+sudden drop the two readings are the same.
+
+The residuals are computed minus measured force at the measured points,
+divided by the measured peak force (the largest magnitude). A comparison by
+arc length along the curves would pair the measured points with points of
+the snap-back that the test never passed through.
 
 Parameters and steps
 --------------------
@@ -70,6 +89,7 @@ from .study import Evaluation, evaluate, evaluate_on_one_thread
 __all__ = [
     "CalibrationResult",
     "add_calibrate_arguments",
+    "branch_forces",
     "calibrate",
     "calibrate_main",
     "force_at",
@@ -196,7 +216,8 @@ def _controlled(u: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(uu), np.array(ff)
 
 
-def force_at(displacement: Any, force: Any, at: Any) -> np.ndarray:
+def force_at(displacement: Any, force: Any, at: Any,
+             peak: tuple[float, float] | None = None) -> np.ndarray:
     """The force of a computed path at given displacements, as a displacement-controlled test sees it.
 
     The path's points are taken in their order; those whose displacement
@@ -204,8 +225,9 @@ def force_at(displacement: Any, force: Any, at: Any) -> np.ndarray:
     up to where the path turns back, then the branch beyond that
     displacement), the two joined by a vertical drop at the displacement
     where the path turned back (a point there gets the force before the
-    drop). The force is interpolated linearly between the kept points and
-    held constant beyond them.
+    drop). The force is interpolated between the kept points by monotone
+    piecewise cubic Hermite polynomials (between drops) and held constant
+    beyond them.
 
     Parameters
     ----------
@@ -213,6 +235,11 @@ def force_at(displacement: Any, force: Any, at: Any) -> np.ndarray:
         The computed path, in path order.
     at : array_like
         Displacements at which the force is wanted.
+    peak : (float, float), optional
+        ``(displacement, force)`` of the peak located between the path points
+        (a study row's ``displacement_at_peak`` and ``peak_force``), put into
+        the path next to its largest force, on the side of its larger
+        neighbour.
 
     Returns
     -------
@@ -236,14 +263,134 @@ def force_at(displacement: Any, force: Any, at: Any) -> np.ndarray:
     if u.size == 0 or u.size != f.size:
         raise ValueError(f"force_at: displacement and force must be non-empty and of one "
                          f"length, got {u.size} and {f.size}")
-    uu, ff = _controlled(u, f)
+    return _interp_hold(*_controlled(*_with_peak(u, f, peak)), x)
+
+
+#: A decrease between two successive measured points larger than this part
+#: of the measured peak force is a sudden drop (the bond breaking).
+DROP = 0.5
+
+
+def _interp_hold(uu: np.ndarray, ff: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """Piecewise cubic Hermite interpolation on non-decreasing ``uu``, held beyond its ends.
+
+    ``uu`` repeats a displacement at a vertical drop; the interpolation is
+    monotone (:class:`scipy.interpolate.PchipInterpolator`) on each piece
+    between drops, and a point at a drop gets the force before it.
+    """
+    from scipy.interpolate import PchipInterpolator
+
     if uu.size == 1:
         return np.full(x.shape, ff[0])
-    k = np.clip(np.searchsorted(uu, x, side="left"), 1, uu.size - 1)
-    du = uu[k] - uu[k - 1]
-    t = np.clip(np.divide(x - uu[k - 1], du, out=np.ones_like(x), where=du > 0), 0.0, 1.0)
-    return ff[k - 1] + t * (ff[k] - ff[k - 1])
+    xc = np.clip(x, uu[0], uu[-1])
+    k = np.clip(np.searchsorted(uu, xc, side="left"), 1, uu.size - 1)
+    out = ff[k - 1].copy()  # a drop's own segment: the force before it
+    drops = np.flatnonzero(np.diff(uu) == 0.0)
+    for s, e in zip(np.r_[0, drops + 1], np.r_[drops, uu.size - 1]):
+        inside = (k - 1 >= s) & (k <= e)
+        if e > s and np.any(inside):
+            out[inside] = PchipInterpolator(uu[s:e + 1], ff[s:e + 1])(xc[inside])
+    return out
 
+
+def _with_peak(u: np.ndarray, f: np.ndarray,
+               peak: tuple[float, float] | None) -> tuple[np.ndarray, np.ndarray]:
+    """The path with its located peak put in, next to its largest force.
+
+    The peak lies on the path between the point of largest force and the
+    larger of its neighbours (in path order; its displacement may lie
+    beyond both when the path turns back there).
+    """
+    if peak is None or not (math.isfinite(peak[0]) and math.isfinite(peak[1])) or u.size < 2:
+        return u, f
+    c = int(np.argmax(f))
+    if peak[1] < f[c]:
+        return u, f
+    if c == 0:
+        a = 0
+    elif c == u.size - 1:
+        a = c - 1
+    else:
+        a = c if f[c + 1] >= f[c - 1] else c - 1
+    return np.insert(u, a + 1, peak[0]), np.insert(f, a + 1, peak[1])
+
+
+def branch_forces(displacement: Any, force: Any, measured_displacement: Any,
+                  measured_force: Any, peak: tuple[float, float] | None = None) -> np.ndarray:
+    """The force of a computed path at measured points, the sudden drop matched.
+
+    The comparison that :func:`calibrate` makes. Without a sudden drop in
+    both curves this is :func:`force_at`. Where both drop suddenly after
+    their peak (the measured force falls by more than half its peak between
+    two points, and the computed path snaps back, see :func:`force_at`),
+    the curves are compared branch by branch: the measured points before
+    the drop with the computed path up to where it turns back (the rising
+    branch, the peak and the short descending branch before the drop), the
+    measured points from the drop on with the computed path after the drop,
+    each branch held constant beyond its ends. So the computed force at
+    every measured point changes continuously with the scene's values even
+    where the computed drop moves past a measured point, where
+    :func:`force_at` jumps by the whole drop (a least-squares fit then stops
+    at the jump).
+
+    Parameters
+    ----------
+    displacement, force : array_like
+        The computed path, in path order.
+    measured_displacement, measured_force : array_like
+        The measured points, in the order of the test (displacement growing).
+    peak : (float, float), optional
+        ``(displacement, force)`` of the computed peak located between the
+        path points (a study row's ``displacement_at_peak`` and
+        ``peak_force``), put into the path next to its largest force, on
+        the side of its larger neighbour.
+
+    Returns
+    -------
+    ndarray
+        One force per measured point.
+
+    Examples
+    --------
+    A computed path that snaps back at displacement 2 while the measured
+    force drops after 2.5: the measured point at 2.5 sees the force where
+    the path turned back, not the branch after the drop.
+
+    >>> u = [0.0, 1.0, 2.0, 1.5, 3.0, 4.0]
+    >>> f = [0.0, 2.0, 3.0, 0.5, 0.4, 0.2]
+    >>> mu, mf = [1.0, 2.5, 3.0, 4.0], [2.0, 3.2, 0.5, 0.3]
+    >>> branch_forces(u, f, mu, mf).tolist()
+    [2.0, 3.0, 0.4, 0.2]
+    >>> force_at(u, f, mu).round(3).tolist()
+    [2.0, 0.446, 0.4, 0.2]
+    """
+    u = np.asarray(displacement, dtype=float).ravel()
+    f = np.asarray(force, dtype=float).ravel()
+    mu = np.asarray(measured_displacement, dtype=float).ravel()
+    mf = np.asarray(measured_force, dtype=float).ravel()
+    if u.size == 0 or u.size != f.size:
+        raise ValueError(f"branch_forces: displacement and force must be non-empty and of one "
+                         f"length, got {u.size} and {f.size}")
+    if mu.size == 0 or mu.size != mf.size:
+        raise ValueError(f"branch_forces: the measured displacement and force must be "
+                         f"non-empty and of one length, got {mu.size} and {mf.size}")
+    sign = 1.0 if mf[int(np.argmax(np.abs(mf)))] >= 0 else -1.0
+    su, sf = _with_peak(u, sign * f, peak if sign > 0 else None)
+    uu, ff = _controlled(su, sf)
+    mine = sign * mf
+    p = int(np.argmax(mine))
+    fall = mine[p:-1] - mine[p + 1:]
+    c = int(np.argmax(ff))
+    # the computed drop: the first repeated displacement after the peak (see _controlled)
+    same = c + np.flatnonzero(np.diff(uu[c:]) == 0.0)
+    if fall.size == 0 or fall.max() <= DROP * mine[p] or same.size == 0:
+        return sign * _interp_hold(uu, ff, mu)
+    q = p + 1 + int(np.argmax(fall))
+    d = int(same[0])
+    out = np.empty(mu.size)
+    out[:q] = _interp_hold(uu[:d + 1], ff[:d + 1], mu[:q])
+    out[q:] = _interp_hold(uu[d + 1:], ff[d + 1:], mu[q:])
+    return sign * out
 
 def _reach(displacement: np.ndarray) -> tuple[float, float]:
     """Smallest displacement and largest one reached along a path."""
@@ -379,6 +526,15 @@ class _Budget(Exception):
 
 class _Stop(Exception):
     """The fit cannot go on (a Jacobian column fails both ways)."""
+
+
+class _Done(Exception):
+    """The remaining step is within a tenth of the standard errors: converged."""
+
+    def __init__(self, z: np.ndarray, remaining: float) -> None:
+        super().__init__()
+        self.z = z
+        self.remaining = remaining
 
 
 @contextmanager
@@ -529,6 +685,36 @@ def _intervals(variables: list[_Variable], x: list[float], jac: np.ndarray, cost
     return {v.path: (float(xi - h), float(xi + h)) for v, xi, h in zip(variables, x, half)}
 
 
+
+#: A fit has converged when the Gauss-Newton step that remains is at most this
+#: many standard errors of the fitted values (see :func:`_remaining_step`).
+REMAINING = 0.1
+
+
+def _remaining_step(jac: np.ndarray, r: np.ndarray, active: np.ndarray, m: int) -> float:
+    """The largest component of the Gauss-Newton step from ``r``, in standard errors.
+
+    The step ``-J^+ r`` over the values not held at a bound, each component
+    divided by its standard error ``sqrt(s^2 (J^T J)^-1_jj)``, ``s^2 = 2 cost
+    / (m - n)``. At a minimum of a smooth least-squares problem it vanishes;
+    a tenth of a standard error changes nothing the intervals can tell.
+    0 where it cannot be formed (no residual left, no degree of freedom).
+    """
+    free = np.asarray(active) == 0
+    dof = m - jac.shape[1]
+    cost2 = float(r @ r)
+    if not np.any(free) or dof < 1 or cost2 == 0.0 or not np.all(np.isfinite(jac)):
+        return 0.0
+    J = jac[:, free]
+    u, sv, vt = np.linalg.svd(J, full_matrices=False)
+    good = sv > (sv[0] * 1e-12 if sv.size and sv[0] > 0 else np.inf)
+    if not np.any(good):
+        return 0.0
+    step = -(vt[good].T / sv[good]) @ (u[:, good].T @ r)
+    se = np.sqrt(np.diag((vt[good].T / sv[good] ** 2) @ vt[good]) * cost2 / dof)
+    seen = se > 0
+    return float(np.max(np.abs(step[seen]) / se[seen])) if np.any(seen) else 0.0
+
 def _json_number(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
 
@@ -640,8 +826,11 @@ def calibrate(scene: str | Path | Mapping[str, Any] | Callable[..., Mapping[str,
     Bounded non-linear least squares (trust region reflective) on the
     residuals computed minus measured force at the measured displacements,
     relative to the measured peak force; the computed path is read as a
-    displacement-controlled test sees it (:func:`force_at`, see
-    :mod:`skfem_reissner.calibrate`).
+    displacement-controlled test sees it, a sudden drop branch by branch
+    (:func:`branch_forces`, see :mod:`skfem_reissner.calibrate`). It has
+    converged when the least-squares tolerances are met and the
+    Gauss-Newton step that remains is at most a tenth of the values'
+    standard errors (else it stopped at a kink and says so).
 
     Parameters
     ----------
@@ -758,7 +947,9 @@ def _fit(scene: Any, client: Any, variables: list[_Variable], x_start: list[floa
         first, last = _reach(u)
         if lo_u < first - tol or hi_u > last + tol:
             return None
-        return (force_at(u, f, mu) - mf) / scale
+        peak = (float(ev.row.get("displacement_at_peak", math.nan)),
+                float(ev.row.get("peak_force", math.nan)))
+        return (branch_forces(u, f, mu, mf, peak) - mf) / scale
 
     start = runs.run([params(np.array([v.to_z(x) for v, x in zip(variables, x_start)]))])[0]
     if start.curve is None or len(start.curve[0]) == 0:
@@ -817,9 +1008,17 @@ def _fit(scene: Any, client: Any, variables: list[_Variable], x_start: list[floa
                                 f"{variables[j].path}: {ev.row.get('message', '')}")
         J = np.column_stack([(c - base) / h for c, h in zip(cols, steps)])
         state["z"], state["jac"] = z.copy(), J
+        if stop_early:
+            # a value at a bound whose step points out of the bounds is held there
+            span = zhi - zlo
+            active = np.where(z <= zlo + 1e-10 * span, -1, np.where(z >= zhi - 1e-10 * span, 1, 0))
+            remaining = _remaining_step(J, base, active, mu.size)
+            if 2.0 * float(base @ base) > 1e-16 * base.size and remaining <= REMAINING:
+                raise _Done(z.copy(), remaining)
         return J
 
     converged = False
+    stop_early = True
     try:
         res = least_squares(fun, z0, jac=jac, bounds=(zlo, zhi), method="trf", x_scale=1.0,
                             ftol=1e-8, xtol=1e-8, gtol=1e-8, max_nfev=max_evaluations)
@@ -828,24 +1027,35 @@ def _fit(scene: Any, client: Any, variables: list[_Variable], x_start: list[floa
         message = str(res.message)
         # a step that stops moving at a kink of the curve's dependence on the
         # values (a drop passing a measured point) is not a minimum: the
-        # gradient J^T r is then not small against |J| |r|
-        grad = float(np.max(np.abs(res.jac.T @ res.fun))) if res.fun.size else 0.0
-        size = float(np.linalg.norm(res.jac, 2) * np.linalg.norm(res.fun))
-        if converged and 2.0 * res.cost > 1e-16 * res.fun.size and grad > 1e-3 * size:
+        # Gauss-Newton step from there is then not small against the values'
+        # standard errors
+        remaining = _remaining_step(res.jac, res.fun, res.active_mask, mu.size)
+        if converged and 2.0 * res.cost > 1e-16 * res.fun.size and remaining > REMAINING:
             converged = False
             message = (f"the fit stopped where the curve does not depend smoothly on the "
-                       f"values (gradient {grad / size:.2g} of its scale after '{message}'): "
-                       f"not a minimum; start closer (e.g. from the best row of a sweep), "
-                       f"fit fewer values or follow the path with a constant arc length")
+                       f"values (a Gauss-Newton step of {remaining:.2g} standard errors "
+                       f"remains after '{message}'): not a minimum; start closer (e.g. from "
+                       f"the best row of a sweep), fit fewer values or follow the path "
+                       f"with a constant arc length")
         if state["z"] is None or not np.array_equal(state["z"], z_best):
+            stop_early = False
             try:
                 jac(z_best)
             except (_Budget, _Stop):
                 state["jac"] = None
+    except _Done as done:
+        # statistically converged: further steps move the values by less than
+        # a tenth of their standard errors
+        z_best = done.z
+        converged = True
+        message = (f"the remaining Gauss-Newton step is {done.remaining:.2g} standard errors "
+                   f"of the values (at most {REMAINING:g})")
     except (_Budget, _Stop) as err:
         # the lowest cost seen; its intervals from the latest Jacobian (near it)
         z_best = best["z"]
-        message = (f"stopped after {runs.count} evaluations (max_evaluations)"
+        message = (f"stopped after {runs.count} evaluations (max_evaluations) with the "
+                   f"best values so far: raise max_evaluations, start closer (e.g. from "
+                   f"the best row of a sweep) or fit fewer values"
                    if isinstance(err, _Budget) else str(err))
     final = runs.cache[tuple(params(z_best).values())]
     r_best = residual(final)

@@ -9,11 +9,13 @@ import sys
 
 import numpy as np
 import pytest
+from scipy.interpolate import PchipInterpolator
 from strip_scene import scene_text
 
 from skfem_reissner.calibrate import (
     CalibrationResult,
     add_calibrate_arguments,
+    branch_forces,
     calibrate,
     calibrate_main,
     force_at,
@@ -72,11 +74,17 @@ def write_csv(path, u, f, header=("displacement", "force")):
 
 # -- reading the computed path -------------------------------------------------
 
-def test_force_at_monotone_path_is_linear_interpolation():
+def test_force_at_monotone_path_is_monotone_cubic_interpolation():
     u = np.array([0.0, 0.5, 1.5, 2.0, 4.0])
     f = np.array([0.0, 1.0, 3.0, 2.0, 0.5])
     x = np.linspace(0.0, 4.0, 17)
-    assert np.allclose(force_at(u, f, x), np.interp(x, u, f))
+    assert np.allclose(force_at(u, f, x), PchipInterpolator(u, f)(x))
+    assert np.allclose(force_at(u, f, u), f)  # through the path's points
+    # monotone between them: within the forces of the two ends of each segment
+    got = force_at(u, f, x)
+    k = np.clip(np.searchsorted(u, x), 1, u.size - 1)
+    assert np.all(got >= np.minimum(f[k - 1], f[k]) - 1e-12)
+    assert np.all(got <= np.maximum(f[k - 1], f[k]) + 1e-12)
     # held constant beyond the ends
     assert force_at(u, f, [-1.0, 5.0]).tolist() == [0.0, 0.5]
 
@@ -87,10 +95,24 @@ def test_force_at_snap_back_drops_onto_the_final_branch():
     f = [0.0, 2.0, 3.0, 2.8, 1.0, 0.8, 0.6, 0.4]
     got = force_at(u, f, [0.5, 1.5, 2.0, 2.25, 2.5, 2.5 + 1e-9, 3.0])
     # rising branch up to the turning point, the returning branch (1.0 at 1.5) never
-    assert got[:5].tolist() == pytest.approx([1.0, 2.5, 3.0, 2.9, 2.8])
+    rising = PchipInterpolator([0.0, 1.0, 2.0, 2.5], [0.0, 2.0, 3.0, 2.8])
+    assert got[:5] == pytest.approx(rising([0.5, 1.5, 2.0, 2.25, 2.5]))
+    assert got[2] == pytest.approx(3.0) and got[4] == pytest.approx(2.8)
     # just past the turning point: the final branch at 2.5 (0.7 between 0.8 and 0.6)
     assert got[5] == pytest.approx(0.7, abs=1e-6)
     assert got[6] == pytest.approx(0.6)
+
+
+def test_located_peak_is_put_into_the_path():
+    # the path's largest force 3 at u = 2; the located peak (2.2, 3.1) lies towards the
+    # larger neighbour (2.8 at u = 2.5): the force there is the peak's, and a point
+    # before the peak sees the rising branch through it
+    u = [0.0, 1.0, 2.0, 2.5, 3.0]
+    f = [0.0, 2.0, 3.0, 2.8, 1.0]
+    assert force_at(u, f, [2.2], peak=(2.2, 3.1))[0] == pytest.approx(3.1)
+    assert force_at(u, f, [2.2])[0] < 3.0
+    # a located value below the path's own largest force is not a peak: ignored
+    assert force_at(u, f, [2.2], peak=(2.2, 2.0))[0] == force_at(u, f, [2.2])[0]
 
 
 def test_force_at_two_snap_backs():
@@ -185,6 +207,8 @@ def test_noisy_curve_intervals_contain_the_true_values(scene, synthetic):
 def test_a_true_value_outside_the_bounds_ends_at_the_bound(scene, synthetic):
     r = calibrate(scene, synthetic, {K: (500.0, 1100.0), D0: (0.01, 0.2)}, workers=0,
                   max_evaluations=40)
+    # a minimum on the bound: the remaining step points out of the bounds
+    assert r.converged, r.message
     assert 500.0 <= r.parameters[K] <= 1100.0
     assert r.parameters[K] == pytest.approx(1100.0, rel=1e-4)
     assert 0.01 <= r.parameters[D0] <= 0.2
@@ -206,7 +230,7 @@ def test_parallel_jacobian_gives_the_same_fit(scene, synthetic):
     x0 = {K: 1.02 * TRUE[K], D0: 0.98 * TRUE[D0]}
     serial = calibrate(scene, synthetic, FIT, workers=0, x0=x0, max_evaluations=7)
     parallel = calibrate(scene, synthetic, FIT, workers=2, x0=x0, max_evaluations=7)
-    assert parallel.evaluations == serial.evaluations == 7
+    assert parallel.evaluations == serial.evaluations <= 7
     for p, v in TRUE.items():
         assert parallel.parameters[p] == pytest.approx(serial.parameters[p], rel=1e-8)
         assert parallel.ci95[p] == pytest.approx(serial.ci95[p], rel=1e-6)
@@ -297,6 +321,44 @@ def test_snap_back_curve_is_fitted_as_a_displacement_controlled_test():
     assert r.parameters["k"] == pytest.approx(2.0, rel=1e-6)
     assert r.parameters["d0"] == pytest.approx(0.25, rel=1e-6)
     assert r.path[0].size == 201  # the whole path, snap-back included
+
+
+def _breaking(k, d0):
+    """A curve that peaks at d0, turns back at 1.04 d0 and drops to zero (a bond breaking)."""
+    s = np.linspace(0.0, 1.0, 301)
+    a, b = 0.3, 0.4  # the rising branch ends at s = a, the snap-back at s = b
+    turn = 1.04 * d0
+    u = np.where(s < a, turn * s / a, np.where(s < b, turn - (s - a) / (b - a) * 0.5 * d0,
+                                               0.54 * d0 + (s - b) / (1 - b) * (1 - 0.54 * d0)))
+    rising = k * d0 * np.sin(0.5 * np.pi * np.minimum(u, 2 * d0) / d0)
+    force = np.where(s < a, rising, np.where(s < b, rising * (b - s) / (b - a), 0.0))
+    return {"curve": (u, force)}
+
+
+def test_sudden_drop_moves_continuously_past_measured_points():
+    # the computed drop (at 1.04 d0) passes the measured point at 0.26 as d0 goes
+    # from 0.245 to 0.255: force_at jumps there by the whole peak, branch_forces does not
+    mu = np.linspace(0.02, 0.8, 40)
+    mf = force_at(*_breaking(2.0, 0.25)["curve"], mu)
+    d0 = np.linspace(0.245, 0.255, 201)
+    branch = np.array([branch_forces(*_breaking(2.0, d)["curve"], mu, mf) for d in d0])
+    plain = np.array([force_at(*_breaking(2.0, d)["curve"], mu) for d in d0])
+    peak = 2.0 * 0.25
+    assert np.max(np.abs(np.diff(plain, axis=0))) > 0.5 * peak
+    # smooth in d0: a step of 5e-5 in d0 moves the forces by at most a few 1e-4 of the peak
+    assert np.max(np.abs(np.diff(branch, axis=0))) < 1e-3 * peak
+    # at the measured curve's own values the comparison is exact
+    assert branch_forces(*_breaking(2.0, 0.25)["curve"], mu, mf) == pytest.approx(mf, abs=1e-12)
+
+
+def test_sudden_drop_curve_is_fitted():
+    mu = np.linspace(0.02, 0.8, 40)
+    mf = force_at(*_breaking(2.0, 0.25)["curve"], mu)
+    r = calibrate(_breaking, (mu, mf), {"k": (0.5, 10.0), "d0": (0.1, 0.6)}, workers=0,
+                  x0={"k": 1.5, "d0": 0.3}, max_evaluations=40)
+    assert r.converged, r.message
+    assert r.parameters["k"] == pytest.approx(2.0, rel=1e-6)
+    assert r.parameters["d0"] == pytest.approx(0.25, rel=1e-6)
 
 
 def test_failing_trial_points_are_rejected():

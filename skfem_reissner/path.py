@@ -283,7 +283,7 @@ class _ModelPath:
     def converged(self, state, lam, it, dprev):
         """(linearization, converged, message) at a state."""
         comp, settings = self.comp, self.settings
-        lin = _linearize(comp, state, lam, self.fast, settings.kernel)
+        lin = _linearize(comp, state, lam, self.fast, settings.kernel, load_rates=True)
         if it == 0:
             lin.targets = comp.targets(lam, state)
             return lin, False, ""
@@ -297,6 +297,9 @@ class _ModelPath:
         """Increment ``a`` at fixed load factor and ``b`` per unit load factor."""
         comp, rates = self.comp, self.rates
         rhs_b = comp.load_rate(state)
+        if lin.rate_nodal is not None:
+            # distributed loads act inside the elements: their condensed rate
+            rhs_b -= np.bincount(comp.edofs.ravel(), lin.rate_nodal.ravel(), comp.model.ndofs)
         if np.any(rates):
             for dofs, mats in lin.groups:
                 rhs_b -= np.bincount(dofs.ravel(), block_matvec(mats, rates[dofs]).ravel(),
@@ -315,6 +318,11 @@ class _ModelPath:
     def update(self, state, lin, dx):
         """Apply a nodal increment (element unknowns recovered)."""
         return _recover(self.comp, state, lin, dx)
+
+    def update_with_load(self, state, lin, dx, dlam):
+        """Apply a nodal increment with the load factor's step ``dlam``: the
+        element unknowns follow both (distributed loads act inside the elements)."""
+        return _recover(self.comp, state, lin, dx, dlam)
 
     def newton(self, state, lam, lam_from=None):
         """Plain Newton solve at a fixed load factor from a state converged at
@@ -411,7 +419,10 @@ def _arc_step(problem, state, lam, ds, direction, max_iterations, constraint):
             # the root that does not turn back along the path
             dlam = max(roots, key=lambda r: np.dot(u + r * bT, DuT))
         dx = a + dlam * b
-        state, dprev = problem.update(state, lin, dx)
+        if hasattr(problem, "update_with_load"):
+            state, dprev = problem.update_with_load(state, lin, dx, dlam)
+        else:
+            state, dprev = problem.update(state, lin, dx)
         lam = lam + dlam
         Du = Du + dx
     return state, lam, max_iterations, False, None, (
@@ -601,6 +612,8 @@ def follow_path(problem, state, arc: ArcLengthSettings, max_iterations: int,
         Provides ``converged(state, lam, it, dprev)``, ``solve_ab(state,
         lin)``, ``norm_part(v)``, ``update(state, lin, dx)`` and
         ``newton(state, lam, lam_from)`` (see :class:`_ModelPath`). Optional hooks:
+        ``update_with_load(state, lin, dx, dlam)``, used instead of ``update``
+        (unknowns that are not in ``dx`` but move with the load factor),
         ``state_change(old, new) -> float or (float, str)`` (a measure of
         how much the state changed in one step, bounded by
         ``arc.max_state_change``; the string says where), ``save() ->
@@ -904,8 +917,10 @@ def solve_path(
     Parameters
     ----------
     model : Model
-        Without distributed loads (their load-factor derivative acts inside
-        the elements and is not part of this routine).
+        Distributed loads (:meth:`Model.distributed_force`, ``distributed_moment``) scale with the
+        load factor like the point loads; their load-factor derivative acts
+        inside the elements and enters the path through the condensation
+        (the element equations are then evaluated with numpy).
     settings : NewtonSettings, optional
         Tolerances; ``max_iterations`` bounds the corrector.
     arc : ArcLengthSettings, optional
@@ -973,8 +988,6 @@ def solve_path(
         raise ValueError(f"max_state_change must be positive, got {arc.max_state_change}")
     t0 = time.perf_counter()
     comp = _Compiled(model)
-    if comp.dl_elem.size:
-        raise ValueError("solve_path does not take distributed loads; use solve()")
     msg = _mechanism_message(model, comp)
     if msg:
         raise MechanismError(msg)

@@ -688,8 +688,14 @@ class _Compiled:
         """Derivative of the nodal loads with respect to the load factor."""
         return self.load_vector(1.0, state)
 
-    def equations(self, state: State, lam: float, tangent: bool = True):
-        """Element residuals and tangents (with interior loads) at a state."""
+    def equations(self, state: State, lam: float, tangent: bool = True,
+                  load_rate: bool = False):
+        """Element residuals and tangents (with interior loads) at a state.
+
+        With ``load_rate`` also the derivative of the residuals with respect
+        to the load factor, (nelems, 24): the distributed loads' share at a
+        load factor of 1 (they enter linearly).
+        """
         r, q = state.positions, state.quaternions
         ea, eb = self.ea, self.eb
         g, J = element_equations(
@@ -698,16 +704,22 @@ class _Compiled:
             state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
             tangent=tangent,
         )
-        if self.dl_elem.size and lam != 0.0:
+        g_rate = np.zeros_like(g) if load_rate else None
+        if self.dl_elem.size and (lam != 0.0 or load_rate):
             e = self.dl_elem
             kin = interior_point_kinematics(
                 self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
                 r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
             )
-            gl, Jl = interior_point_load(kin, lam * self.dl_force, lam * self.dl_moment, tangent)
-            np.add.at(g, e, gl)
+            # linear in the load: the share at load factor 1 is the rate
+            gl, Jl = interior_point_load(kin, self.dl_force, self.dl_moment, tangent)
+            np.add.at(g, e, lam * gl)
             if tangent:
-                np.add.at(J, e, Jl)
+                np.add.at(J, e, lam * Jl)
+            if load_rate:
+                np.add.at(g_rate, e, gl)
+        if load_rate:
+            return g, J, g_rate
         return g, J
 
     # --- compiled element kernel (fast_kernels) -----------------------------
@@ -917,25 +929,44 @@ class _Linearization:
     const: np.ndarray
     mu: np.ndarray | None
     worst: str = ""
+    #: with distributed loads on a path: the condensed element residuals'
+    #: derivative with respect to the load factor, (nelems, 12), and the
+    #: element unknowns' increment per unit load factor at fixed nodes, (nelems, 12)
+    rate_nodal: np.ndarray | None = None
+    rate_interior: np.ndarray | None = None
 
 
 def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
-               kernel: str = "auto") -> _Linearization:
-    """Element equations, condensation, loads and interfaces at a state."""
+               kernel: str = "auto", load_rates: bool = False) -> _Linearization:
+    """Element equations, condensation, loads and interfaces at a state.
+
+    ``load_rates`` (path following of a model with distributed loads) adds
+    the condensed load-factor derivatives ``rate_nodal`` and ``rate_interior``.
+    """
+    load_rates = load_rates and comp.dl_elem.size > 0
+    rate_nodal = rate_interior = None
     if fast:
         g, K, f, X = comp.element_system(state, lam, kernel)
         J = None  # only the interfaces need it, and they take the numpy path
+    elif load_rates:
+        g, J, g_rate = comp.equations(state, lam, load_rate=True)
     else:
         g, J = comp.equations(state, lam)
     if not fast:
         locked = closure_rank_loss(comp.geometry, state.curvatures.T)
         K, f, X = condense(g, J, locked, comp.compliance)
+        if load_rates:
+            # the same condensation of the rate: J_yy^-1 dg_y/dlam and
+            # dg_x/dlam - J_xy J_yy^-1 dg_y/dlam
+            _, rate_nodal, Xr = condense(g_rate, J, locked, comp.compliance)
+            rate_interior = Xr[:, :, 12]
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
-    return _Linearization(g, K, f, X, F, R, groups, const, mu)
+    return _Linearization(g, K, f, X, F, R, groups, const, mu,
+                          rate_nodal=rate_nodal, rate_interior=rate_interior)
 
 
 #: Round-off allowance: a residual counts as at the floor of double precision
@@ -1114,10 +1145,13 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
 
 
 def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
-             dlam_X: np.ndarray | None = None):
-    """Element increments from the nodal ones and the updated state."""
+             dlam: float = 0.0):
+    """Element increments from the nodal ones (and the load factor's step
+    ``dlam`` where the element unknowns depend on it) and the updated state."""
     dloc = dx[comp.edofs]
     dy = -(lin.X[:, :, 12] + np.einsum("nij,nj->ni", lin.X[:, :, :12], dloc))
+    if dlam and lin.rate_interior is not None:
+        dy -= dlam * lin.rate_interior
     d6 = dx.reshape(-1, 6)
     return apply_increment(state, d6.T, dy.T), (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
 

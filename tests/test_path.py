@@ -136,3 +136,39 @@ def test_progress_is_reported_for_every_step():
     result = sr.solve(model, steps=3, progress=lambda *a: seen.append(a))
     assert [s[0] for s in seen] == list(range(len(result.load_factors)))
     assert seen[-1][1] == 1.0
+
+
+def _arch(lam=1.0, n=16):
+    """A shallow pinned arch (radius 10, opening 0.4 rad, rise 0.2) under its own
+    weight and a point load at the crown, both scaled by ``lam``."""
+    a = 0.2
+    mesh = sr.arc_mesh(10.0, 2 * a, n, tangent=(np.cos(a), np.sin(a), 0), normal=(0, 0, -1))
+    beam = sr.Beam(mesh, sr.Section(1e4, 1e4, 1e4, 50.0, 100.0, 100.0))
+    model = sr.Model([beam])
+    model.pin(beam, "start")
+    model.pin(beam, "end")
+    model.fix(beam, "start", [3, 4])
+    model.distributed_force(beam, [0.0, -5.0 * lam, 0.0])
+    model.force(beam, n // 2, [0.0, -20.0 * lam, 0.0])
+    return model, beam
+
+
+def test_arc_length_with_distributed_loads_through_a_snap_through():
+    model, _ = _arch()
+    r = sr.solve_path(model, max_load_factor=3.0)
+    assert r.converged, r.message
+    lam = np.asarray(r.load_factors)
+    # the load factor turns at the snap-through and then rises to the end
+    assert len(r.located_limits) >= 1 and np.any(np.diff(lam) < 0)
+    assert lam[-1] == pytest.approx(3.0)
+    assert 0.4 < r.located_limits[0].load_factor < 0.6
+    # the load factor's derivative of the self-weight enters the predictor and the
+    # corrector (through the condensation): a few corrector iterations per point
+    assert max(r.iterations[1:]) <= 5
+    # every point is the equilibrium that load control reaches at its load factor
+    # (before the limit on the primary branch, at the end on the snapped-through one)
+    for i in (5, 10, len(r.states) - 1):
+        ref_model, ref_beam = _arch(float(lam[i]))
+        ref = sr.solve(ref_model)
+        assert ref.converged
+        assert np.abs(ref.positions(ref_beam) - r.states[i].positions).max() < 1e-9

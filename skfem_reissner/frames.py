@@ -24,9 +24,13 @@ mesh:
   points to the centre of curvature wherever the curve turns the same way as
   at that triple.  For the default :func:`~skfem_reissner.meshes.arc_mesh`
   ``G3 = +z`` and ``G2`` points to the centre;
+* a mesh made by :func:`~skfem_reissner.arc_mesh` or
+  :func:`~skfem_reissner.helix_mesh` (also with a single element): the arc's
+  plane normal ``normal``, the helix's ``axis`` (so ``G3`` is the binormal of
+  the helix about any axis, and its frames turn at a constant rate);
 * any other (non-planar) curve: ``d = +z``.  For a helix about z this gives
   ``G2`` pointing to the axis and ``G3`` the binormal of the helix.  For
-  helices about another axis pass ``reference=axis``.  A node whose tangent
+  helices about another axis read from a file pass ``reference=axis``.  A node whose tangent
   is parallel to z raises :class:`ValueError`.
 """
 
@@ -37,7 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from skfem import MeshLine1
 
 from . import _checks
-from .meshes import chain_nodes, mesh_length, validate_line_mesh
+from .meshes import chain_nodes, curve_geometry, mesh_length, validate_line_mesh
 
 __all__ = [
     "frame_matrices",
@@ -88,7 +92,11 @@ def _chain_tangents(P: NDArray[np.float64]) -> NDArray[np.float64]:
 def node_tangents(mesh: MeshLine1) -> NDArray[np.float64]:
     """Unit tangents of the centre line at the nodes.
 
-    The tangent at an interior node is the tangent of the circle through the
+    A mesh made by :func:`~skfem_reissner.line_mesh`,
+    :func:`~skfem_reissner.arc_mesh` or :func:`~skfem_reissner.helix_mesh`
+    carries the exact tangents of its curve (see
+    :func:`~skfem_reissner.meshes.curve_geometry`); they are returned.
+    Otherwise the tangent at an interior node is the tangent of the circle through the
     node and its two neighbours along the chain; at the end nodes it is the
     tangent of the circle through the first (last) three nodes.  Collinear
     triples give the chord direction and a two-node mesh gives its chord.  The
@@ -118,6 +126,9 @@ def node_tangents(mesh: MeshLine1) -> NDArray[np.float64]:
            [ 0.,  0.]])
     """
     validate_line_mesh(mesh)
+    exact = curve_geometry(mesh)
+    if exact is not None:
+        return exact.tangents.copy()
     order = chain_nodes(mesh)
     T = np.empty((3, mesh.p.shape[1]))
     T[:, order] = _chain_tangents(np.asarray(mesh.p, dtype=np.float64)[:, order])
@@ -126,6 +137,9 @@ def node_tangents(mesh: MeshLine1) -> NDArray[np.float64]:
 
 def _default_reference(mesh: MeshLine1) -> NDArray[np.float64]:
     """The default reference direction, see the module docstring."""
+    exact = curve_geometry(mesh)
+    if exact is not None and exact.reference is not None:
+        return exact.reference
     order = chain_nodes(mesh)
     P = np.asarray(mesh.p, dtype=np.float64)[:, order]
     tol = FLATNESS_RTOL * mesh_length(mesh)

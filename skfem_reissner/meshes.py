@@ -8,6 +8,16 @@ and ``"end"`` (the last node).  They are stored as facet index arrays, not
 found by coordinates, so they stay distinct even when the first and the last
 node coincide (a closed ring).
 
+The generators (:func:`line_mesh`, :func:`arc_mesh`, :func:`helix_mesh`)
+also carry the exact unit tangents of the curve at the nodes and its natural
+reference direction for the cross-section (the plane normal of an arc, the
+axis of a helix) as a :class:`CurveGeometry` (see :func:`curve_geometry`);
+:func:`skfem_reissner.node_tangents` and the default frames use them, so a
+:class:`skfem_reissner.Beam` on one element per arc or helix reproduces the
+curve, its length and its initial curvature and twist exactly. Meshes read
+from files, built by :func:`polyline_mesh` or changed afterwards (any
+point moved) carry none: their tangents are estimated from the nodes.
+
 Note that ``skfem.Basis(mesh, element)`` without a mapping treats a line mesh
 as 1-D and ignores the y and z coordinates; integrate with
 :func:`skfem_reissner.mapping.line_basis` instead.
@@ -24,8 +34,10 @@ from skfem import MeshLine1
 from . import _checks
 
 __all__ = [
+    "CurveGeometry",
     "arc_mesh",
     "chain_nodes",
+    "curve_geometry",
     "element_lengths",
     "helix_mesh",
     "line_mesh",
@@ -241,6 +253,60 @@ def validate_line_mesh(mesh: MeshLine1, chain: bool = True) -> None:
             )
 
 
+
+class CurveGeometry:
+    """The exact tangents of a generated curve at its nodes.
+
+    Attributes
+    ----------
+    points : ndarray, shape (3, nnodes)
+        The node coordinates the tangents belong to (a copy).
+    tangents : ndarray, shape (3, nnodes)
+        Unit tangents, from ``"start"`` towards ``"end"``.
+    reference : ndarray, shape (3,) or None
+        The curve's natural reference direction for ``G3`` (plane normal,
+        helix axis), or None for the default rule of
+        :mod:`skfem_reissner.frames`.
+    """
+
+    def __init__(self, points: NDArray[np.float64], tangents: NDArray[np.float64],
+                 reference: NDArray[np.float64] | None) -> None:
+        self.points = np.array(points, dtype=np.float64)
+        self.tangents = tangents / np.linalg.norm(tangents, axis=0, keepdims=True)
+        self.reference = None if reference is None else np.array(reference, dtype=np.float64)
+
+
+def _carry(mesh: MeshLine1, tangents: NDArray[np.float64],
+           reference: NDArray[np.float64] | None = None) -> MeshLine1:
+    mesh.curve_geometry = CurveGeometry(mesh.p, tangents, reference)
+    return mesh
+
+
+def curve_geometry(mesh: MeshLine1) -> CurveGeometry | None:
+    """The exact curve data a generated mesh carries, or None.
+
+    None for meshes that carry none (read from files, :func:`polyline_mesh`)
+    and for meshes whose points changed since they were generated.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = arc_mesh(3.0, np.pi / 2, 1)
+    >>> np.round(curve_geometry(m).tangents, 12) + 0.0
+    array([[1., 0.],
+           [0., 1.],
+           [0., 0.]])
+    >>> curve_geometry(polyline_mesh([[0, 0, 0], [1, 0, 0]])) is None
+    True
+    """
+    data = getattr(mesh, "curve_geometry", None)
+    if not isinstance(data, CurveGeometry):
+        return None
+    p = np.asarray(mesh.p)
+    if p.shape != data.points.shape or not np.array_equal(p, data.points):
+        return None
+    return data
+
 def _chain_mesh(
     p: NDArray[np.float64], subdomains: Mapping[str, NDArray[np.integer]] | None = None
 ) -> MeshLine1:
@@ -286,7 +352,8 @@ def line_mesh(start: ArrayLike, end: ArrayLike, nelems: int) -> MeshLine1:
     s = np.linspace(0.0, 1.0, n + 1)
     p = a[:, None] + (b - a)[:, None] * s[None, :]
     p[:, -1] = b
-    return _chain_mesh(p)
+    return _carry(_chain_mesh(p), np.repeat(((b - a) / np.linalg.norm(b - a))[:, None],
+                                            n + 1, axis=1))
 
 
 def arc_mesh(
@@ -350,7 +417,8 @@ def arc_mesh(
         + r * np.sin(phi)[None, :] * tvec[:, None]
     )
     p[:, 0] = x0
-    return _chain_mesh(p)
+    tangents = np.sin(phi)[None, :] * bvec[:, None] + np.cos(phi)[None, :] * tvec[:, None]
+    return _carry(_chain_mesh(p), tangents, nvec)
 
 
 def helix_mesh(
@@ -423,7 +491,9 @@ def helix_mesh(
         + r * np.sin(phi)[None, :] * e2[:, None]
         + (float(pitch) * phi / (2.0 * np.pi))[None, :] * avec[:, None]
     )
-    return _chain_mesh(p)
+    tangents = (r * (-np.sin(phi)[None, :] * e1[:, None] + np.cos(phi)[None, :] * e2[:, None])
+                + (float(pitch) / (2.0 * np.pi)) * avec[:, None])
+    return _carry(_chain_mesh(p), tangents, avec)
 
 
 def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:

@@ -574,7 +574,11 @@ class Model:
             Section offset of the points (material basis, e.g. the bottom
             face ``(0, 0, -h/2)``); default the centroid.
         order : int
-            Gauss points per element, 1 to 8.
+            Gauss points per element, 1 to 8. The points move with the ends
+            of their element (the linear interpolation of the element's two
+            end points, see :mod:`skfem_reissner.interfaces`), so the default
+            2 integrates a linear law exactly; 1 leaves a displacement that
+            alternates from node to node unresisted by the law.
 
         Returns
         -------
@@ -623,7 +627,12 @@ class Model:
         cutoff : float, optional
             Largest initial distance of a bonded pair (positive).
         order : int
-            Gauss points per element of layer A, 1 to 8.
+            Gauss points per element of layer A, 1 to 8. The points on both
+            layers move with the ends of their elements (the linear
+            interpolation of the elements' end face points, which keeps a
+            stiff bond from locking, see :mod:`skfem_reissner.interfaces`),
+            so the default 2 integrates a linear law exactly; 1 leaves a gap
+            that alternates from node to node unresisted by the law.
 
         Returns
         -------

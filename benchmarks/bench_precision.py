@@ -752,6 +752,14 @@ def markdown(report):
            "accepts a state when the position increment is below `displacement_tol` x model "
            "size (1e-10, absolute) and the residual cannot fall further against the 1e9 "
            "penalty springs, so tiny displacements are resolved only to that absolute level."),
+          ("* Two-layer slip, self-convergence: at q = 1e-3 the same absolute tolerance still "
+           "leaves ~1e-7 of the deflection on the finest meshes (16384 elements: "
+           "4.3176785e-06 with the default tolerances, 4.3176789e-06 with `displacement_tol` "
+           "and `rotation_tol` 1e-14), and the Richardson value of the two finest meshes "
+           "amplifies it: a self-convergence column that levels off near 1e-6 and its rate "
+           "measure that of Newton's tolerance, not of the discretisation (with the tight "
+           "tolerances the 16384-element value agrees with the one before the bond points "
+           "moved with their element ends to 1.1e-10)."),
           ("* Two-layer slip: the distributed load keeps this case on the numpy element kernel "
            "(the compiled one takes no distributed loads), about 0.5 ms per element per "
            "solve (4 s at 8192 elements): the slowest case per element."),

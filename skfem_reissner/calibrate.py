@@ -691,28 +691,40 @@ def _intervals(variables: list[_Variable], x: list[float], jac: np.ndarray, cost
 REMAINING = 0.1
 
 
-def _remaining_step(jac: np.ndarray, r: np.ndarray, active: np.ndarray, m: int) -> float:
+def _remaining_step(jac: np.ndarray, r: np.ndarray, at_bound: np.ndarray, m: int) -> float:
     """The largest component of the Gauss-Newton step from ``r``, in standard errors.
 
-    The step ``-J^+ r`` over the values not held at a bound, each component
-    divided by its standard error ``sqrt(s^2 (J^T J)^-1_jj)``, ``s^2 = 2 cost
-    / (m - n)``. At a minimum of a smooth least-squares problem it vanishes;
-    a tenth of a standard error changes nothing the intervals can tell.
-    0 where it cannot be formed (no residual left, no degree of freedom).
+    The step ``-J^+ r``, each component divided by its standard error
+    ``sqrt(s^2 (J^T J)^-1_jj)``, ``s^2 = 2 cost / (m - n)``. A value at a
+    bound (``at_bound`` -1 at the lower, 1 at the upper one) whose step
+    points out of the bounds is held there and the step taken over the
+    others. At a minimum of a smooth least-squares problem it vanishes; a
+    tenth of a standard error changes nothing the intervals can tell. 0 where
+    it cannot be formed (no residual left, no degree of freedom).
     """
-    free = np.asarray(active) == 0
     dof = m - jac.shape[1]
     cost2 = float(r @ r)
-    if not np.any(free) or dof < 1 or cost2 == 0.0 or not np.all(np.isfinite(jac)):
+    if dof < 1 or cost2 == 0.0 or not np.all(np.isfinite(jac)):
         return 0.0
-    J = jac[:, free]
-    u, sv, vt = np.linalg.svd(J, full_matrices=False)
-    good = sv > (sv[0] * 1e-12 if sv.size and sv[0] > 0 else np.inf)
-    if not np.any(good):
-        return 0.0
-    step = -(vt[good].T / sv[good]) @ (u[:, good].T @ r)
-    se = np.sqrt(np.diag((vt[good].T / sv[good] ** 2) @ vt[good]) * cost2 / dof)
-    seen = se > 0
+    at_bound = np.asarray(at_bound)
+
+    def step_over(free: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        full = np.zeros(free.size)
+        se = np.zeros(free.size)
+        if not np.any(free):
+            return full, se
+        u, sv, vt = np.linalg.svd(jac[:, free], full_matrices=False)
+        good = sv > (sv[0] * 1e-12 if sv.size and sv[0] > 0 else np.inf)
+        if np.any(good):
+            full[free] = -(vt[good].T / sv[good]) @ (u[:, good].T @ r)
+            se[free] = np.sqrt(np.diag((vt[good].T / sv[good] ** 2) @ vt[good]) * cost2 / dof)
+        return full, se
+
+    step, se = step_over(np.ones(jac.shape[1], bool))
+    free = ~((at_bound < 0) & (step < 0) | (at_bound > 0) & (step > 0))
+    if not np.all(free):
+        step, se = step_over(free)
+    seen = free & (se > 0)
     return float(np.max(np.abs(step[seen]) / se[seen])) if np.any(seen) else 0.0
 
 def _json_number(v: float) -> float | None:

@@ -492,7 +492,8 @@ def condense(
     J: np.ndarray,
     regularize: np.ndarray | None = None,
     compliance: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rate: np.ndarray | None = None,
+) -> tuple[np.ndarray, ...]:
     """Static condensation of the element unknowns from one Newton step.
 
     Solves ``J_yy dy = -(g_y + J_yx dx)`` for the element unknowns and
@@ -509,6 +510,9 @@ def condense(
     compliance : ndarray, shape (n, 2), optional
         Compliance added to the force and moment closure rows of those
         elements (length / stiffness units).
+    rate : ndarray, shape (n, 24), optional
+        Derivative of ``g`` with respect to the load factor, condensed in the
+        same solve: ``f_rate`` and ``Z`` are then returned too.
 
     Returns
     -------
@@ -519,6 +523,10 @@ def condense(
     X : ndarray, shape (n, 12, 13)
         ``J_yy^{-1} [J_yx, g_y]`` for the recovery
         ``dy = -(X[..., 12] + X[..., :12] @ dx)``.
+    f_rate : ndarray, shape (n, 12)
+        With ``rate``: ``rate_x - J_xy J_yy^{-1} rate_y``.
+    Z : ndarray, shape (n, 12)
+        With ``rate``: ``J_yy^{-1} rate_y``.
     """
     Jyy = J[:, 12:, 12:]
     if regularize is not None and np.any(regularize):
@@ -538,12 +546,17 @@ def condense(
         d = np.arange(6, 12)
         Jyy[idx[:, None], d[:3], d[:3]] -= scale_N
         Jyy[idx[:, None], d[3:], d[3:]] -= scale_M
-    rhs = np.concatenate([J[:, 12:, :12], g[:, 12:, None]], axis=2)
-    X = np.linalg.solve(Jyy, rhs)
+    columns = [J[:, 12:, :12], g[:, 12:, None]]
+    if rate is not None:
+        columns.append(rate[:, 12:, None])
+    X = np.linalg.solve(Jyy, np.concatenate(columns, axis=2))
     Jxy = J[:, :12, 12:]
     K = J[:, :12, :12] - Jxy @ X[:, :, :12]
     f = g[:, :12] - np.einsum("nij,nj->ni", Jxy, X[:, :, 12])
-    return K, f, X
+    if rate is None:
+        return K, f, X
+    Z = X[:, :, 13]
+    return K, f, X[:, :, :13], rate[:, :12] - np.einsum("nij,nj->ni", Jxy, Z), Z
 
 
 def interior_point_kinematics(

@@ -216,6 +216,15 @@ def _controlled(u: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(uu), np.array(ff)
 
 
+def _curve_arrays(u: Any, f: Any, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """A curve's displacements and forces as flat float arrays of one length."""
+    uu = np.asarray(u, dtype=float).ravel()
+    ff = np.asarray(f, dtype=float).ravel()
+    if uu.size == 0 or uu.size != ff.size:
+        raise ValueError(f"{what} must be non-empty and of one length, got {uu.size} and "
+                         f"{ff.size}")
+    return uu, ff
+
 def force_at(displacement: Any, force: Any, at: Any,
              peak: tuple[float, float] | None = None) -> np.ndarray:
     """The force of a computed path at given displacements, as a displacement-controlled test sees it.
@@ -257,12 +266,8 @@ def force_at(displacement: Any, force: Any, at: Any,
     >>> force_at(u, f, [1.0, 2.5, 2.75, 4.0]).round(3).tolist()
     [2.0, 2.8, 0.65, 0.4]
     """
-    u = np.asarray(displacement, dtype=float).ravel()
-    f = np.asarray(force, dtype=float).ravel()
+    u, f = _curve_arrays(displacement, force, "force_at: displacement and force")
     x = np.asarray(at, dtype=float).ravel()
-    if u.size == 0 or u.size != f.size:
-        raise ValueError(f"force_at: displacement and force must be non-empty and of one "
-                         f"length, got {u.size} and {f.size}")
     return _interp_hold(*_controlled(*_with_peak(u, f, peak)), x)
 
 
@@ -364,16 +369,9 @@ def branch_forces(displacement: Any, force: Any, measured_displacement: Any,
     >>> force_at(u, f, mu).round(3).tolist()
     [2.0, 0.446, 0.4, 0.2]
     """
-    u = np.asarray(displacement, dtype=float).ravel()
-    f = np.asarray(force, dtype=float).ravel()
-    mu = np.asarray(measured_displacement, dtype=float).ravel()
-    mf = np.asarray(measured_force, dtype=float).ravel()
-    if u.size == 0 or u.size != f.size:
-        raise ValueError(f"branch_forces: displacement and force must be non-empty and of one "
-                         f"length, got {u.size} and {f.size}")
-    if mu.size == 0 or mu.size != mf.size:
-        raise ValueError(f"branch_forces: the measured displacement and force must be "
-                         f"non-empty and of one length, got {mu.size} and {mf.size}")
+    u, f = _curve_arrays(displacement, force, "branch_forces: displacement and force")
+    mu, mf = _curve_arrays(measured_displacement, measured_force,
+                           "branch_forces: the measured displacement and force")
     sign = 1.0 if mf[int(np.argmax(np.abs(mf)))] >= 0 else -1.0
     su, sf = _with_peak(u, sign * f, peak if sign > 0 else None)
     uu, ff = _controlled(su, sf)

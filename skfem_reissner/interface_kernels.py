@@ -560,6 +560,15 @@ def _project(Q, Xe, Ke, cel):  # pragma: no cover - compiled
                     Ke[9 + i, j] += b_b[t]
 
 
+@njit(inline="always", **_JITC)
+def _pair_slot(n, m, point_pair, point_slot):  # pragma: no cover - compiled
+    """Where point ``n`` (side A below ``m``, B from ``m``) writes its rows:
+    its pair, its first row, its first column (side A 0, B 12) and sign."""
+    side = 1 if n >= m else 0
+    pt = n - side * m
+    return point_pair[pt], 3 * point_slot[pt], 12 * side, -1.0 if side else 1.0
+
+
 @njit(**_JITC)
 def _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
                m):  # pragma: no cover - compiled
@@ -572,12 +581,8 @@ def _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
     columns 0..11, side B's ``-Pt`` in 12..23. ``P_x`` and ``P_s`` are
     formed from the kinematics as in :func:`_sub_load_tangent`.
     """
-    side = 1 if n >= m else 0
-    pt = n - side * m
-    row = left[point_pair[pt]]
-    r0 = 3 * point_slot[pt]
-    c0 = 12 * side
-    sg = -1.0 if side else 1.0
+    k, r0, c0, sg = _pair_slot(n, m, point_pair, point_slot)
+    row = left[k]
     xn = x[n]
     psn = (ps[n, 0], ps[n, 1], ps[n, 2])
     JG = _msc(xn, RTn)
@@ -700,12 +705,8 @@ def _interpolate_rows_loop(end_left, end_cp, first, c, m, point_pair, point_slot
             v = first[n]
             t = c[n]
             s = 1.0 - t
-            side = 1 if n >= m else 0
-            pt = n - side * m
-            row = left[point_pair[pt]]
-            r0 = 3 * point_slot[pt]
-            c0 = 12 * side
-            sg = -1.0 if side else 1.0
+            k, r0, c0, sg = _pair_slot(n, m, point_pair, point_slot)
+            row = left[k]
             for i in range(3):
                 for j in range(12):
                     row[r0 + i, c0 + j] = sg * (s * end_left[v, i, j] + t * end_left[v + 1, i, j])

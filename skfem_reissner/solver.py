@@ -954,12 +954,13 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
         g, J = comp.equations(state, lam)
     if not fast:
         locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-        K, f, X = condense(g, J, locked, comp.compliance)
         if load_rates:
-            # the same condensation of the rate: J_yy^-1 dg_y/dlam and
-            # dg_x/dlam - J_xy J_yy^-1 dg_y/dlam
-            _, rate_nodal, Xr = condense(g_rate, J, locked, comp.compliance)
-            rate_interior = Xr[:, :, 12]
+            # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
+            # dg_y/dlam and J_yy^-1 dg_y/dlam
+            K, f, X, rate_nodal, rate_interior = condense(g, J, locked, comp.compliance,
+                                                          rate=g_rate)
+        else:
+            K, f, X = condense(g, J, locked, comp.compliance)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)

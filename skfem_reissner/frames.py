@@ -28,6 +28,8 @@ mesh:
   :func:`~skfem_reissner.helix_mesh` (also with a single element): the arc's
   plane normal ``normal``, the helix's ``axis`` (so ``G3`` is the binormal of
   the helix about any axis, and its frames turn at a constant rate);
+* a mesh made by :func:`~skfem_reissner.path_mesh`: the ``G3`` of the path's
+  continuous frame at every node (see there);
 * any other (non-planar) curve: ``d = +z``.  For a helix about z this gives
   ``G2`` pointing to the axis and ``G3`` the binormal of the helix.  For
   helices about another axis read from a file pass ``reference=axis``.  A node whose tangent
@@ -244,7 +246,9 @@ def frame_matrices(
     G1 = node_tangents(mesh)
     nnodes = G1.shape[1]
     if reference is None:
-        d = np.repeat(_default_reference(mesh)[:, None], nnodes, axis=1)
+        d = _default_reference(mesh)
+        if d.ndim == 1:
+            d = np.repeat(d[:, None], nnodes, axis=1)
         default = True
     else:
         d = _parse_reference(reference, nnodes)

@@ -8,7 +8,8 @@ and ``"end"`` (the last node).  They are stored as facet index arrays, not
 found by coordinates, so they stay distinct even when the first and the last
 node coincide (a closed ring).
 
-The generators (:func:`line_mesh`, :func:`arc_mesh`, :func:`helix_mesh`)
+The generators (:func:`line_mesh`, :func:`arc_mesh`, :func:`helix_mesh`,
+and the piecewise :func:`path_mesh`)
 also carry the exact unit tangents of the curve at the nodes and its natural
 reference direction for the cross-section (the plane normal of an arc, the
 axis of a helix) as a :class:`CurveGeometry` (see :func:`curve_geometry`);
@@ -42,6 +43,7 @@ __all__ = [
     "helix_mesh",
     "line_mesh",
     "mesh_length",
+    "path_mesh",
     "polyline_mesh",
     "validate_line_mesh",
     "with_end_boundaries",
@@ -255,7 +257,7 @@ def validate_line_mesh(mesh: MeshLine1, chain: bool = True) -> None:
 
 
 class CurveGeometry:
-    """The exact tangents of a generated curve at its nodes.
+    """The exact tangents of a generated curve at its nodes (and its frames).
 
     Attributes
     ----------
@@ -263,9 +265,10 @@ class CurveGeometry:
         The node coordinates the tangents belong to (a copy).
     tangents : ndarray, shape (3, nnodes)
         Unit tangents, from ``"start"`` towards ``"end"``.
-    reference : ndarray, shape (3,) or None
+    reference : ndarray, shape (3,) or (3, nnodes), or None
         The curve's natural reference direction for ``G3`` (plane normal,
-        helix axis), or None for the default rule of
+        helix axis), one for the whole curve or one per node (the ``G3`` of
+        :func:`path_mesh`), or None for the default rule of
         :mod:`skfem_reissner.frames`.
     """
 
@@ -494,6 +497,197 @@ def helix_mesh(
     tangents = (r * (-np.sin(phi)[None, :] * e1[:, None] + np.cos(phi)[None, :] * e2[:, None])
                 + (float(pitch) / (2.0 * np.pi)) * avec[:, None])
     return _carry(_chain_mesh(p), tangents, avec)
+
+
+#: Keys of the pieces of :func:`path_mesh`: (required, optional).
+_PIECE_KEYS = {
+    "line": (("length",), ()),
+    "arc": (("radius", "angle"), ("normal",)),
+    "helix": (("radius", "pitch", "turns"), ("axis",)),
+}
+
+
+def _piece(i: int, piece: object) -> tuple[str, dict[str, object], int]:
+    """Check piece ``i`` of :func:`path_mesh`: ``(kind, params, nelems)``."""
+    here = f"path_mesh: pieces[{i}]"
+    if isinstance(piece, (str, bytes)) or not isinstance(piece, Sequence) or len(piece) != 3:
+        raise _checks.InputTypeError(
+            f"{here} must be a tuple (kind, parameters, nelems), e.g. "
+            f"('arc', {{'radius': 1.0, 'angle': 1.5}}, 4), got {piece!r}")
+    kind, params, nelems = piece
+    if not isinstance(kind, str) or kind not in _PIECE_KEYS:
+        raise _checks.InputError(
+            f"{here}: unknown kind {kind!r}; expected one of {sorted(_PIECE_KEYS)}")
+    article = "an" if kind == "arc" else "a"
+    if not isinstance(params, Mapping):
+        raise _checks.InputTypeError(
+            f"{here}: the parameters of {article} {kind} must be a dict, got {params!r}")
+    required, optional = _PIECE_KEYS[kind]
+    unknown = [k for k in params if k not in required + optional]
+    if unknown:
+        raise _checks.InputError(
+            f"{here}: unknown key {unknown[0]!r} for {article} {kind}; expected {list(required)}"
+            + (f" and optionally {list(optional)}" if optional else ""))
+    missing = [k for k in required if k not in params]
+    if missing:
+        raise _checks.InputError(f"{here}: {article} {kind} needs the key {missing[0]!r}")
+    return kind, dict(params), _nelems(nelems, f"{here}: nelems")
+
+
+def _side(hint: object, tangent: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+    """Unit component of the direction ``hint`` normal to the unit ``tangent``."""
+    v = _vector(hint, name, nonzero=True)
+    return _in_plane_unit(v, tangent, name, f"the path's tangent {np.round(tangent, 12).tolist()}"
+                          " at the start of the piece")
+
+
+def path_mesh(
+    pieces: Sequence[tuple[str, Mapping[str, object], int]],
+    start: ArrayLike = (0.0, 0.0, 0.0),
+    tangent: ArrayLike = (1.0, 0.0, 0.0),
+    normal: ArrayLike | None = None,
+) -> MeshLine1:
+    """A path of straight, circular and helical pieces, each continuing the last.
+
+    Every piece starts at the end of the previous one with its tangent (the
+    path is smooth: no kinks) and is split into its own number of elements.
+    The mesh carries the exact node tangents and frames of the path (see
+    :func:`curve_geometry`), so one element per arc or helix piece
+    reproduces the curve, its length and its initial curvature and twist.
+
+    The path's frame ``(G1, G2, G3)`` (``G1`` the tangent) starts with ``G3``
+    the unit component of ``normal`` normal to ``tangent`` and is continuous
+    along the whole path: a junction node has one frame. Within a piece the
+    frame is the piece's natural frame rotated about the tangent by the
+    constant angle that makes it continuous with the frame at the piece's
+    start: a line keeps the frame it starts with; an arc's natural ``G3`` is
+    its plane normal, a helix's the component of its axis normal to the
+    tangent (its binormal). Where a piece's natural ``G3`` differs from the
+    incoming one (an arc leaving the plane of the previous arc, a helix after
+    a line), the section keeps its orientation at the junction and stays at
+    that angle to the natural frame along the piece (the rotation is constant,
+    so the piece still has constant curvature and twist and one element is
+    still exact).
+
+    Parameters
+    ----------
+    pieces
+        A sequence of ``(kind, parameters, nelems)`` with ``nelems`` a
+        positive integer and, by ``kind``:
+
+        * ``"line"``, ``{"length": L}``: straight along the tangent;
+        * ``"arc"``, ``{"radius": r, "angle": a, "normal": n}``: circular arc
+          of opening angle ``a > 0`` in the plane normal to ``n`` (its
+          component normal to the tangent; default the current ``G3``),
+          turning towards ``n x tangent``;
+        * ``"helix"``, ``{"radius": r, "pitch": p, "turns": m, "axis": h}``:
+          a circular helix (rise ``p`` per turn, right-handed for ``p > 0``,
+          ``m > 0`` turns, length ``m sqrt((2 pi r)^2 + p^2)``) starting along
+          the tangent; its axis lies in the plane of the tangent and ``h``
+          (default the current ``G3``), on the side of ``h``, at the angle to
+          the tangent the helix needs (``arccos(p / sqrt((2 pi r)^2 + p^2))``),
+          so an axis that already makes that angle is used as given.
+    start
+        First node, shape (3,).
+    tangent
+        Direction of the path at ``start``.
+    normal
+        Direction of ``G3`` at ``start`` (its component normal to ``tangent``);
+        default +z, or +y if ``tangent`` is parallel to z.
+
+    Returns
+    -------
+    skfem.MeshLine1
+        Chain mesh with ``sum(nelems) + 1`` nodes, boundaries ``"start"`` and
+        ``"end"`` and the elements of piece ``i`` as subdomain ``"piece<i>"``.
+
+    Raises
+    ------
+    ValueError
+        For a bad piece; the message names the piece's index and key.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = path_mesh([("line", {"length": 2.0}, 2),
+    ...                ("arc", {"radius": 1.0, "angle": np.pi / 2}, 1),
+    ...                ("line", {"length": 1.0}, 1)])
+    >>> np.round(m.p[:, -1], 12) + 0.0
+    array([3., 2., 0.])
+    >>> m.subdomains["piece1"]
+    array([2], dtype=int32)
+    """
+    if isinstance(pieces, (str, bytes, Mapping)) or not isinstance(pieces, Sequence):
+        raise _checks.InputTypeError(
+            f"path_mesh: pieces must be a sequence of (kind, parameters, nelems), got {pieces!r}")
+    if len(pieces) == 0:
+        raise _checks.InputError("path_mesh: pieces is empty; give at least one piece")
+    checked = [_piece(i, piece) for i, piece in enumerate(pieces)]
+    x0 = _vector(start, "path_mesh: start")
+    t0 = _unit(_vector(tangent, "path_mesh: tangent", nonzero=True))
+    if normal is None:
+        ez = np.array([0.0, 0.0, 1.0])
+        normal = ez if np.linalg.norm(np.cross(t0, ez)) > 1e-8 else np.array([0.0, 1.0, 0.0])
+    d0 = _in_plane_unit(_vector(normal, "path_mesh: normal", nonzero=True), t0,
+                        "path_mesh: normal", "tangent")
+    points, tangents, g3s = [x0[:, None]], [t0[:, None]], [d0[:, None]]
+    subdomains: dict[str, NDArray[np.int64]] = {}
+    first = 0
+    for i, (kind, par, n) in enumerate(checked):
+        here = f"path_mesh: pieces[{i}]"
+        s = np.arange(1, n + 1) / n  # parameter of the piece's new nodes
+        if kind == "line":
+            length = _positive(par["length"], f"{here}['length']")
+            p = x0[:, None] + length * s[None, :] * t0[:, None]
+            T = np.repeat(t0[:, None], n, axis=1)
+            G3n = np.repeat(d0[:, None], n, axis=1)
+            start_g3 = d0
+        elif kind == "arc":
+            r = _positive(par["radius"], f"{here}['radius']")
+            angle = _positive(par["angle"], f"{here}['angle']")
+            nvec = _side(par.get("normal", d0), t0, f"{here}['normal']")
+            b = np.cross(nvec, t0)  # towards the centre
+            phi = angle * s
+            p = (x0[:, None] + r * (1.0 - np.cos(phi))[None, :] * b[:, None]
+                 + r * np.sin(phi)[None, :] * t0[:, None])
+            T = np.sin(phi)[None, :] * b[:, None] + np.cos(phi)[None, :] * t0[:, None]
+            G3n = np.repeat(nvec[:, None], n, axis=1)
+            start_g3 = nvec
+        else:
+            r = _positive(par["radius"], f"{here}['radius']")
+            c = _checks.real(f"{here}['pitch']", par["pitch"]) / (2.0 * np.pi)
+            turns = _positive(par["turns"], f"{here}['turns']")
+            side = _side(par.get("axis", d0), t0, f"{here}['axis']")
+            rho = np.hypot(r, c)
+            a = (c * t0 + r * side) / rho  # the axis: angle arccos(c / rho) to t0
+            e2 = (rho * t0 - c * a) / r
+            e1 = np.cross(e2, a)  # from the axis to the start point
+            centre = x0 - r * e1
+            phi = 2.0 * np.pi * turns * s
+            p = (centre[:, None] + r * np.cos(phi)[None, :] * e1[:, None]
+                 + r * np.sin(phi)[None, :] * e2[:, None] + (c * phi)[None, :] * a[:, None])
+            T = (r * (-np.sin(phi)[None, :] * e1[:, None] + np.cos(phi)[None, :] * e2[:, None])
+                 + c * a[:, None]) / rho
+            G3n = a[:, None] - np.sum(a[:, None] * T, axis=0) * T
+            G3n = G3n / np.linalg.norm(G3n, axis=0)
+            start_g3 = _unit(a - np.dot(a, t0) * t0)
+        # the constant roll about the tangent that makes the frame continuous:
+        # G3 = cos(psi) G3n - sin(psi) G2n with G2n = G3n x G1
+        cos_psi = float(np.dot(d0, start_g3))
+        sin_psi = -float(np.dot(d0, np.cross(start_g3, t0)))
+        G2n = np.cross(G3n.T, T.T).T
+        G3 = cos_psi * G3n - sin_psi * G2n
+        points.append(p)
+        tangents.append(T)
+        g3s.append(G3)
+        subdomains[f"piece{i}"] = np.arange(first, first + n)
+        first += n
+        x0, t0, d0 = p[:, -1].copy(), _unit(T[:, -1]), G3[:, -1].copy()
+        d0 = _unit(d0 - np.dot(d0, t0) * t0)
+    P = np.hstack(points)
+    mesh = _chain_mesh(P, subdomains)
+    G3all = np.hstack(g3s)
+    return _carry(mesh, np.hstack(tangents), G3all / np.linalg.norm(G3all, axis=0))
 
 
 def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:

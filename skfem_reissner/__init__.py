@@ -33,6 +33,13 @@ from .solver import (
     solve,
 )
 
+#: :func:`solve` under a name that ``from skfem_reissner import *`` exports:
+#: ``solve`` itself is left out of ``__all__`` so that the star import does not
+#: replace :func:`skfem.solve` in scikit-fem scripts (``from skfem import *``).
+solve_model = solve
+
+# ``solve`` and ``__version__`` are left out of ``__all__``: ``from skfem import *``
+# exports both, and a star import of this package must not replace them.
 __all__ = [
     "BEAM_DOFNAMES",
     "ArcLengthSettings",
@@ -48,7 +55,6 @@ __all__ = [
     "SectionShape",
     "State",
     "StepObserver",
-    "__version__",
     "arc_mesh",
     "beam_basis",
     "chain_nodes",
@@ -68,7 +74,7 @@ __all__ = [
     "path_mesh",
     "polyline_mesh",
     "save_mesh",
-    "solve",
+    "solve_model",
     "solve_path",
     "sweep",
     "validate_line_mesh",

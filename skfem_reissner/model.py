@@ -403,20 +403,109 @@ class Model:
                     "node one support")
         self.supports.append(sup)
 
-    def fix(self, beam: Beam, where: Where, dofs) -> None:
+    def fix(self, beam: Beam, where=None, dofs=None) -> None:
         """Hold single dofs of a node at their initial value.
+
+        Two forms: ``fix(beam, where, dofs)`` with a node and dof names, or
+        ``fix(beam, dofs)`` with scikit-fem dofs of the beam's basis
+        (:func:`skfem_reissner.beam_basis` ``(beam.mesh)``): a
+        :class:`skfem.assembly.DofsView` such as ``basis.get_dofs("start")``,
+        ``basis.get_dofs("end").nodal["theta^3"]``, or a sequence of
+        beam-basis indices ``6 * node + k``.
 
         Parameters
         ----------
         beam : Beam
-        where : str or int
-            Boundary name or node index (negative: from the end).
+        where : str, int, DofsView or sequence of int
+            Boundary name or node index (negative: from the end), with
+            ``dofs``; or, alone, the scikit-fem dofs to hold.
         dofs : str or sequence of str
             Dof names from ``r^1 r^2 r^3 theta^1 theta^2 theta^3`` (or their
             indices 0..5); a fixed ``theta^i`` keeps the spin component i
             (global basis) zero.
+
+        Examples
+        --------
+        >>> import skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+        >>> model = sr.Model([beam])
+        >>> basis = sr.beam_basis(beam.mesh)
+        >>> model.fix(beam, basis.get_dofs("start"))  # clamped
+        >>> model.fix(beam, basis.get_dofs("end").nodal["r^2"])
+        >>> [(s.node, s.components) for s in model.supports]
+        [(0, (0, 1, 2, 3, 4, 5)), (2, (1,))]
         """
-        self._fix(beam, where, dofs, "Model.fix")
+        method = "Model.fix"
+        if dofs is None and where is not None and not isinstance(where, str):
+            for node, comps in self._basis_dofs(beam, where, method).items():
+                self._add_support(_Support(beam, node, tuple(sorted(comps))), method)
+            return
+        if where is None or dofs is None:
+            raise _checks.InputError(
+                f"{method}: give a node and its dofs, fix(beam, where, dofs), or scikit-fem dofs "
+                "of the beam's basis, fix(beam, basis.get_dofs(...))")
+        self._fix(beam, where, dofs, method)
+
+    def _basis_dofs(self, beam: Beam, dofs, method: str) -> dict[int, list[int]]:
+        """Nodes and components (in the order given) of scikit-fem dofs of a beam's basis."""
+        from skfem.assembly import DofsView
+
+        from .dofs import ElementLineBeamP1
+
+        self._check(beam, method)
+        here = f"{method}: {self._label(beam)}:"
+        if isinstance(dofs, DofsView):
+            numbering = dofs.obj
+            if not isinstance(numbering.element, ElementLineBeamP1):
+                raise _checks.InputError(
+                    f"{here} the dofs are numbered for {type(numbering.element).__name__}, not the "
+                    "beam's 6-dof element; take them from skfem_reissner.beam_basis(beam.mesh)")
+            mesh = numbering.topo
+            if mesh is not beam.mesh and not (
+                    mesh.p.shape == beam.mesh.p.shape and np.array_equal(mesh.p, beam.mesh.p)
+                    and np.array_equal(mesh.t, beam.mesh.t)):
+                raise _checks.InputError(
+                    f"{here} the dofs belong to the basis of another mesh; take them from "
+                    "skfem_reissner.beam_basis(beam.mesh)")
+            index = np.asarray(dofs.flatten())
+        elif isinstance(dofs, (bool, np.bool_)) or _checks.is_real(dofs):
+            raise _checks.InputTypeError(
+                f"{here} a single number {dofs!r} is neither a node with dofs nor a sequence of "
+                f"beam-basis dof indices; write [{dofs!r}] for the dof with that index")
+        else:
+            if not isinstance(dofs, (Sequence, np.ndarray)) or isinstance(dofs, bytes):
+                raise _checks.InputTypeError(
+                    f"{here} dofs must be a skfem DofsView or a sequence of beam-basis dof "
+                    f"indices, got {dofs!r}")
+            index = np.asarray(dofs)
+            if index.size == 0:
+                raise _checks.InputError(f"{here} no dofs given")
+            if index.dtype == object or index.dtype.kind not in "iu":
+                bad = next((v for v in np.ravel(np.asarray(dofs, dtype=object))
+                            if isinstance(v, (bool, np.bool_)) or not isinstance(
+                                v, (int, np.integer))), None)
+                raise _checks.InputTypeError(
+                    f"{here} beam-basis dof indices must be integers, got {bad!r}")
+            if index.ndim != 1:
+                raise _checks.InputError(
+                    f"{here} beam-basis dof indices must be a 1-D sequence, got shape "
+                    f"{index.shape}")
+        index = index.astype(np.int64).reshape(-1)
+        if index.size == 0:
+            raise _checks.InputError(f"{here} no dofs given")
+        n = 6 * beam.nnodes
+        bad = index[(index < 0) | (index >= n)]
+        if bad.size:
+            raise _checks.InputIndexError(
+                f"{here} dof index {int(bad[0])} not in 0..{n - 1} (the beam-basis dofs "
+                f"6 * node + k of its {beam.nnodes} nodes)")
+        values, counts = np.unique(index, return_counts=True)
+        if np.any(counts > 1):
+            raise _checks.InputError(f"{here} dof index {int(values[counts > 1][0])} is given twice")
+        out: dict[int, list[int]] = {}
+        for i in index.tolist():
+            out.setdefault(i // 6, []).append(i % 6)
+        return out
 
     def _fix(self, beam, where, dofs, method) -> None:
         node = self._node(beam, where, method)
@@ -433,28 +522,64 @@ class Model:
     def prescribe(
         self,
         beam: Beam,
-        where: Where,
+        where,
         displacement=None,
         rotation=None,
+        *,
+        values=None,
     ) -> None:
         """Prescribe a displacement and/or rotation, scaled by the load factor.
 
+        Two forms: ``prescribe(beam, where, displacement, rotation)`` for a
+        node, or ``prescribe(beam, dofs, values)`` with scikit-fem dofs of the
+        beam's basis (as in :meth:`fix`) and their values at load factor 1:
+        the displacement components of ``r^i`` dofs and the rotation vector
+        components of ``theta^i`` dofs. A rotation is prescribed as a whole
+        rotation vector, so the dofs hold either all three or none of the
+        ``theta^i`` of a node.
+
         Parameters
         ----------
+        where : str, int, DofsView or sequence of int
+            Boundary name or node index; or the scikit-fem dofs.
         displacement : sequence of 3 floats or None, optional
             Global displacement at load factor 1; a ``None`` or ``nan``
-            component is left free.
+            component is left free. With scikit-fem dofs: their values (if
+            ``values`` is not given).
         rotation : sequence of 3 floats, optional
             Rotation vector (global basis) at load factor 1, applied on top of
             the initial frame: ``q = exp(lambda * rotation / 2) o q0``.
+        values : float or sequence of float, optional
+            With scikit-fem dofs: one value for all of them or one per dof, in
+            the order of the indices (of ``DofsView.flatten()``).
 
         Raises
         ------
         ValueError
             For a bad vector, or a dof of the node that is already held or
             prescribed.
+
+        Examples
+        --------
+        >>> import skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+        >>> model = sr.Model([beam])
+        >>> basis = sr.beam_basis(beam.mesh)
+        >>> model.prescribe(beam, basis.get_dofs("end").nodal["r^2"], 0.1)
+        >>> model.supports[0].node, model.supports[0].displacement.tolist()
+        (2, [nan, 0.1, nan])
         """
         method = "Model.prescribe"
+        from skfem.assembly import DofsView
+
+        if isinstance(where, (DofsView, Sequence, np.ndarray)) and not isinstance(
+                where, (str, bytes)) and np.ndim(where) > 0:
+            self._prescribe_basis_dofs(beam, where, displacement, rotation, values, method)
+            return
+        if values is not None:
+            raise _checks.InputError(
+                f"{method}: values go with scikit-fem dofs, prescribe(beam, dofs, values); for a "
+                "node give displacement and/or rotation")
         node = self._node(beam, where, method)
         here = f"{method}: {self._label(beam)} node {node}:"
         comps: list[int] = []
@@ -469,6 +594,47 @@ class Model:
         if not comps:
             raise _checks.InputError(f"{here} prescribe needs a displacement or a rotation")
         self._add_support(_Support(beam, node, tuple(comps), disp, rotv), method)
+
+    def _prescribe_basis_dofs(self, beam, dofs, displacement, rotation, values, method) -> None:
+        here = f"{method}: {self._label(beam)}:"
+        if rotation is not None or (values is not None and displacement is not None):
+            raise _checks.InputError(
+                f"{here} with scikit-fem dofs give their values only: prescribe(beam, dofs, "
+                "values)")
+        values = displacement if values is None else values
+        nodes = self._basis_dofs(beam, dofs, method)
+        count = sum(len(c) for c in nodes.values())
+        if values is None:
+            raise _checks.InputError(f"{here} no values given for the {count} dofs")
+        if _checks.is_real(values):
+            vals = np.full(count, _checks.real(f"{here} values", values))
+        else:
+            vals = _checks.real_array(f"{here} values", values)
+            if vals.shape != (count,):
+                raise _checks.InputError(
+                    f"{here} values must be one number or {count} (one per dof), got shape "
+                    f"{vals.shape}")
+        supports = []
+        k = 0
+        for node, comps in nodes.items():
+            disp = np.full(3, np.nan)
+            rotv = np.full(3, np.nan)
+            for c in comps:
+                (disp if c < 3 else rotv)[c % 3] = vals[k]
+                k += 1
+            given = [c for c in range(3, 6) if c in comps]
+            if given and len(given) != 3:
+                missing = [DOF_NAMES[c] for c in range(3, 6) if c not in comps]
+                raise _checks.InputError(
+                    f"{here} node {node}: a rotation is prescribed as a whole rotation vector; the "
+                    f"dofs give {[DOF_NAMES[c] for c in given]} but not {missing} (dofs "
+                    f"{[6 * node + c for c in range(3, 6)]} together)")
+            shown = sorted(comps)
+            supports.append(_Support(
+                beam, node, tuple(shown),
+                disp if np.any(np.isfinite(disp)) else None, rotv if given else None))
+        for sup in supports:
+            self._add_support(sup, method)
 
     # -- loads -------------------------------------------------------------
     def force(self, beam: Beam, where: Where, vector, follower: bool = False) -> None:

@@ -353,6 +353,57 @@ class Result:
         """Node quaternions of a beam, (4, nnodes)."""
         return self._state(step).quaternions[:, self.model.node_slice(beam)]
 
+    def dofs(self, beam: Beam, step: int = -1) -> np.ndarray:
+        """The solution of a beam as a vector in the numbering of its scikit-fem basis.
+
+        Entry ``6 * i + k`` is dof ``k`` of node ``i`` of
+        :func:`skfem_reissner.beam_basis` ``(beam.mesh)``: the position
+        ``r^1 r^2 r^3`` (global basis) and the rotation vector ``theta^1
+        theta^2 theta^3`` (global basis) of the node's rotation from its
+        initial frame, ``q = exp(theta / 2) o q0``. The rotation vector is
+        continued along the stored steps (the equivalent vector closest to
+        the previous step's), so it grows past pi for a beam that turns
+        further. ``result.dofs(beam) - result.dofs(beam, 0)`` holds the
+        displacements and the rotation vectors; ``basis.interpolate`` of
+        either interpolates them along the elements.
+
+        Parameters
+        ----------
+        beam : Beam
+        step : int
+            Stored step (default the last).
+
+        Returns
+        -------
+        ndarray, shape (6 * nnodes,)
+
+        Examples
+        --------
+        >>> import numpy as np, skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))
+        >>> model = sr.Model([beam]); model.clamp(beam, "start")
+        >>> model.moment(beam, "end", [0, 0, 1.5 * np.pi])
+        >>> result = sr.solve(model, 4)
+        >>> x = result.dofs(beam)
+        >>> round(float(x[-1] / np.pi), 9)  # theta^3 of the end node: three quarters of a turn
+        1.5
+        >>> field = sr.beam_basis(beam.mesh).interpolate(x - result.dofs(beam, 0))
+        >>> field.shape  # 6 components at the quadrature points
+        (6, 2, 2)
+        """
+        nsteps = len(self.states)
+        step = _checks.index("Result.dofs: step", step, nsteps, "step")
+        ns = self.model.node_slice(beam)
+        q0 = self.states[0].quaternions[:, ns]
+        theta = np.zeros((3, beam.nnodes))
+        for s in range(1, step + 1):
+            rel = rot.multiply(self.states[s].quaternions[:, ns], rot.conjugate(q0))
+            theta = _continued_rotation_vector(rel, theta)
+        out = np.empty((beam.nnodes, 6))
+        out[:, :3] = self.states[step].positions[:, ns].T
+        out[:, 3:] = theta.T
+        return out.reshape(-1)
+
     def reaction(self, beam: Beam, where: Where, step: int = -1) -> np.ndarray:
         """Support reaction (force, moment; global basis) at a node, (6,).
 
@@ -418,6 +469,18 @@ class Result:
             "moment_mid_material": np.einsum("nji,jn->in", Rm, Mmid),
         }
 
+
+
+def _continued_rotation_vector(q: np.ndarray, previous: np.ndarray) -> np.ndarray:
+    """Rotation vectors of the quaternions ``q`` (4, n): of all the vectors of each
+    rotation (``theta + 2 pi k`` about its axis) the one closest to ``previous`` (3, n)."""
+    v = rot.to_rotation_vector(q, shortest=True)
+    angle = np.linalg.norm(v, axis=0)
+    size = np.linalg.norm(previous, axis=0)
+    axis = np.where(angle > 1e-12, v / np.where(angle > 1e-12, angle, 1.0),
+                    previous / np.where(size > 0.0, size, 1.0))
+    k = np.round((np.sum(previous * axis, axis=0) - angle) / (2.0 * np.pi))
+    return axis * (angle + 2.0 * np.pi * k)
 
 
 def load_result(path: str | Path) -> Result:

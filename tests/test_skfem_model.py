@@ -4,7 +4,6 @@ dof vector, and no clash with ``from skfem import *``."""
 import numpy as np
 import pytest
 import skfem
-from skfem import BilinearForm, LinearForm
 
 import skfem_reissner as sr
 from skfem_reissner import rotations as rot
@@ -122,7 +121,7 @@ def test_result_dofs_are_positions_and_continued_rotation_vectors():
 
 def test_star_import_keeps_scikit_fem_solve():
     ns = {}
-    exec("from skfem import *\nfrom skfem_reissner import *", ns)
+    exec("from skfem import *\nfrom skfem_reissner import *", ns)  # noqa: S102 (a star import)
     assert ns["solve"] is skfem.solve
     assert ns["solve_model"] is sr.solve and ns["path_mesh"] is sr.path_mesh
     assert not set(skfem.__all__) & set(sr.__all__)

@@ -16,8 +16,9 @@ axis of a helix) as a :class:`CurveGeometry` (see :func:`curve_geometry`);
 :func:`skfem_reissner.node_tangents` and the default frames use them, so a
 :class:`skfem_reissner.Beam` on one element per arc or helix reproduces the
 curve, its length and its initial curvature and twist exactly. Meshes read
-from files, built by :func:`polyline_mesh` or changed afterwards (any
-point moved) carry none: their tangents are estimated from the nodes.
+from files, built by :func:`polyline_mesh` (of more than two points) or
+changed afterwards (any point moved) carry none: their tangents are
+estimated from the nodes.
 
 Note that ``skfem.Basis(mesh, element)`` without a mapping treats a line mesh
 as 1-D and ignores the y and z coordinates; integrate with
@@ -299,7 +300,7 @@ def curve_geometry(mesh: MeshLine1) -> CurveGeometry | None:
     array([[1., 0.],
            [0., 1.],
            [0., 0.]])
-    >>> curve_geometry(polyline_mesh([[0, 0, 0], [1, 0, 0]])) is None
+    >>> curve_geometry(polyline_mesh([[0, 0, 0], [1, 0, 0], [1, 1, 0]])) is None
     True
     """
     data = getattr(mesh, "curve_geometry", None)
@@ -704,6 +705,9 @@ def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:
     -------
     skfem.MeshLine1
         Mesh with ``p = points.T`` and boundaries ``"start"``/``"end"``.
+        Two points give one straight segment, carried as such (see
+        :func:`curve_geometry`); more points carry no curve: their tangents
+        are estimated from the nodes.
 
     Raises
     ------
@@ -725,7 +729,12 @@ def polyline_mesh(points: ArrayLike | Sequence[Sequence[float]]) -> MeshLine1:
         raise ValueError(f"points must have shape (npoints, 3), got {pts.shape}{hint}")
     if pts.shape[0] < 2:
         raise ValueError(f"points must contain at least 2 points, got {pts.shape[0]}")
-    return _chain_mesh(pts.T.copy())
+    mesh = _chain_mesh(pts.T.copy())
+    if pts.shape[0] == 2:
+        # one segment: its chord is the curve the user gave (no curve to estimate)
+        chord = _unit(pts[1] - pts[0])
+        return _carry(mesh, np.repeat(chord[:, None], 2, axis=1))
+    return mesh
 
 
 def element_lengths(mesh: MeshLine1) -> NDArray[np.float64]:

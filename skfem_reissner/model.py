@@ -94,6 +94,7 @@ class Beam:
                                            ("material", "global"))
         if frames is None:
             frames = node_frames(mesh, reference=reference, twist=twist)
+            _warn_chord_only(mesh, where)
         elif reference is not None or twist is not None:
             raise _checks.InputError(
                 f"{where}: give either frames or reference/twist (they would be ignored)")
@@ -194,6 +195,33 @@ class Beam:
 
         dofs = Dofs(self.mesh, ElementLineBeamP1())
         return np.asarray(dofs.element_dofs.T, dtype=np.int64)
+
+
+def _warn_chord_only(mesh: MeshLine1, where: str) -> None:
+    """Warn when the default frames of a mesh have only its chords to go by.
+
+    The node estimate of the tangents (:func:`skfem_reissner.node_tangents`)
+    takes a curve from every three neighbouring nodes, so on a mesh of three
+    or more nodes an element gets only its chord as a tangent at both ends
+    only where its neighbours are in line with it (a straight stretch, where
+    the chord is right). A mesh of two nodes has no third node: its one
+    element is straight, whatever the curve it stands for. Without a
+    carried curve (:func:`skfem_reissner.meshes.curve_geometry`: read from
+    a file, built as a ``MeshLine1``, or points moved after generation) that
+    is the one case in which a curved piece silently becomes its chord.
+    """
+    import warnings
+
+    from .meshes import curve_geometry
+
+    if mesh.p.shape[1] != 2 or curve_geometry(mesh) is not None:
+        return
+    warnings.warn(
+        f"{where}: element 0 has only its chord for a tangent at both ends: a two-node mesh "
+        "without a carried curve (read from a file, built as MeshLine1, or with moved points) "
+        "gives a straight element of the chord's length; if the piece is curved, build it with "
+        "arc_mesh, helix_mesh or path_mesh (one element is then exact), pass frames=..., or "
+        "give it more nodes", UserWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)

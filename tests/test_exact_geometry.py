@@ -63,7 +63,8 @@ def test_meshes_without_the_curve_keep_the_node_estimate():
     # the same points without the carried curve (as read from a file): the chord
     plain = MeshLine1(arc.p.copy(), arc.t.copy())
     assert curve_geometry(plain) is None
-    chord = sr.Beam(plain, SECTION).geometry.length.sum()
+    with pytest.warns(UserWarning, match="element 0 has only its chord"):
+        chord = sr.Beam(plain, SECTION).geometry.length.sum()
     assert chord == pytest.approx(3.0 * np.sqrt(2.0), rel=1e-12)
     # points moved after the mesh was made: the carried curve no longer applies
     moved = sr.arc_mesh(3.0, np.pi / 2, 4)

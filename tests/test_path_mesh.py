@@ -122,3 +122,26 @@ def test_a_bent_path_of_one_element_per_piece_is_exact():
 def test_bad_pieces_are_refused_naming_the_piece_and_the_key(pieces, message):
     with pytest.raises(ValueError, match=message):
         sr.path_mesh(pieces)
+
+
+def test_a_two_node_mesh_without_its_curve_warns_naming_the_beam_and_the_element():
+    import warnings
+
+    from skfem import MeshLine1
+
+    arc = sr.arc_mesh(3.0, np.pi / 2, 1)
+    with pytest.warns(UserWarning, match=r"Beam 'quarter': element 0 has only its chord"):
+        sr.Beam(MeshLine1(arc.p.copy(), arc.t.copy()), SECTION, name="quarter")
+    moved = sr.arc_mesh(3.0, np.pi / 2, 1)
+    moved.p[2] += 1.0  # points changed after generation: the carried curve no longer holds
+    with pytest.warns(UserWarning, match="element 0 has only its chord"):
+        sr.Beam(moved, SECTION)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sr.Beam(arc, SECTION)  # carries its curve
+        sr.Beam(sr.path_mesh([("arc", {"radius": 3.0, "angle": 1.0}, 1)]), SECTION)
+        sr.Beam(sr.polyline_mesh([[0, 0, 0], [1, 0, 0]]), SECTION)  # a segment, as given
+        sr.Beam(MeshLine1(arc.p.copy(), arc.t.copy()), SECTION, frames=sr.node_frames(arc))
+        # three nodes: the estimate takes the circle through them (exact on an arc)
+        three = sr.arc_mesh(3.0, np.pi / 2, 2)
+        sr.Beam(MeshLine1(three.p.copy(), three.t.copy()), SECTION)

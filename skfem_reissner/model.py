@@ -326,6 +326,7 @@ class Model:
         self.supports: list[_Support] = []
         self.point_loads: list[_PointLoad] = []
         self.distributed_loads: list[_DistributedLoad] = []
+        self.form_loads: list = []
         self.interfaces: list = []
 
     def _index_beams(self) -> None:
@@ -737,6 +738,70 @@ class Model:
             if idx.size == 0:
                 raise _checks.InputError(f"{here} elements selects no element")
         self.distributed_loads.append(_DistributedLoad(beam, f, m, idx))
+
+    def load(self, beam: Beam, form, tangent=None, *, scaled: bool = True) -> None:
+        """A scikit-fem form on the beam's basis as a load.
+
+        ``form`` is a :class:`skfem.LinearForm` on
+        :func:`skfem_reissner.beam_basis` ``(beam.mesh)``: the virtual work of
+        the load, ``v[:3]`` the virtual displacement and ``v[3:]`` the
+        virtual spin (global basis), integrated over the element chords.
+        Without ``tangent`` it is a dead load, assembled on the initial
+        configuration and scaled by the load factor. With ``tangent`` (a
+        :class:`skfem.BilinearForm`, the derivative of the load in the
+        direction of the trial function: ``u[:3]`` positions, ``u[3:]`` spin)
+        the load follows the configuration: both forms are assembled at every
+        Newton iteration with ``w["x"]`` the current positions, ``w["u"]``
+        the displacements and rotation vectors and ``w["t"]`` the unit chord
+        of the initial element (see :mod:`skfem_reissner.form_loads`).
+
+        Parameters
+        ----------
+        beam : Beam
+        form : skfem.LinearForm
+        tangent : skfem.BilinearForm, optional
+        scaled : bool
+            Scale the load by the load factor (default); ``False`` (only with
+            a tangent) lets it act in full at every load factor, as a
+            foundation does.
+
+        Raises
+        ------
+        ValueError
+            For a form that is not a LinearForm (tangent: BilinearForm), or
+            one that fails or gives a wrong shape on the beam's basis (tried
+            on the initial configuration now).
+
+        Examples
+        --------
+        >>> import numpy as np, skfem_reissner as sr
+        >>> from skfem import LinearForm
+        >>> section = sr.Section(1e6, 1e6, 1e6, 1, 1, 1)  # EI = 1, stiff in shear
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [2, 0, 0], 8), section)
+        >>> model = sr.Model([beam])
+        >>> model.clamp(beam, "start")
+        >>> model.load(beam, LinearForm(lambda v, w: 1e-3 * v[1]))  # 1e-3 per length along y
+        >>> tip = sr.solve(model).displacements(beam)[1, -1]
+        >>> bool(np.isclose(tip, 1e-3 * 2**4 / 8, rtol=1e-4))  # q L^4 / (8 EI)
+        True
+        """
+        from .form_loads import CompiledFormLoad, FormLoad, check_forms
+
+        method = "Model.load"
+        self._check(beam, method)
+        here = f"{method}: {self._label(beam)}:"
+        scaled = check_forms(form, tangent, scaled, here)
+        load = FormLoad(beam, form, tangent, scaled)
+        # try the forms on the initial configuration: errors now, not in the solver
+        from .solver import State
+
+        initial = State(np.asarray(beam.mesh.p, dtype=float), beam.frames,
+                        *(np.zeros((3, beam.nelems)) for _ in range(4)))
+        probe = CompiledFormLoad(load, self._label(beam), 0, initial)
+        probe.vector(initial)
+        if tangent is not None:
+            probe.matrices(initial)
+        self.form_loads.append(load)
 
     # -- contact ----------------------------------------------------------
     def _contact_args(self, method, beam, law, region, order, name):

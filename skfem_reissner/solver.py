@@ -611,6 +611,20 @@ class _Compiled:
 
         self.interfaces = [CompiledInterface(spec, self) for spec in model.interfaces]
         groups += [itf.pair_dofs for itf in self.interfaces]
+        # scikit-fem forms as loads (Model.load): dead ones join F_dead, the
+        # configuration-dependent ones are assembled per iteration, their
+        # element matrices a group of their own after the interfaces
+        from .form_loads import CompiledFormLoad
+
+        self.form_loads = []
+        for ld in getattr(model, "form_loads", []):
+            fl = CompiledFormLoad(ld, model._label(ld.beam), model.node_slice(ld.beam).start,
+                                  self.initial)
+            if fl.follows:
+                self.form_loads.append(fl)
+                groups.append(fl.dofs)
+            else:
+                self.F_dead[fl.rows] += fl.vector()
         self.assembler = Assembler(groups, nd, free)
 
     def interface_terms(self, state: State, X: np.ndarray, J: np.ndarray, K: np.ndarray,
@@ -638,13 +652,26 @@ class _Compiled:
             groups.append((itf.pair_dofs, out["pair"]))
         return groups, const, mu
 
-    def load_vector(self, lam: float, state: State) -> np.ndarray:
+    def load_vector(self, lam: float, state: State, rate: bool = False) -> np.ndarray:
+        """Nodal loads at a state; with ``rate`` their derivative by the load factor
+        (at ``lam = 1``: the loads that do not scale with it left out)."""
         F = lam * self.F_dead
         if self.follower_nodes.size:
             Fg = rot.rotate(state.quaternions[:, self.follower_nodes], self.follower_material.T)
             for i, g in enumerate(self.follower_nodes):
                 F[6 * g : 6 * g + 3] += lam * Fg[:, i]
+        for fl in self.form_loads:
+            if fl.load.scaled:
+                F[fl.rows] += lam * fl.vector(state)
+            elif not rate:
+                F[fl.rows] += fl.vector(state)
         return F
+
+    def form_load_groups(self, state: State, lam: float) -> list:
+        """(dofs, matrices) of the configuration-dependent form loads: the tangent
+        of minus the load, (nelems, 12, 12) per load."""
+        return [(fl.dofs, -(lam if fl.load.scaled else 1.0) * fl.matrices(state))
+                for fl in self.form_loads]
 
     def targets(self, lam: float, state: State, lam_state: float | None = None) -> np.ndarray:
         """Prescribed increments that bring supported dofs to their targets.
@@ -749,7 +776,7 @@ class _Compiled:
 
     def load_rate(self, state: State) -> np.ndarray:
         """Derivative of the nodal loads with respect to the load factor."""
-        return self.load_vector(1.0, state)
+        return self.load_vector(1.0, state, rate=True)
 
     def equations(self, state: State, lam: float, tangent: bool = True,
                   load_rate: bool = False):
@@ -915,6 +942,21 @@ def _rigid_modes(model: Model, comp: _Compiled):
         Qi = np.einsum("nia,nij,njb->ab", A, K, A)
         cols_i = np.concatenate([np.arange(s.start, s.stop) for s in sl])
         Q[np.ix_(cols_i, cols_i)] += Qi
+    # form loads that act in full at every load factor (a user's foundation): the
+    # symmetric part of minus their derivative at the initial state, on the beam's
+    # rigid motions (positions t + w x r, rotations w / size)
+    for fl in comp.form_loads:
+        if fl.load.scaled:
+            continue
+        K = -fl.matrices(comp.initial)
+        K = 0.5 * (K + np.swapaxes(K, 1, 2))
+        nodes = fl.dofs[:, ::6] // 6  # (nelems, 2) global nodes
+        G = np.zeros(nodes.shape + (6, 6))
+        G[:, :, :3, :] = motion(p[:, nodes.ravel()].T).reshape(nodes.shape + (3, 6))
+        G[:, :, 3:, 3:] = np.eye(3) / size
+        G = G.reshape(nodes.shape[0], 12, 6)
+        b = index[id(fl.load.beam)]
+        Q[6 * b:6 * b + 6, 6 * b:6 * b + 6] += np.einsum("nia,nij,njb->ab", G, K, G)
     return C, Q, centre, size
 
 
@@ -1029,6 +1071,8 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
+    if comp.form_loads:
+        groups += comp.form_load_groups(state, lam)
     return _Linearization(g, K, f, X, F, R, groups, const, mu,
                           rate_nodal=rate_nodal, rate_interior=rate_interior)
 

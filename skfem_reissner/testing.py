@@ -202,6 +202,8 @@ def _reduced_system(comp: _Compiled, state: State, lam: float):
     groups, _, _ = comp.interface_terms(state, X, J, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
+    if comp.form_loads:
+        groups += comp.form_load_groups(state, lam)
     return R, groups
 
 

@@ -167,7 +167,10 @@ class CompiledFormLoad:
             tangents[:, :, None], tangents.shape + (self.basis.X.shape[-1],)))
         self.p0 = initial.positions[:, self.nodes]
         self.q0 = initial.quaternions[:, self.nodes]
-        self._cache: tuple | None = None
+        # the last state's vector and matrices (a Newton iteration asks for each twice)
+        self._vector: tuple | None = None
+        self._matrices: tuple | None = None
+        self._state_fields: tuple | None = None
 
     @property
     def follows(self) -> bool:
@@ -175,6 +178,12 @@ class CompiledFormLoad:
         return self.load.tangent is not None
 
     def _fields(self, state) -> dict[str, Any]:
+        """``w["x"]``, ``w["u"]``, ``w["t"]`` at a state (a new dict: scikit-fem edits it)."""
+        if self._state_fields is None or self._state_fields[0] is not state:
+            self._state_fields = (state, self._interpolated(state))
+        return dict(self._state_fields[1])
+
+    def _interpolated(self, state) -> dict[str, Any]:
         basis = self.basis
         p = state.positions[:, self.nodes]
         rel = rot.multiply(state.quaternions[:, self.nodes], rot.conjugate(self.q0))
@@ -190,21 +199,21 @@ class CompiledFormLoad:
         """The load vector of the beam's basis, (6 nnodes,), at a state (dead: initial)."""
         if not self.follows:
             return self._assemble_vector({})
-        return self._evaluate(state)[0]
+        if self._vector is not None and self._vector[0] is state:
+            return self._vector[1]
+        F = self._assemble_vector(self._fields(state))
+        self._vector = (state, F)
+        return F
 
     def matrices(self, state) -> np.ndarray:
         """Element matrices of the load's derivative, (nelems, 12, 12): rows the load
         components (test), columns the dofs (trial)."""
-        return self._evaluate(state)[1]
-
-    def _evaluate(self, state):
-        if self._cache is not None and self._cache[0] is state:
-            return self._cache[1:]
-        w = self._fields(state)
-        F = self._assemble_vector(dict(w))
+        if self._matrices is not None and self._matrices[0] is state:
+            return self._matrices[1]
         try:
             # scikit-fem's local matrices are [element, trial, test]
-            A = np.asarray(self.load.tangent.elemental(self.basis, **dict(w)).tolocal())
+            A = np.asarray(self.load.tangent.elemental(self.basis, **self._fields(state))
+                           .tolocal())
         except Exception as err:
             raise _checks.InputError(
                 f"Model.load: {self.label}: the tangent form raised {type(err).__name__}: "
@@ -215,8 +224,8 @@ class CompiledFormLoad:
                 f"Model.load: {self.label}: the tangent form gives "
                 + ("non-finite values" if A.shape == (self.dofs.shape[0], 12, 12) else
                    f"element matrices of shape {A.shape[1:]}, not (12, 12)"))
-        self._cache = (state, F, A)
-        return F, A
+        self._matrices = (state, A)
+        return A
 
     def _assemble_vector(self, w: dict[str, Any]) -> np.ndarray:
         try:

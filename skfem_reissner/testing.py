@@ -137,6 +137,9 @@ def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
         for i, node in enumerate(comp.follower_nodes):
             d = 6 * node + np.arange(6)
             K[np.ix_(d, d)] += Kf[i]
+    for dofs, mats in comp.form_load_groups(state, lam):
+        for e in range(dofs.shape[0]):
+            K[np.ix_(dofs[e], dofs[e])] += mats[e]
     Kfd = np.zeros_like(K)
     for k in range(n_un):
         cols = []
@@ -192,7 +195,7 @@ def _solve_elements(comp: _Compiled, state: State, lam: float, iterations: int =
     return state
 
 
-def _reduced_system(comp: _Compiled, state: State, lam: float):
+def _reduced_system(comp: _Compiled, state: State, lam: float, form_tangents: bool = True):
     from .beam_kernels import closure_rank_loss, condense
 
     g, J = comp.equations(state, lam)
@@ -202,7 +205,7 @@ def _reduced_system(comp: _Compiled, state: State, lam: float):
     groups, _, _ = comp.interface_terms(state, X, J, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
-    if comp.form_loads:
+    if comp.form_loads and form_tangents:
         groups += comp.form_load_groups(state, lam)
     return R, groups
 
@@ -239,7 +242,7 @@ def check_reduced_tangent(model, state: State | None = None, lam: float = 1.0,
             dx[k] = sgn * h
             s = apply_increment(state, dx.reshape(-1, 6).T, np.zeros((12, model.nelems)))
             s = _solve_elements(comp, s, lam)
-            cols.append(_reduced_system(comp, s, lam)[0])
+            cols.append(_reduced_system(comp, s, lam, form_tangents=False)[0])
         Kfd[:, k] = (cols[0] - cols[1]) / (2.0 * h)
     return float(np.abs(K - Kfd).max() / np.abs(Kfd).max())
 

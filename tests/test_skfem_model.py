@@ -256,11 +256,14 @@ def test_newton_stays_quadratic_with_a_follower_pressure():
     assert tip[1] > 0.3  # a large deflection: the pressure turned with the beam
     # the tangent is the derivative of the residual: finite differences of the condensed
     # residual (central, h = 1e-6: truncation 1e-12 relative) at a deformed state of a
-    # coarser model (the check costs two solves of the element equations per dof)
-    small, coarse = cantilever(3)
+    # coarser model (the check costs two solves of the element equations per dof), with
+    # a foundation form as well (scaled and unscaled loads together)
+    small, coarse = cantilever(2)
     coarse.load(small, follower_pressure, tangent=follower_pressure_derivative)
+    coarse.load(small, foundation_force, tangent=foundation_derivative, scaled=False)
     bent = sr.solve(coarse, load_factors=[0.7])
     assert testing.check_reduced_tangent(coarse, bent.states[-1], 0.7) < 1e-7
+    assert testing.check_model_tangent(coarse, bent.states[-1], 0.7) < 1e-7
     # quadratic convergence: the residual relative to its tolerance's scale (history /
     # 1e10) falls at least like its square, down to round-off
     for history in result.residual_history[1:]:

@@ -343,6 +343,7 @@ class Model:
         # the offsets are keyed by the beams' identities, which a copy or an
         # unpickled model does not share: index the beams again
         self.__dict__.update(state)
+        self.__dict__.setdefault("form_loads", [])  # models pickled before Model.load
         self._index_beams()
 
     # -- numbering -------------------------------------------------------

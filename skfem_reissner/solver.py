@@ -244,6 +244,7 @@ class Result:
         # belong to the run); the model travels with its beams
         state = self.__dict__.copy()
         state.pop("_compiled", None)
+        state.pop("_error_estimate", None)
         state["progress"] = None
         state["observer"] = None
         return state
@@ -296,6 +297,48 @@ class Result:
             np.savez_compressed(fh, **arrays)
         return path
 
+
+    @property
+    def error_estimate(self):
+        """Estimated discretisation error of the last step (computed when first asked).
+
+        An :class:`~skfem_reissner.estimates.ErrorEstimate`: ``float()`` of it
+        is the largest estimated position error over the nodes (a length);
+        it also gives the error per node, per beam, per element
+        (:meth:`element_errors`), of the reactions and of the interface gaps
+        and tractions. The model is solved once more on meshes with pairs of
+        elements merged, starting from this solution
+        (:func:`~skfem_reissner.estimates.estimate_error`); a solve that
+        never asks does not pay for it, and the estimate is kept once
+        formed.
+
+        Examples
+        --------
+        >>> import skfem_reissner as sr
+        >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8),
+        ...                sr.Section(1e4, 1e4, 1e4, 1, 1, 1))
+        >>> model = sr.Model([beam]); model.clamp(beam, "start")
+        >>> model.force(beam, "end", [0, 1, 0])
+        >>> result = sr.solve(model)
+        >>> 1e-4 < float(result.error_estimate) < 1e-2
+        True
+        """
+        est = self.__dict__.get("_error_estimate")
+        if est is None or est.step != len(self.states) - 1:
+            from .estimates import estimate_error
+
+            est = estimate_error(self)
+            self._error_estimate = est
+        return est
+
+    def element_errors(self, beam: Beam) -> np.ndarray:
+        """Local error indicator of every element of a beam (a length), (nelems,).
+
+        See :attr:`error_estimate`; raises
+        :class:`~skfem_reissner.estimates.EstimateNotAvailable` when the
+        estimate is not available.
+        """
+        return self.error_estimate.elements(beam)
 
     def strain_energy(self, step: int = -1) -> float:
         """Stored energy of the beams and of the interfaces with a potential.

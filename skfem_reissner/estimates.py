@@ -1,0 +1,591 @@
+"""Discretisation error estimates of a solution, from a coarsened-mesh comparison.
+
+Method
+------
+The element is exact for constant strains and converges at second order
+otherwise: node positions, reactions and interface tractions have errors
+``C h^2`` (``docs/verification.md``; the sweeps of
+``benchmarks/bench_precision.py`` measure rates of 2.0). The model is built
+once more on meshes with pairs of neighbouring elements merged
+(:func:`coarsen_model`: element length ``2 h``) and solved at the same load
+factor, Newton starting from the converged fine state restricted to the
+kept nodes (the element unknowns from those of the merged elements), so it
+converges in a few iterations. With ``x_h = x + C h^2`` and
+``x_2h = x + 4 C h^2`` the error of the fine value is
+
+    ``e_h = x_h - x ~= (x_2h - x_h) / (2^p - 1)``,   ``p = 2``,
+
+for every quantity compared: positions at every node (at a removed middle
+node the coarse element's own interior kinematics at that point),
+rotations, support reactions and interface gaps and tractions (the coarse
+model evaluated at the fine bond points, with the fine points' law history).
+
+Per element the indicator is local: how differently the merged element and
+the fine pair it replaces carry end b relative to end a (relative position
+and rotation in the frame of end a, the rotation at a lever of the model
+size). A pair's local error is of order ``h^(p+1)``, so the difference is
+``(2^(p+1) - 2)`` times the local error of one fine element; an element left
+alone (odd count between kept nodes) gets the mean of its neighbours'.
+
+Nodes are kept wherever the model attaches something: supports, prescribed
+values, point loads, the ends of distributed loads, of interface regions
+(and of the parts of the partner layer that carry bond points), of mesh
+subdomains and named boundaries, and the beam ends.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import _checks
+from . import rotations as rot
+from .interfaces import CompiledInterface, _element_state, _EndPoints
+from .beam_kernels import interior_point_kinematics
+from .meshes import _carry, chain_nodes, curve_geometry
+from .model import Beam, Model, Where, _DistributedLoad, _PointLoad, _Support
+
+__all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "coarsen_model",
+           "estimate_error"]
+
+
+class EstimateNotAvailable(ValueError):
+    """The error estimate could not be formed (the reason is the message)."""
+
+
+@dataclass
+class CoarseModel:
+    """A model on meshes with pairs of neighbouring elements merged.
+
+    Attributes
+    ----------
+    model : Model
+        The coarse model (same sections, supports, loads and interfaces).
+    beams : list of Beam
+        Its beams, in the order of the fine model's.
+    kept : list of ndarray
+        Per beam: the fine node index of every coarse node (chain order).
+    node_map : list of ndarray
+        Per beam: the coarse node of every fine node, -1 where it was removed.
+    element_map : list of ndarray
+        Per beam: the coarse element of every fine element.
+    element_xi : list of ndarray
+        Per beam, (2, nelems): where the fine element's ends a and b sit in
+        its coarse element (0 at end a, 1 at end b of the coarse element).
+    """
+
+    model: Model
+    beams: list
+    kept: list
+    node_map: list
+    element_map: list
+    element_xi: list
+
+
+def _transitions(mask_per_element: np.ndarray) -> np.ndarray:
+    """Chain positions of the nodes between two elements whose values differ."""
+    v = np.asarray(mask_per_element)
+    return np.flatnonzero(v[1:] != v[:-1]) + 1
+
+
+def _kept_positions(model: Model, beam: Beam, chain: np.ndarray, compiled=None) -> set[int]:
+    """Chain positions of the nodes that coarsening keeps on a beam."""
+    ne = beam.nelems
+    pos = np.empty(beam.nnodes, dtype=np.int64)
+    pos[chain] = np.arange(chain.size)
+    keep = {0, ne}
+    for sup in model.supports:
+        if sup.beam is beam:
+            keep.add(int(pos[sup.node]))
+    for ld in model.point_loads:
+        if ld.beam is beam:
+            keep.add(int(pos[ld.node]))
+    for dl in model.distributed_loads:
+        if dl.beam is beam:
+            m = np.zeros(ne, dtype=bool)
+            m[dl.elements] = True
+            keep.update(int(k) for k in _transitions(m))
+    for elems in (beam.mesh.subdomains or {}).values():
+        m = np.zeros(ne, dtype=bool)
+        m[np.asarray(elems)] = True
+        keep.update(int(k) for k in _transitions(m))
+    for facets in (beam.mesh.boundaries or {}).values():
+        keep.update(int(pos[n]) for n in np.asarray(beam.mesh.facets[0, np.asarray(facets)]))
+    if compiled is not None:
+        off = model.element_slice(beam).start
+        for itf in compiled.interfaces:
+            if itf.spec.beam_a is beam:
+                # bond points per element of A: a partly bonded element keeps both ends
+                counts = np.bincount(itf.elem_a - off, minlength=ne)
+                keep.update(int(k) for k in _transitions(counts))
+            if itf.spec.beam_b is beam:
+                counts = np.bincount(itf.elem_b - off, minlength=ne) > 0
+                keep.update(int(k) for k in _transitions(counts))
+    return keep
+
+
+def _coarse_positions(keep: set[int], ne: int) -> np.ndarray:
+    """Chain positions of the coarse nodes: kept ones, and every other node between."""
+    kept = sorted(keep)
+    out = [kept[0]]
+    for a, b in zip(kept[:-1], kept[1:]):
+        out += list(range(a + 2, b, 2))
+        out.append(b)
+    return np.asarray(out, dtype=np.int64)
+
+
+def _coarse_beam(beam: Beam, chain: np.ndarray, cpos: np.ndarray):
+    from skfem import MeshLine1
+
+    mesh = beam.mesh
+    nodes = chain[cpos]
+    p = np.ascontiguousarray(mesh.p[:, nodes], dtype=np.float64)
+    nc = nodes.size
+    t = np.vstack((np.arange(nc - 1), np.arange(1, nc))).astype(np.int32)
+    coarse = MeshLine1(p, t)
+    ne = beam.nelems
+    element_map = np.repeat(np.arange(nc - 1), np.diff(cpos))
+    node_map = np.full(beam.nnodes, -1, dtype=np.int64)
+    node_map[nodes] = np.arange(nc)
+    # boundaries (facets are nodes of a line mesh) and subdomains follow
+    if mesh.boundaries:
+        bnd = {}
+        for name, facets in mesh.boundaries.items():
+            cn = node_map[np.asarray(mesh.facets[0, np.asarray(facets)])]
+            bnd[name] = np.flatnonzero(np.isin(coarse.facets[0], cn)).astype(np.int32)
+        coarse = coarse.with_boundaries(bnd)
+    if mesh.subdomains:
+        sub = {}
+        for name, elems in mesh.subdomains.items():
+            m = np.zeros(ne, dtype=bool)
+            m[np.asarray(elems)] = True
+            sub[name] = np.unique(element_map[m]).astype(np.int32)
+        coarse = coarse.with_subdomains(sub)
+    cg = curve_geometry(mesh)
+    if cg is not None:
+        _carry(coarse, cg.tangents[:, nodes], cg.reference)
+    new = Beam(coarse, beam.section, frames=beam.frames[:, nodes], name=beam.name,
+               strain_basis=beam.strain_basis)
+    # where the fine elements' ends sit in their coarse element (reference lengths)
+    L = beam.geometry.length
+    s = np.concatenate([[0.0], np.cumsum(L)])
+    start = s[cpos[element_map]]
+    length = s[cpos[element_map + 1]] - start
+    xi = np.vstack([(s[:-1] - start) / length, (s[1:] - start) / length])
+    return new, nodes, node_map, element_map, xi
+
+
+def coarsen_model(model: Model, compiled=None) -> CoarseModel:
+    """The model on meshes with pairs of neighbouring elements merged.
+
+    Between two kept nodes the elements are merged two by two from the
+    first kept node on; an odd element count leaves the last element alone.
+    Kept are the beam ends and every node where something is attached:
+    supports and prescribed values, point loads, the ends of distributed
+    loads, of mesh subdomains and named boundaries, and of the interface
+    points (on layer A every change of the number of bond points per
+    element, so a partly bonded element stays as it is; on layer B the ends
+    of the part that carries bond points). The coarse beams keep the
+    sections, names, strain bases and the initial frames of the kept nodes
+    (and the exact curve of a generated mesh); supports, loads, regions and
+    interfaces follow.
+
+    Parameters
+    ----------
+    model : Model
+    compiled : optional
+        The fine model's compiled arrays (``result._compiled``), to read
+        where the interface points are; built when not given and the model
+        has interfaces.
+
+    Returns
+    -------
+    CoarseModel
+        The coarse model and the node and element maps.
+
+    Examples
+    --------
+    >>> import skfem_reissner as sr
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 5), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> model = sr.Model([beam]); model.clamp(beam, "start"); model.force(beam, 2, [0, 1, 0])
+    >>> coarse = coarsen_model(model)
+    >>> coarse.kept[0].tolist(), coarse.element_map[0].tolist()
+    [[0, 2, 4, 5], [0, 0, 1, 1, 2]]
+    """
+    if not isinstance(model, Model):
+        raise _checks.InputTypeError(
+            f"coarsen_model: model must be a Model, got {type(model).__name__}")
+    if compiled is None and model.interfaces:
+        from .solver import _Compiled
+
+        compiled = _Compiled(model)
+    beams, kept, node_maps, element_maps, xis = [], [], [], [], []
+    by_id = {}
+    for beam in model.beams:
+        chain = chain_nodes(beam.mesh)
+        if not np.array_equal(beam.mesh.t[0], chain[:-1]):
+            raise _checks.InputError(
+                f"coarsen_model: {model._label(beam)}: elements are not numbered along the "
+                "chain")
+        cpos = _coarse_positions(_kept_positions(model, beam, chain, compiled), beam.nelems)
+        new, nodes, node_map, element_map, xi = _coarse_beam(beam, chain, cpos)
+        beams.append(new)
+        kept.append(nodes)
+        node_maps.append(node_map)
+        element_maps.append(element_map)
+        xis.append(xi)
+        by_id[id(beam)] = len(beams) - 1
+    coarse = Model(beams)
+
+    def cb(beam):
+        return beams[by_id[id(beam)]]
+
+    def cn(beam, node):
+        return int(node_maps[by_id[id(beam)]][node])
+
+    for sup in model.supports:
+        coarse.supports.append(_Support(cb(sup.beam), cn(sup.beam, sup.node), sup.components,
+                                        sup.displacement, sup.rotation))
+    for ld in model.point_loads:
+        coarse.point_loads.append(_PointLoad(cb(ld.beam), cn(ld.beam, ld.node), ld.force,
+                                             ld.moment, ld.follower))
+    for dl in model.distributed_loads:
+        em = element_maps[by_id[id(dl.beam)]]
+        coarse.distributed_loads.append(_DistributedLoad(
+            cb(dl.beam), dl.force, dl.moment, np.unique(em[dl.elements])))
+    for spec in model.interfaces:
+        coarse.interfaces.append(replace(
+            spec, beam_a=cb(spec.beam_a),
+            beam_b=None if spec.beam_b is None else cb(spec.beam_b)))
+    return CoarseModel(coarse, beams, kept, node_maps, element_maps, xis)
+
+
+# ----------------------------------------------------------------------------- estimate
+def _angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
+    """Angle of ``Ra^T Rb`` for stacks (n, 3, 3)."""
+    c = 0.5 * (np.einsum("nij,nij->n", Ra, Rb) - 1.0)
+    return np.arccos(np.clip(c, -1.0, 1.0))
+
+
+def _matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3) of quaternions (4, n)."""
+    return np.moveaxis(rot.to_matrix(q), -1, 0)
+
+
+@dataclass
+class ErrorEstimate:
+    """Estimated discretisation error of a result at one step.
+
+    Errors are of the fine (the user's) solution: ``value - exact``, so the
+    corrected value is ``value - error``. Float conversion gives
+    :attr:`position`. When the estimate is not available, :attr:`available`
+    is False, :attr:`reason` says why, :attr:`position` is NaN and the
+    methods raise :class:`EstimateNotAvailable`.
+
+    Attributes
+    ----------
+    available : bool
+    reason : str
+    step : int
+        The step estimated.
+    load_factor : float
+    order : float
+        Convergence order ``p`` assumed.
+    position : float
+        Largest estimated position error over the nodes (a length).
+    rotation : float
+        Largest estimated rotation error over the nodes (radians).
+    iterations : int
+        Newton iterations of the coarse solve.
+    time : float
+        Seconds spent forming the estimate.
+    coarse : CoarseModel or None
+    """
+
+    available: bool
+    reason: str
+    step: int
+    load_factor: float
+    order: float
+    position: float = float("nan")
+    rotation: float = float("nan")
+    iterations: int = 0
+    time: float = 0.0
+    coarse: CoarseModel | None = field(default=None, repr=False)
+    _model: Model | None = field(default=None, repr=False)
+    _nodes: np.ndarray | None = field(default=None, repr=False)
+    _node_rotations: np.ndarray | None = field(default=None, repr=False)
+    _elements: np.ndarray | None = field(default=None, repr=False)
+    _reactions: np.ndarray | None = field(default=None, repr=False)
+    _interfaces: list = field(default_factory=list, repr=False)
+
+    def __float__(self) -> float:
+        return float(self.position)
+
+    def __format__(self, spec: str) -> str:
+        return format(float(self.position), spec) if spec else str(self)
+
+    def __str__(self) -> str:
+        if not self.available:
+            return f"error estimate not available: {self.reason}"
+        return (f"estimated error {self.position:.3g} in position (largest over the nodes), "
+                f"{self.rotation:.3g} rad in rotation")
+
+    def _need(self) -> None:
+        if not self.available:
+            raise EstimateNotAvailable(f"error estimate not available: {self.reason}")
+
+    def nodes(self, beam: Beam) -> np.ndarray:
+        """Estimated position error of every node of a beam, (3, nnodes), global basis."""
+        self._need()
+        return self._nodes[:, self._model.node_slice(beam)].copy()
+
+    def node_rotations(self, beam: Beam) -> np.ndarray:
+        """Estimated rotation error (angle, radians) of every node of a beam, (nnodes,)."""
+        self._need()
+        return self._node_rotations[self._model.node_slice(beam)].copy()
+
+    def beam(self, beam: Beam) -> float:
+        """Largest estimated position error over the nodes of a beam."""
+        return float(np.linalg.norm(self.nodes(beam), axis=0).max())
+
+    def elements(self, beam: Beam) -> np.ndarray:
+        """Local error indicator of every element of a beam (a length), (nelems,)."""
+        self._need()
+        return self._elements[self._model.element_slice(beam)].copy()
+
+    def reaction(self, beam: Beam, where: Where) -> np.ndarray:
+        """Estimated error of ``result.reaction(beam, where)``, (6,)."""
+        self._need()
+        node = self._model.global_node(beam, where)
+        return self._reactions[6 * node: 6 * node + 6].copy()
+
+    def interface(self, index: int = 0) -> dict[str, np.ndarray]:
+        """Estimated errors of ``result.interface(index)``: ``gap``, ``traction`` (3, npoints)."""
+        self._need()
+        index = _checks.index("interface", index, len(self._interfaces))
+        return {k: v.copy() for k, v in self._interfaces[index].items()}
+
+
+def _unavailable(step, lam, order, reason, t0) -> ErrorEstimate:
+    return ErrorEstimate(False, reason, step, lam, order, time=time.perf_counter() - t0)
+
+
+def _history_at(fine_itf, coarse_itf, history):
+    """The fine points' history carried to the coarse points (along layer A)."""
+    if history is None:
+        return None
+    h = np.asarray(history)
+    if h.ndim < 1 or h.shape[0] != fine_itf.npoints or not np.issubdtype(h.dtype, np.floating):
+        raise EstimateNotAvailable(
+            "the interface law's history is not an array with one row per point, so it "
+            "cannot be carried to the coarse points")
+    s_f, s_c = fine_itf.arclength, coarse_itf.arclength
+    order = np.argsort(s_f, kind="stable")
+    flat = h.reshape(h.shape[0], -1)[order]
+    out = np.column_stack([np.interp(s_c, s_f[order], flat[:, k]) for k in range(flat.shape[1])])
+    return out.reshape((coarse_itf.npoints,) + h.shape[1:])
+
+
+def _probe_gaps(comp_c, state_c, itf_c: CompiledInterface, itf_f: CompiledInterface,
+                fine_comp, coarse: CoarseModel, fine_model: Model):
+    """Gaps of the coarse model at the fine interface points (law basis), (m, 3)."""
+    def mapped(elems, xi):
+        e_c = np.empty_like(elems)
+        x_c = np.empty_like(xi)
+        for bi, beam in enumerate(fine_model.beams):
+            sl = fine_model.element_slice(beam)
+            inside = (elems >= sl.start) & (elems < sl.stop)
+            if not np.any(inside):
+                continue
+            local = elems[inside] - sl.start
+            em, ex = coarse.element_map[bi], coarse.element_xi[bi]
+            e_c[inside] = coarse.model.element_slice(coarse.beams[bi]).start + em[local]
+            x_c[inside] = (1.0 - xi[inside]) * ex[0, local] + xi[inside] * ex[1, local]
+        return e_c, x_c
+
+    ea, xa = mapped(itf_f.elem_a, itf_f.xi_a)
+    if itf_f.foundation:
+        elems, xis, offs = ea, xa, itf_f.offset_a
+    else:
+        eb, xb = mapped(itf_f.elem_b, itf_f.xi_b)
+        elems = np.concatenate([ea, eb])
+        xis = np.concatenate([xa, xb])
+        offs = np.concatenate([itf_f.offset_a, itf_f.offset_b])
+    # the bond points move as the linear interpolation of the coarse element's
+    # end points at their offset (as in the coarse model itself)
+    ends = _EndPoints(elems, xis, offs)
+
+    def points(state):
+        kin = interior_point_kinematics(comp_c.geometry, ends.elems, ends.xi, ends.offsets,
+                                        *_element_state(comp_c, state, ends.elems))
+        return ends.interpolate(kin["p"])
+
+    m = itf_f.npoints
+    p, p0 = points(state_c), points(comp_c.initial)
+    if itf_f.foundation:
+        d, d0 = p0[:m] - p[:m], np.zeros((m, 3))
+    else:
+        d, d0 = p[m:] - p[:m], p0[m:] - p0[:m]
+    if itf_f.local:
+        def frames(state):
+            return interior_point_kinematics(
+                comp_c.geometry, ea, xa, itf_f.offset_a,
+                *_element_state(comp_c, state, ea))["Rx"]
+        R, R0 = frames(state_c), frames(comp_c.initial)
+        return np.einsum("nji,nj->ni", R, d) - np.einsum("nji,nj->ni", R0, d0)
+    return d - d0
+
+
+def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) -> ErrorEstimate:
+    """Estimate the discretisation error of a result (see the module docstring).
+
+    Parameters
+    ----------
+    result : Result
+        A solved model (:func:`skfem_reissner.solve` or
+        :func:`skfem_reissner.solve_path`).
+    step : int
+        The step to estimate (default the last).
+    order : float
+        Convergence order ``p`` of the quantities (2 for this element).
+    settings : NewtonSettings, optional
+        Tolerances of the coarse solve (default ones).
+
+    Returns
+    -------
+    ErrorEstimate
+        With ``available`` False (and the reason) where no element can be
+        merged, the coarse solve does not converge, or an interface law's
+        history cannot be carried to the coarse points.
+
+    Examples
+    --------
+    >>> import skfem_reissner as sr
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))
+    >>> model = sr.Model([beam]); model.clamp(beam, "start"); model.force(beam, "end", [0, 1, 0])
+    >>> est = estimate_error(sr.solve(model))
+    >>> est.available, 1e-4 < est.position < 1e-2
+    (True, True)
+    """
+    from .solver import NewtonSettings, State, _Compiled, _newton
+
+    t0 = time.perf_counter()
+    model = result.model
+    nsteps = len(result.states)
+    if nsteps == 0:
+        raise EstimateNotAvailable("error estimate: the result has no steps")
+    step = _checks.index("step", step, nsteps)
+    lam = float(result.load_factors[step])
+    order = _checks.real("estimate_error: order", order, positive=True)
+    fine_comp = getattr(result, "_compiled", None)
+    if fine_comp is None:
+        fine_comp = _Compiled(model)
+        result._compiled = fine_comp
+    coarse = coarsen_model(model, fine_comp)
+    if coarse.model.nelems == model.nelems:
+        return _unavailable(step, lam, order, (
+            "no element can be merged with a neighbour (every node carries a support, a "
+            "load or an interface end, or the beams have one element each)"), t0)
+    comp_c = _Compiled(coarse.model)
+    sf = result.states[step]
+    # the fine state restricted to the kept nodes, element unknowns from the merged ones
+    kept_global = np.concatenate([model.node_slice(b).start + k
+                                  for b, k in zip(model.beams, coarse.kept)])
+    emap = np.concatenate([coarse.model.element_slice(cbm).start + em
+                           for cbm, em in zip(coarse.beams, coarse.element_map)])
+    L = fine_comp.geometry.length
+    wsum = np.bincount(emap, L, coarse.model.nelems)
+
+    def mean(a):
+        return np.stack([np.bincount(emap, L * a[i], coarse.model.nelems) for i in range(3)]) / wsum
+
+    # the fine element at end b of each coarse one (emap is sorted)
+    last = np.cumsum(np.bincount(emap, minlength=coarse.model.nelems)) - 1
+    s0 = State(sf.positions[:, kept_global].copy(), sf.quaternions[:, kept_global].copy(),
+               mean(sf.strains), mean(sf.curvatures), sf.forces[:, last].copy(),
+               sf.moments[:, last].copy())
+    try:
+        for itf_c, itf_f, data in zip(comp_c.interfaces, fine_comp.interfaces,
+                                      result.interface_data[step]):
+            itf_c.history = _history_at(itf_f, itf_c, data.get("history"))
+    except EstimateNotAvailable as err:
+        return _unavailable(step, lam, order, str(err), t0)
+    settings = settings or NewtonSettings()
+    state_c, its, ok, R_c, _, msg, _ = _newton(comp_c, s0, lam, settings, lam)
+    if not ok:
+        return _unavailable(step, lam, order, f"the coarse-mesh solve did not converge ({msg})",
+                            t0)
+    scale = 1.0 / (2.0**order - 1.0)
+    # nodes: kept ones directly, removed ones by the coarse element's interior kinematics
+    nn = model.nnodes
+    pc = np.empty((3, nn))
+    Rc = np.empty((nn, 3, 3))
+    Rf = _matrices(sf.quaternions)
+    elem_ind = np.zeros(model.nelems)
+    lever = comp_c.size
+    for bi, (beam, cbm) in enumerate(zip(model.beams, coarse.beams)):
+        ns = model.node_slice(beam)
+        cns = coarse.model.node_slice(cbm)
+        chain = chain_nodes(beam.mesh)
+        nmap = coarse.node_map[bi]
+        keptn = np.flatnonzero(nmap >= 0)
+        pc[:, ns.start + keptn] = state_c.positions[:, cns.start + nmap[keptn]]
+        Rc[ns.start + keptn] = _matrices(state_c.quaternions[:, cns.start + nmap[keptn]])
+        removed = chain[1:-1][nmap[chain[1:-1]] < 0]
+        if removed.size:
+            pos = np.empty(beam.nnodes, dtype=np.int64)
+            pos[chain] = np.arange(chain.size)
+            e_f = pos[removed]  # the fine element that starts at the removed node
+            ce = coarse.model.element_slice(cbm).start + coarse.element_map[bi][e_f]
+            xi = coarse.element_xi[bi][0, e_f]
+            kin = interior_point_kinematics(comp_c.geometry, ce, xi, np.zeros((ce.size, 3)),
+                                            *_element_state(comp_c, state_c, ce))
+            pc[:, ns.start + removed] = kin["p"].T
+            Rc[ns.start + removed] = kin["Rx"]
+        # local indicator per coarse element: relative kinematics of end b in the frame of a
+        em = coarse.element_map[bi]
+        ncoarse = cbm.nelems
+        ta, tb = cbm.mesh.t[0], cbm.mesh.t[1]
+        fa = coarse.kept[bi][ta] + ns.start
+        fb = coarse.kept[bi][tb] + ns.start
+        ga, gb = ta + cns.start, tb + cns.start
+        Rca, Rcb = _matrices(state_c.quaternions[:, ga]), _matrices(state_c.quaternions[:, gb])
+        rel_c = np.einsum("nji,jn->ni", Rca, state_c.positions[:, gb] - state_c.positions[:, ga])
+        rel_f = np.einsum("nji,jn->ni", Rf[fa], sf.positions[:, fb] - sf.positions[:, fa])
+        phi_c = np.swapaxes(Rca, 1, 2) @ Rcb
+        phi_f = np.swapaxes(Rf[fa], 1, 2) @ Rf[fb]
+        local = np.linalg.norm(rel_c - rel_f, axis=1) + lever * _angle(phi_c, phi_f)
+        per_fine = local / (2.0 ** (order + 1.0) - 2.0)
+        counts = np.bincount(em, minlength=ncoarse)
+        vals = per_fine[em]
+        alone = np.flatnonzero(counts[em] == 1)
+        paired = counts[em] == 2
+        for e in alone:
+            nb = [vals[k] for k in (e - 1, e + 1) if 0 <= k < em.size and paired[k]]
+            vals[e] = np.mean(nb) if nb else np.nan
+        elem_ind[model.element_slice(beam)] = vals
+    d_nodes = (pc - sf.positions) * scale
+    d_rot = _angle(Rf, Rc) * scale
+    reactions = np.zeros(model.ndofs)
+    for sup in model.supports:
+        g = model.global_node(sup.beam, sup.node)
+        bi = model.beams.index(sup.beam)
+        gc = coarse.model.node_slice(coarse.beams[bi]).start + coarse.node_map[bi][sup.node]
+        reactions[6 * g: 6 * g + 6] = (R_c[6 * gc: 6 * gc + 6]
+                                       - result.reactions_list[step][6 * g: 6 * g + 6]) * scale
+    interfaces = []
+    for itf_c, itf_f, data in zip(comp_c.interfaces, fine_comp.interfaces,
+                                  result.interface_data[step]):
+        gap_c = _probe_gaps(comp_c, state_c, itf_c, itf_f, fine_comp, coarse, model)
+        t_c, _ = itf_f.law.traction(gap_c, data.get("history"))
+        interfaces.append({"gap": (gap_c.T - data["gap"]) * scale,
+                           "traction": (np.asarray(t_c).T - data["traction"]) * scale})
+    return ErrorEstimate(
+        True, "", step, lam, order,
+        position=float(np.linalg.norm(d_nodes, axis=0).max()),
+        rotation=float(d_rot.max()), iterations=int(its), time=time.perf_counter() - t0,
+        coarse=coarse, _model=model, _nodes=d_nodes, _node_rotations=d_rot,
+        _elements=elem_ind, _reactions=reactions, _interfaces=interfaces)

@@ -60,6 +60,7 @@ import numpy as np
 
 import skfem_reissner as sr
 from skfem_reissner import rotations as rot
+from skfem_reissner.estimates import EstimateNotAvailable
 from skfem_reissner.laws import Linear
 from skfem_reissner.shear_test import ShearTest, build_shear_test
 
@@ -203,11 +204,53 @@ class _ShearRun:
         self.peak_step = int(np.argmax(self.force))
         self.peak = float(self.force[self.peak_step])
         self.peak_inside = 0 < self.peak_step < len(self.force) - 1
+        self.result, self.lower = r, lower
+
+    def peak_error(self):
+        """Estimated error of the peak force and whether it is reliable (see
+        :attr:`skfem_reissner.shear_test.ShearTestResult.peak_error`)."""
+        from skfem_reissner.shear_test import shear_test_result
+
+        out = shear_test_result(ShearTest(nelems=len(self.lower.mesh.t[0])), self.result,
+                                self.lower, self.result.model.beams[1])
+        return out.peak_error, out.peak_error_reliable
 
 
 def _shear(n, **kw):
     out = _ShearRun(n, **kw)
     return np.array([out.peak]), out
+
+
+# --------------------------------------------------------------------------- error estimates
+# each: (estimated error in the case's error measure, estimate reliable) from the run's
+# result (Result.error_estimate: the coarsened-mesh comparison of skfem_reissner.estimates)
+def _est_tip_rel(ref_norm):
+    def est(q, r):
+        e = r.error_estimate
+        beam = r.model.beams[0]
+        return float(np.linalg.norm(e.nodes(beam)[:, -1])) / ref_norm, e.reliable
+    return est
+
+
+def _est_mattiasson(q, r):
+    e = r.error_estimate
+    beam = r.model.beams[0]
+    d = e.nodes(beam)[:, -1]
+    return float(max(abs(d[1]), abs(d[0]), e.node_rotations(beam)[-1])), e.reliable
+
+
+def _est_mid(beam_index, component):
+    def est(q, r):
+        e = r.error_estimate
+        beam = r.model.beams[beam_index]
+        n = beam.nelems
+        return float(abs(e.nodes(beam)[component, n // 2] / q[0])), e.reliable
+    return est
+
+
+def _est_shear(q, out):
+    err, reliable = out.peak_error()
+    return abs(err / out.peak), reliable
 
 
 def _rel_vec(q, ref):
@@ -238,6 +281,7 @@ class Case:
     steps: int = 1
     full_list: bool = False     # run every mesh (the error does not fall with the mesh)
     extras: dict = field(default_factory=dict)
+    estimate: object = None     # estimate(quantity, result) -> (estimated error, reliable)
 
 
 def _geom(a, b):
@@ -248,33 +292,38 @@ CASES = {
     "rollup": Case(
         "rollup", "half-circle roll-up M = pi EI/L", _rollup, _geom(1, 8192),
         np.array([0.0, 2 / np.pi, 0.0]), _rel_vec, "norm(tip - exact) / L",
-        "closed form (exact for the model)", "exact", None, "rollup", 1, True),
+        "closed form (exact for the model)", "exact", None, "rollup", 1, True,
+        estimate=_est_tip_rel(1.0)),
     "mattiasson3": Case(
         "mattiasson3", "Mattiasson alpha = 3", _mattiasson(3), _geom(4, 8192),
         np.array([0.60325, 0.25442, 0.98602]), _abs_max, "max(abs(dw)/L, abs(du)/L, abs(dtheta))",
-        "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson3"),
+        "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson3",
+        estimate=_est_mattiasson),
     "mattiasson10": Case(
         "mattiasson10", "Mattiasson alpha = 10", _mattiasson(10), _geom(4, 8192),
         np.array([0.81061, 0.55500, 1.43029]), _abs_max, "max(abs(dw)/L, abs(du)/L, abs(dtheta))",
-        "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson10"),
+        "Mattiasson (1981) table", "5 decimals: floor 5e-6", (16384, 32768), "mattiasson10",
+        estimate=_est_mattiasson),
     "bend45": Case(
         "bend45", "45 degree bend P = 600", _bend45, _geom(4, 8192), BEND_TIP, _rel_vec,
         "norm(tip - ref) / norm(ref)", "converged tip, ODE shooting (6 digits)",
-        "4 decimals of ~50: floor ~1e-6", (16384, 32768), "bend45", 4),
+        "4 decimals of ~50: floor ~1e-6", (16384, 32768), "bend45", 4,
+        estimate=_est_tip_rel(float(np.linalg.norm(BEND_TIP)))),
     "winkler": Case(
         "winkler", "Winkler foundation (point load)", _winkler, _geom(16, 8192),
         np.array([1e-4 * WINKLER_LAMBDA / 2]), _rel_scalar, "abs(w(0) / ref - 1)",
         "Hetenyi, infinite Euler-Bernoulli beam", "closed form of a slightly different model",
-        (16384, 32768)),
+        (16384, 32768), estimate=_est_mid(0, 1)),
     "newmark": Case(
         "newmark", "two-layer slip K = 1e4", _newmark, _geom(8, 8192),
         np.array([_newmark_exact()]), _rel_scalar, "abs(w(L/2) / ref - 1)",
         "Newmark, Siess & Viest (Euler-Bernoulli layers)",
         "closed form of a slightly different model",
-        (16384, 32768)),
+        (16384, 32768), estimate=_est_mid(1, 2)),
     "shear": Case(
         "shear", "shear-test peak force", _shear, _geom(25, 6400), np.array([np.nan]),
-        _rel_scalar, "abs(F_peak / ref - 1)", "(none: self-convergence only)", "-", None),
+        _rel_scalar, "abs(F_peak / ref - 1)", "(none: self-convergence only)", "-", None,
+        estimate=_est_shear),
 }
 QUICK_MESHES = {"rollup": [1, 2, 4], "shear": [50, 100]}
 
@@ -332,6 +381,13 @@ def sweep(case, meshes, selfref):
                "error_self": case.error(q, selfref) if selfref is not None else None,
                "steps": len(r.load_factors) - 1, "iterations": int(sum(r.iterations)),
                "converged": bool(r.converged), "time_s": t, "repeats": reps}
+        if case.estimate is not None:
+            t0 = time.perf_counter()
+            try:
+                row["error_est"], row["est_reliable"] = case.estimate(q, r)
+            except EstimateNotAvailable:  # e.g. one element: nothing to merge
+                row["error_est"], row["est_reliable"] = None, False
+            row["estimate_s"] = time.perf_counter() - t0
         rows.append(row)
         print(_line(row), flush=True)
         stop = row["error_self"] if row["error_self"] is not None else row["error_ref"]
@@ -792,15 +848,28 @@ def markdown(report):
         L += ["", ("The path-step part of the shear-test error is about the *diff.* of the "
               f"`max_arc_length={SHEAR_ARC}` row; the mesh part is the self-convergence "
               "column of the sweep."), ""]
-    L += ["## Sweeps", ""]
+    L += ["## Sweeps", "",
+          ("*error (estimated)*: the error estimate every result carries "
+           "(`result.error_estimate`, docs/index.md \"Error estimates\"; the shear test's "
+           "`peak_error`) in the case's error measure; *estimated / true*: over the "
+           "self-convergence error (the published-reference error for the roll-up; '-' where "
+           "the true error is at round-off); (n.r.): the estimate says it is not reliable "
+           "(observed order outside 1.5 to 3 on the next coarser meshes). *estimate / solve "
+           "time*: the estimate's time over the solve's, in one process."), ""]
     for key, c in cases.items():
         rows = [r for r in report["rows"] if r["case"] == key]
         L += [f"### {c['title']}", "", f"![{key}](precision_{key}.png)", "",
-              ("| elements | error (published ref.) | error (self-conv.) | load steps | "
-              "Newton iterations | time (ms) |"), "|---|---|---|---|---|---|"]
+              ("| elements | error (published ref.) | error (self-conv.) | error (estimated) | "
+              "estimated / true | load steps | Newton iterations | time (ms) | estimate / "
+              "solve time |"), "|---|---|---|---|---|---|---|---|---|"]
         for r in rows:
+            ratio = r.get("est_over_true")
+            flag = "" if r.get("est_reliable", True) else " (n.r.)"
+            cost = r.get("estimate_s")
             L.append(f"| {r['elements']} | {_fmt(r['error_ref'])} | {_fmt(r['error_self'])} | "
-                     f"{r['steps']} | {r['iterations']} | {r['time_s'] * 1e3:.2f} |")
+                     f"{_fmt(r.get('error_est'))}{flag} | {_fmt(ratio, '.2f')} | "
+                     f"{r['steps']} | {r['iterations']} | {r['time_s'] * 1e3:.2f} | "
+                     f"{_fmt(cost and cost / r['time_s'], '.2f')} |")
         L.append("")
     L += ["## Peers", ""]
     p = report.get("peers", {})
@@ -921,8 +990,9 @@ def plots(report, docs):
     plt.close(fig)
 
 
-CSV_FIELDS = ["case", "code", "elements", "error_ref", "error_self", "steps", "iterations",
-              "converged", "time_s", "repeats"]
+CSV_FIELDS = ["case", "code", "elements", "error_ref", "error_self", "error_est",
+              "est_over_true", "est_reliable", "steps", "iterations", "converged", "time_s",
+              "estimate_s", "repeats"]
 
 
 def write(report, results, docs):
@@ -983,6 +1053,11 @@ def main(argv=None):
         rows = sweep(case, meshes, sref)
         if key == "shear":
             selfref = shear_self_reference(rows)
+        for row in rows:
+            true = row["error_ref"] if key == "rollup" else row["error_self"]
+            est = row.get("error_est")
+            row["est_over_true"] = (est / true if est is not None and true is not None
+                                    and true > ROUNDOFF else None)
         report["rows"] += rows
         floor = case.error(sref, case.reference) if (
             sref is not None and np.all(np.isfinite(case.reference))) else None

@@ -34,5 +34,8 @@ if __name__ == "__main__":
           f"{sum(result.iterations)} Newton iterations, {result.timings['total']:.1f} s")
     print(f"peak force {peak_force:.6g} at imposed displacement {peak_displacement:.6g}; "
           f"{snap} limit points (snap-back followed); final force {out.force[-1]:.3g}")
+    print(f"estimated discretisation error of the peak force: {out.peak_error:.2g} "
+          f"({abs(out.peak_error) / peak_force:.1e} of it"
+          + ("" if out.peak_error_reliable else "; not reliable: mesh too coarse") + ")")
     for name, path in files.items():
         print(f"  {name:10s} {path}")

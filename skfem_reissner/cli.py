@@ -121,6 +121,11 @@ def _finish_line(outcome, what: str, resume_cmd: str, stop) -> None:
     its = sum(r.iterations)
     print(f"{what}: {steps} steps, {its} Newton iterations, {r.timings['total']:.1f} s; "
           f"{r.message}")
+    est = r.__dict__.get("_error_estimate")  # formed by the run writer at the end
+    if est is not None:
+        print(f"{what}: {est}" if not est.available else
+              f"{what}: estimated discretisation error {est.position:.3g} (largest position "
+              f"error over the nodes; {est.rotation:.3g} rad in rotation)")
 
 
 def _checkpoint(spec, args, where: str):
@@ -199,8 +204,11 @@ def _demo(args: argparse.Namespace) -> int:
     out = shear_test_result(params, outcome.result, lower, upper)
     if not outcome.stopped:
         peak, at = out.peak
-        print(f"peak force {peak:.6g} at imposed displacement {at:.6g}; "
-              f"final force {out.force[-1]:.3g}")
+        note = "" if out.peak_error_reliable else (
+            ", not reliable: the mesh does not resolve the bond well enough")
+        print(f"peak force {peak:.6g} at imposed displacement {at:.6g} (estimated "
+              f"discretisation error {out.peak_error:.2g}{note}); final force "
+              f"{out.force[-1]:.3g}")
     for name, path in outcome.files.items():
         print(f"  {name:10s} {path}")
     return code

@@ -35,6 +35,7 @@ subdomains and named boundaries, and the beam ends.
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field, replace
 
@@ -42,8 +43,8 @@ import numpy as np
 
 from . import _checks
 from . import rotations as rot
-from .interfaces import CompiledInterface, _element_state, _EndPoints
 from .beam_kernels import interior_point_kinematics
+from .interfaces import CompiledInterface, _element_state
 from .meshes import _carry, chain_nodes, curve_geometry
 from .model import Beam, Model, Where, _DistributedLoad, _PointLoad, _Support
 
@@ -130,7 +131,7 @@ def _coarse_positions(keep: set[int], ne: int) -> np.ndarray:
     """Chain positions of the coarse nodes: kept ones, and every other node between."""
     kept = sorted(keep)
     out = [kept[0]]
-    for a, b in zip(kept[:-1], kept[1:]):
+    for a, b in itertools.pairwise(kept):
         out += list(range(a + 2, b, 2))
         out.append(b)
     return np.asarray(out, dtype=np.int64)
@@ -297,6 +298,15 @@ class ErrorEstimate:
         Largest estimated position error over the nodes (a length).
     rotation : float
         Largest estimated rotation error over the nodes (radians).
+    observed_order : float or None
+        ``log2`` of the ratio of the largest position differences of the
+        next coarser pair of meshes (``4h`` against ``2h``) and of this pair
+        (``2h`` against ``h``), where a second coarsening is possible: near
+        2 in the asymptotic range, where the estimate holds.
+    reliable : bool
+        False when the observed order lies outside 1.5 to 3 (the meshes do
+        not resolve the solution well enough for an order-2 estimate; the
+        numbers are then only an indication) or could not be formed.
     iterations : int
         Newton iterations of the coarse solve.
     time : float
@@ -311,6 +321,8 @@ class ErrorEstimate:
     order: float
     position: float = float("nan")
     rotation: float = float("nan")
+    observed_order: float | None = None
+    reliable: bool = False
     iterations: int = 0
     time: float = 0.0
     coarse: CoarseModel | None = field(default=None, repr=False)
@@ -320,6 +332,7 @@ class ErrorEstimate:
     _elements: np.ndarray | None = field(default=None, repr=False)
     _reactions: np.ndarray | None = field(default=None, repr=False)
     _interfaces: list = field(default_factory=list, repr=False)
+    _next: ErrorEstimate | None = field(default=None, repr=False)
 
     def __float__(self) -> float:
         return float(self.position)
@@ -330,8 +343,21 @@ class ErrorEstimate:
     def __str__(self) -> str:
         if not self.available:
             return f"error estimate not available: {self.reason}"
-        return (f"estimated error {self.position:.3g} in position (largest over the nodes), "
+        text = (f"estimated error {self.position:.3g} in position (largest over the nodes), "
                 f"{self.rotation:.3g} rad in rotation")
+        if not self.reliable:
+            text += (" (not reliable: observed order "
+                     + ("unknown" if self.observed_order is None else
+                        f"{self.observed_order:.2g}") + ", expected 2)")
+        return text
+
+    def order_of(self, fine: float, next_coarser: float) -> float | None:
+        """Observed order from the differences of a quantity on two mesh pairs."""
+        if not (np.isfinite(fine) and np.isfinite(next_coarser)) or fine == 0.0:
+            return None
+        if next_coarser == 0.0:
+            return None
+        return float(np.log2(abs(next_coarser) / abs(fine)))
 
     def _need(self) -> None:
         if not self.available:
@@ -389,9 +415,36 @@ def _history_at(fine_itf, coarse_itf, history):
     return out.reshape((coarse_itf.npoints,) + h.shape[1:])
 
 
-def _probe_gaps(comp_c, state_c, itf_c: CompiledInterface, itf_f: CompiledInterface,
-                fine_comp, coarse: CoarseModel, fine_model: Model):
-    """Gaps of the coarse model at the fine interface points (law basis), (m, 3)."""
+def _interior_gaps(comp, state, itf: CompiledInterface, elems_a, xi_a, elems_b, xi_b):
+    """Gaps (law basis) at points of an interface from the elements' own interior
+    kinematics (not the interpolation between their end points), (m, 3)."""
+    def points(st, elems, xi, offsets):
+        return interior_point_kinematics(comp.geometry, elems, xi, offsets,
+                                         *_element_state(comp, st, elems))
+
+    ka, ka0 = points(state, elems_a, xi_a, itf.offset_a), points(comp.initial, elems_a, xi_a,
+                                                                  itf.offset_a)
+    if itf.foundation:
+        d, d0 = ka0["p"] - ka["p"], np.zeros_like(ka["p"])
+    else:
+        kb = points(state, elems_b, xi_b, itf.offset_b)["p"]
+        kb0 = points(comp.initial, elems_b, xi_b, itf.offset_b)["p"]
+        d, d0 = kb - ka["p"], kb0 - ka0["p"]
+    if itf.local:
+        return np.einsum("nji,nj->ni", ka["Rx"], d) - np.einsum("nji,nj->ni", ka0["Rx"], d0)
+    return d - d0
+
+
+def _interface_errors(comp_c, state_c, fine_comp, state_f, itf_f: CompiledInterface,
+                      coarse: CoarseModel, fine_model: Model, data: dict, scale: float):
+    """Estimated errors of the gaps and tractions at the fine interface points.
+
+    The user reads the gap interpolated between the element end points; its
+    error is that interpolation's error, estimated as its difference from
+    the element's own interior kinematics (which follows the curvature), plus
+    the error of the interior kinematics, estimated by the coarse model at the
+    same points: ``(g_2h - g_h) / (2^p - 1)``.
+    """
     def mapped(elems, xi):
         e_c = np.empty_like(elems)
         x_c = np.empty_like(xi)
@@ -406,40 +459,71 @@ def _probe_gaps(comp_c, state_c, itf_c: CompiledInterface, itf_f: CompiledInterf
             x_c[inside] = (1.0 - xi[inside]) * ex[0, local] + xi[inside] * ex[1, local]
         return e_c, x_c
 
-    ea, xa = mapped(itf_f.elem_a, itf_f.xi_a)
-    if itf_f.foundation:
-        elems, xis, offs = ea, xa, itf_f.offset_a
-    else:
-        eb, xb = mapped(itf_f.elem_b, itf_f.xi_b)
-        elems = np.concatenate([ea, eb])
-        xis = np.concatenate([xa, xb])
-        offs = np.concatenate([itf_f.offset_a, itf_f.offset_b])
-    # the bond points move as the linear interpolation of the coarse element's
-    # end points at their offset (as in the coarse model itself)
-    ends = _EndPoints(elems, xis, offs)
-
-    def points(state):
-        kin = interior_point_kinematics(comp_c.geometry, ends.elems, ends.xi, ends.offsets,
-                                        *_element_state(comp_c, state, ends.elems))
-        return ends.interpolate(kin["p"])
-
-    m = itf_f.npoints
-    p, p0 = points(state_c), points(comp_c.initial)
-    if itf_f.foundation:
-        d, d0 = p0[:m] - p[:m], np.zeros((m, 3))
-    else:
-        d, d0 = p[m:] - p[:m], p0[m:] - p0[:m]
-    if itf_f.local:
-        def frames(state):
-            return interior_point_kinematics(
-                comp_c.geometry, ea, xa, itf_f.offset_a,
-                *_element_state(comp_c, state, ea))["Rx"]
-        R, R0 = frames(state_c), frames(comp_c.initial)
-        return np.einsum("nji,nj->ni", R, d) - np.einsum("nji,nj->ni", R0, d0)
-    return d - d0
+    fb = (None, None) if itf_f.foundation else (itf_f.elem_b, itf_f.xi_b)
+    cb = (None, None) if itf_f.foundation else mapped(itf_f.elem_b, itf_f.xi_b)
+    g_f = _interior_gaps(fine_comp, state_f, itf_f, itf_f.elem_a, itf_f.xi_a, *fb)
+    g_c = _interior_gaps(comp_c, state_c, itf_f, *mapped(itf_f.elem_a, itf_f.xi_a), *cb)
+    gap = data["gap"].T
+    gap_error = (gap - g_f) + (g_c - g_f) * scale
+    t_exact, _ = itf_f.law.traction(gap - gap_error, data.get("history"))
+    return {"gap": gap_error.T.copy(), "traction": data["traction"] - np.asarray(t_exact).T}
 
 
-def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) -> ErrorEstimate:
+#: The coarse solve stops when its scaled residual has fallen by this factor
+#: from the restricted fine state (or is within the Newton tolerances): the
+#: coarse state is then known to a part in about ``1 / RESIDUAL_DROP`` of its
+#: distance from the fine one, which is what the estimate uses, and Newton's
+#: quadratic convergence gets there in one or two iterations.
+RESIDUAL_DROP = 1e-4
+
+
+def _coarse_solve(comp, state, lam: float, settings):
+    """Newton on the coarse model from the restricted fine state, at a fixed load factor.
+
+    Returns (state, iterations, converged, reactions, message).
+    """
+    from .assembly import SingularMatrixError
+    from .solver import _increment, _linearize, _recover, _residual_check
+
+    fast = comp.use_fast_kernel(settings.kernel)
+    first = None
+    for it in range(settings.max_iterations + 1):
+        lin = _linearize(comp, state, lam, fast, settings.kernel)
+        scaled, at_floor, targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
+        if not np.isfinite(scaled):
+            return state, it, False, None, f"non-finite residual ({lin.worst})"
+        first = scaled if first is None else first
+        if tgt_ok and (scaled <= 1.0 or at_floor or scaled <= RESIDUAL_DROP * first):
+            return state, it, True, lin.R, "converged"
+        if it == settings.max_iterations:
+            break
+        dx = targets.copy()
+        try:
+            _increment(comp, lin, dx)
+        except SingularMatrixError as err:
+            return state, it, False, None, f"singular tangent ({err})"
+        state, _ = _recover(comp, state, lin, dx)
+    return state, settings.max_iterations, False, None, (
+        f"no convergence in {settings.max_iterations} iterations ({lin.worst})")
+
+
+def _coarse_result(coarse: CoarseModel, comp_c, state_c, lam: float, R_c):
+    """The coarse solution as a one-step result (to coarsen it once more)."""
+    from .solver import Result
+
+    r = Result(coarse.model)
+    r._compiled = comp_c
+    r.states = [state_c]
+    r.load_factors_list = [lam]
+    r.iterations = [0]
+    r.reactions_list = [R_c]
+    r.interface_data = [[itf.data(comp_c, state_c) for itf in comp_c.interfaces]]
+    r.converged = True
+    return r
+
+
+def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
+                   check_order: bool = True) -> ErrorEstimate:
     """Estimate the discretisation error of a result (see the module docstring).
 
     Parameters
@@ -453,6 +537,10 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) ->
         Convergence order ``p`` of the quantities (2 for this element).
     settings : NewtonSettings, optional
         Tolerances of the coarse solve (default ones).
+    check_order : bool
+        Coarsen once more (``4h``) to measure the observed order
+        (:attr:`ErrorEstimate.observed_order`, :attr:`ErrorEstimate.reliable`);
+        costs a solve on a quarter of the elements.
 
     Returns
     -------
@@ -470,7 +558,7 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) ->
     >>> est.available, 1e-4 < est.position < 1e-2
     (True, True)
     """
-    from .solver import NewtonSettings, State, _Compiled, _newton
+    from .solver import NewtonSettings, State, _Compiled
 
     t0 = time.perf_counter()
     model = result.model
@@ -514,7 +602,7 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) ->
     except EstimateNotAvailable as err:
         return _unavailable(step, lam, order, str(err), t0)
     settings = settings or NewtonSettings()
-    state_c, its, ok, R_c, _, msg, _ = _newton(comp_c, s0, lam, settings, lam)
+    state_c, its, ok, R_c, msg = _coarse_solve(comp_c, s0, lam, settings)
     if not ok:
         return _unavailable(step, lam, order, f"the coarse-mesh solve did not converge ({msg})",
                             t0)
@@ -576,16 +664,24 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None) ->
         gc = coarse.model.node_slice(coarse.beams[bi]).start + coarse.node_map[bi][sup.node]
         reactions[6 * g: 6 * g + 6] = (R_c[6 * gc: 6 * gc + 6]
                                        - result.reactions_list[step][6 * g: 6 * g + 6]) * scale
-    interfaces = []
-    for itf_c, itf_f, data in zip(comp_c.interfaces, fine_comp.interfaces,
-                                  result.interface_data[step]):
-        gap_c = _probe_gaps(comp_c, state_c, itf_c, itf_f, fine_comp, coarse, model)
-        t_c, _ = itf_f.law.traction(gap_c, data.get("history"))
-        interfaces.append({"gap": (gap_c.T - data["gap"]) * scale,
-                           "traction": (np.asarray(t_c).T - data["traction"]) * scale})
-    return ErrorEstimate(
+    interfaces = [_interface_errors(comp_c, state_c, fine_comp, sf, itf_f, coarse, model, data,
+                                    scale)
+                  for itf_f, data in zip(fine_comp.interfaces, result.interface_data[step])]
+    est = ErrorEstimate(
         True, "", step, lam, order,
         position=float(np.linalg.norm(d_nodes, axis=0).max()),
-        rotation=float(d_rot.max()), iterations=int(its), time=time.perf_counter() - t0,
+        rotation=float(d_rot.max()), iterations=int(its),
         coarse=coarse, _model=model, _nodes=d_nodes, _node_rotations=d_rot,
         _elements=elem_ind, _reactions=reactions, _interfaces=interfaces)
+    if check_order:
+        nxt = estimate_error(_coarse_result(coarse, comp_c, state_c, lam, R_c), 0, order,
+                             settings, check_order=False)
+        if nxt.available:
+            est._next = nxt
+            est.observed_order = est.order_of(est.position, nxt.position)
+            est.reliable = (est.observed_order is not None
+                            and 1.5 <= est.observed_order <= 3.0)
+        if est.position <= 1e3 * np.finfo(float).eps * comp_c.coordinate_scale:
+            est.reliable = True  # exact to round-off: nothing to converge
+    est.time = time.perf_counter() - t0
+    return est

@@ -98,6 +98,7 @@ __all__ = [
     "ReactionRecorder",
     "Recorder",
     "StepsRecorder",
+    "error_estimate_rows",
     "plot_curve",
 ]
 
@@ -598,3 +599,56 @@ def plot_curve(displacement: Sequence[float], force: Sequence[float], path: str 
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     return path
+
+
+def error_estimate_rows(result) -> tuple[list[str], list[list]]:
+    """The error estimate of a result's last step as CSV rows (``error_estimate.csv``).
+
+    Long format, one value a row: ``quantity, layer, index, component,
+    estimated_error``. Quantities: ``available`` (1 or 0; where 0 the
+    other rows are left out and the log says why), ``position`` (largest
+    over the nodes, a length) and ``rotation`` (radians), ``layer_position``
+    per layer, ``element_indicator`` per element (index: the element),
+    ``reaction_force_global`` and ``reaction_moment_global`` per supported
+    node (index: the node, component 1 to 3). Computing the estimate costs
+    one more solve on the coarsened meshes (see
+    :mod:`skfem_reissner.estimates`).
+
+    Examples
+    --------
+    >>> import skfem_reissner as sr
+    >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1e4, 1e4, 1e4, 1, 1, 1),
+    ...                name="b")
+    >>> model = sr.Model([beam]); model.clamp(beam, "start"); model.force(beam, "end", [0, 1, 0])
+    >>> header, rows = error_estimate_rows(sr.solve(model))
+    >>> header
+    ['quantity', 'layer', 'index', 'component', 'estimated_error']
+    >>> [r[0] for r in rows[:4]]
+    ['available', 'position', 'rotation', 'layer_position']
+    """
+    header = ["quantity", "layer", "index", "component", "estimated_error"]
+    est = result.error_estimate
+    rows: list[list] = [["available", "", "", "", int(est.available)]]
+    if not est.available:
+        return header, rows
+    model = result.model
+
+    def _label(beam):
+        return beam.name or f"beam{model.beams.index(beam)}"
+
+    rows += [["position", "", "", "", est.position], ["rotation", "", "", "", est.rotation]]
+    for beam in model.beams:
+        rows.append(["layer_position", _label(beam), "", "", est.beam(beam)])
+    for beam in model.beams:
+        rows += [["element_indicator", _label(beam), e, "", float(v)]
+                 for e, v in enumerate(est.elements(beam))]
+    seen = set()
+    for sup in model.supports:
+        if (id(sup.beam), sup.node) in seen:
+            continue
+        seen.add((id(sup.beam), sup.node))
+        err = est.reaction(sup.beam, sup.node)
+        for k, what in enumerate(("force", "moment")):
+            rows += [[f"reaction_{what}_global", _label(sup.beam), sup.node, c + 1,
+                      float(err[3 * k + c])] for c in range(3)]
+    return header, rows

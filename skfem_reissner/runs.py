@@ -36,6 +36,7 @@ Exit codes used by the command line: :data:`EXIT_OK` 0, :data:`EXIT_FAILED`
 from __future__ import annotations
 
 import csv
+import io
 import logging
 import os
 import pickle
@@ -258,6 +259,12 @@ class RunSpec:
     finish : callable, optional
         ``finish(result, folder) -> dict[str, Path]``: files written once at
         the end (also after an interruption), e.g. plots.
+    error_estimate : bool
+        At the end, estimate the discretisation error of the last step
+        (:attr:`~skfem_reissner.Result.error_estimate`, one more solve on
+        coarsened meshes) and write it to ``error_estimate.csv``
+        (:func:`~skfem_reissner.recorders.error_estimate_rows`) and, as the
+        cell data ``error_indicator``, to the last step's ``.vtu`` files.
     """
 
     name: str
@@ -275,6 +282,7 @@ class RunSpec:
     checkpoint_every: int = 10
     identity: str = ""
     finish: Callable[[Result, Path], dict] | None = None
+    error_estimate: bool = True
 
 
 @dataclass
@@ -485,6 +493,8 @@ class RunWriter(StepObserver):
         if self._log is not None:
             self._log.close()
             self._log = None
+        if self.spec.error_estimate and len(result.states) > 1:
+            self._write_error_estimate(result)
         if self._series is not None and len(result.states):
             self._write_vtk(result, len(result.states) - 1)
         if self.spec.finish is not None:
@@ -499,6 +509,24 @@ class RunWriter(StepObserver):
             except OSError:
                 pass
         return self.files
+
+
+    def _write_error_estimate(self, result: Result) -> None:
+        """``error_estimate.csv`` of the last step (its VTK file then has the indicator)."""
+        from .recorders import error_estimate_rows
+
+        header, rows = error_estimate_rows(result)
+        est = result.error_estimate
+        if not est.available:
+            log.warning("error estimate not available: %s", est.reason)
+        path = self.folder / "error_estimate.csv"
+        buf = io.StringIO()
+        wr = csv.writer(buf)
+        wr.writerow(header)
+        wr.writerows(rows)
+        _atomic_write_bytes(path, buf.getvalue().encode())
+        self._note_file(path)
+        self.files["error_estimate"] = path
 
 
 def load_checkpoint(spec: RunSpec) -> Checkpoint:

@@ -142,6 +142,63 @@ class ShearTestResult:
     lower_end: np.ndarray
     upper_start: np.ndarray
     located: list = field(default_factory=list)
+    _peak_estimate: object = field(default=None, repr=False)
+
+    @property
+    def peak_estimate(self):
+        """Error estimate at the path point of the peak force (formed when first asked).
+
+        An :class:`~skfem_reissner.estimates.ErrorEstimate` of the step with
+        the largest clamp force: the model on meshes with pairs of elements
+        merged, solved at that step's imposed displacement from its state
+        (the adhesive's history carried to the coarse points).
+        """
+        if self._peak_estimate is None:
+            from .estimates import estimate_error
+
+            self._peak_estimate = estimate_error(self.result, step=int(np.argmax(self.force)))
+        return self._peak_estimate
+
+    @property
+    def peak_error(self) -> float:
+        """Estimated discretisation error of the peak force (NaN if not available).
+
+        The coarse model's clamp force at the imposed displacement of the
+        fine peak, ``F_2h(u_h)``, against the fine peak ``F_h(u_h)``:
+        ``(F_2h(u_h) - F_h(u_h)) / 3``. The coarse peak lies at another
+        displacement, but the force is stationary at the peak, so taking it
+        at the fine peak's displacement changes it only by the square of the
+        peak's shift. Sign: fine value minus converged value. The step
+        resolution of the path (the peak between path points) is not part
+        of it.
+
+        Examples
+        --------
+        >>> out = run_shear_test(ShearTest(nelems=24, pull=0.9))  # ends after the peak
+        >>> bool(abs(out.peak_error) < 0.05 * out.peak[0])
+        True
+        """
+        est = self.peak_estimate
+        if not est.available:
+            return float("nan")
+        return float(-est.reaction(self.lower, "start")[0])
+
+    @property
+    def peak_error_reliable(self) -> bool:
+        """Whether the peak force's estimate is in the asymptotic range.
+
+        The clamp force's differences on the next coarser pair of meshes
+        (``4h`` against ``2h``) and on this pair (``2h`` against ``h``) must
+        give an observed order between 1.5 and 3, and so must the positions
+        (:attr:`~skfem_reissner.estimates.ErrorEstimate.reliable`).
+        """
+        est = self.peak_estimate
+        nxt = est._next if est.available else None
+        if nxt is None or not est.reliable:
+            return False
+        lower = nxt._model.beams[self.result.model.beams.index(self.lower)]
+        p = est.order_of(self.peak_error, -nxt.reaction(lower, "start")[0])
+        return p is not None and 1.5 <= p <= 3.0
 
     @property
     def peak(self) -> tuple[float, float]:
@@ -267,7 +324,7 @@ def shear_test_spec(p: ShearTest, folder: str | Path, *, vtk: bool = True,
                     plot: bool = True, checkpoint_every: int = 10) -> RunSpec:
     """The shear test as a run (:func:`skfem_reissner.runs.execute`): streamed
     ``curve.csv`` and VTK series (FieldData: the imposed displacement and the
-    clamp force), and at the end ``parameters.csv``, ``bond.npz``,
+    clamp force), and at the end ``parameters.csv``, ``peak.csv``, ``bond.npz``,
     ``layers.npz`` and ``curve.png``.
 
     Examples
@@ -308,7 +365,10 @@ def write_shear_test(out: ShearTestResult, folder: str | Path, vtk: bool = True,
                      deformed: bool = False, progress=None) -> dict[str, Path]:
     """Write the curve (CSV, PNG), the bond history and the layers (npz, VTK).
 
-    Files: ``curve.csv``, ``curve.png`` (needs matplotlib), ``bond.npz`` (gap,
+    Files: ``curve.csv``, ``curve.png`` (needs matplotlib), ``peak.csv``
+    (the peak force, its imposed displacement, its estimated error
+    :attr:`ShearTestResult.peak_error` and whether that is reliable), ``error_estimate.csv`` (of the last
+    step), ``bond.npz`` (gap,
     traction and bond factor along the bond at every step),
     ``layers.npz`` (node positions and quaternions of both layers at every
     step), ``parameters.csv`` and, with ``vtk``, a ``vtk/`` folder with
@@ -354,6 +414,12 @@ def _final_files(out: ShearTestResult, folder: Path, plot: bool) -> dict[str, Pa
         wr.writerow([key, val])
     _atomic_write_bytes(path, buf.getvalue().encode())
     files["parameters"] = path
+    path = folder / "peak.csv"
+    peak, at = out.peak
+    _atomic_write_bytes(path, (
+        "peak_force,imposed_displacement,estimated_error,estimate_reliable\n"
+        f"{peak!r},{at!r},{out.peak_error!r},{int(out.peak_error_reliable)}\n").encode())
+    files["peak"] = path
     steps = range(len(r.load_factors))
     data = [r.interface(0, s) for s in steps]
     law = r.model.interfaces[0].law

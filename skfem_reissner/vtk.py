@@ -175,6 +175,11 @@ def _element_fields(result: Result, beam: Beam, step: int) -> dict[str, np.ndarr
     er = result.element_results(beam, step)
     out = {k: np.ascontiguousarray(v.T) for k, v in er.items()}
     out["element"] = np.arange(beam.nelems, dtype=np.int64)
+    # the local error indicator, where the estimate of this step has been formed
+    # (result.error_estimate; never computed here)
+    est = result.__dict__.get("_error_estimate")
+    if est is not None and est.available and est.step == step % len(result.states):
+        out["error_indicator"] = np.ascontiguousarray(est.elements(beam))
     return out
 
 

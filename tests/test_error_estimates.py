@@ -1,0 +1,223 @@
+"""Error estimates (skfem_reissner.estimates): against known errors, maps, laziness."""
+
+import numpy as np
+import pytest
+
+import skfem_reissner as sr
+from skfem_reissner import rotations as rot
+from skfem_reissner.estimates import EstimateNotAvailable, coarsen_model, estimate_error
+from skfem_reissner.interfaces import Region
+from skfem_reissner.laws import Linear
+
+#: Mattiasson (1981), alpha = P L^2 / EI = 3: tip (w/L, u/L, theta), 5 decimals
+MATTIASSON3 = (0.60325, 0.25442, 0.98602)
+
+
+def _mattiasson(n):
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], n), sr.Section(1e9, 1e9, 1e9, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, -3.0, 0.0])
+    return model, beam
+
+
+@pytest.mark.parametrize("n", [8, 16])
+def test_mattiasson_tip_error_within_factor_two(n):
+    model, beam = _mattiasson(n)
+    result = sr.solve(model)
+    est = result.error_estimate
+    assert est.available and est.reliable
+    w, u, _ = MATTIASSON3
+    tip = result.positions(beam)[:, -1]
+    true = tip - np.array([1.0 - u, -w, 0.0])
+    estimated = est.nodes(beam)[:, -1]
+    # the table's 5 decimals (5e-6) are far below the tip errors (1.9e-3, 4.7e-4)
+    ratio = np.linalg.norm(estimated) / np.linalg.norm(true)
+    assert 0.5 < ratio < 2.0  # the claim of the docs
+    # and it is the error vector, not just its size: the corrected tip is 10x closer
+    assert np.linalg.norm(tip - estimated - (tip - true)) < 0.1 * np.linalg.norm(true)
+    # the tip is the node with the largest error; the rotation estimate matches too
+    assert float(est) == pytest.approx(np.linalg.norm(estimated))
+    theta = np.linalg.norm(rot.to_rotation_vector(result.quaternions(beam)[:, -1]))
+    assert 0.5 < est.node_rotations(beam)[-1] / abs(theta - MATTIASSON3[2]) < 2.0
+
+
+def test_rollup_is_exact_and_the_estimate_is_round_off():
+    # constant curvature: the element is exact on any mesh, coarse or fine
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.moment(beam, "end", [0.0, 0.0, np.pi])
+    result = sr.solve(model)
+    est = result.error_estimate
+    assert est.available and est.reliable
+    assert float(est) < 1e-13 and est.rotation < 1e-13
+    assert np.all(result.element_errors(beam) < 1e-13)
+
+
+def test_indicators_largest_where_the_curvature_varies_most():
+    # cantilever under a uniform load: the curvature changes fastest at the clamp
+    # and not at all at the free end
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 16), sr.Section(1e6, 1e6, 1e6, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.distributed_force(beam, [0.0, -3.0, 0.0])
+    result = sr.solve(model)
+    ind = result.element_errors(beam)
+    kappa = result.states[-1].curvatures[2]
+    slope = np.abs(np.diff(kappa))
+    assert np.argmax(ind) in (0, 1) and np.argmax(slope) == 0
+    assert ind[-1] < 0.1 * ind[0]
+    # the pair of fine elements shares one value; ordered as the curvature slope
+    assert np.all(ind[0::2] == ind[1::2])
+    assert np.all(np.diff(ind[0::2]) < 0)
+
+
+def test_coarsening_keeps_supports_loads_and_region_ends():
+    sec = sr.Section(1e4, 1e4, 1e4, 1, 1, 1)
+    a = sr.Beam(sr.line_mesh([0, 0, 0], [10, 0, 0], 10), sec, name="a")
+    b = sr.Beam(sr.line_mesh([0, 0, 1], [10, 0, 1], 10), sec, name="b")
+    model = sr.Model([a, b])
+    model.clamp(a, "start")
+    model.pin(b, "start")
+    model.force(a, 5, [0, 1e-3, 0])
+    model.prescribe(b, "end", displacement=[0.1, None, None])
+    model.distributed_force(b, [0, -1e-3, 0], elements=[0, 1, 2])
+    model.interface(a, b, Linear(1.0), offset_a=[0, 0, 0.5], offset_b=[0, 0, -0.5],
+                    region=Region(intervals=((2.0, 8.0),)))
+    coarse = coarsen_model(model)
+    # a: ends, load at 5, region ends 2 and 8, then every other node between
+    assert coarse.kept[0].tolist() == [0, 2, 4, 5, 7, 8, 10]
+    # b: ends, the load's end at 3, bond points from 2 to 8
+    assert coarse.kept[1].tolist() == [0, 2, 3, 5, 7, 8, 10]
+    cm = coarse.model
+    assert [s.node for s in cm.supports] == [0, 0, 6]
+    assert cm.supports[2].displacement[0] == 0.1 and cm.supports[2].beam is cm.beams[1]
+    assert cm.point_loads[0].node == coarse.node_map[0][5] == 3
+    assert cm.distributed_loads[0].elements.tolist() == [0, 1]  # elements 0-1 and 2
+    assert coarse.element_map[0].tolist() == [0, 0, 1, 1, 2, 3, 3, 4, 5, 5]
+    # the fine elements' ends in their coarse element
+    assert coarse.element_xi[0][:, :2].tolist() == [[0.0, 0.5], [0.5, 1.0]]
+    spec = cm.interfaces[0]
+    assert spec.beam_a is cm.beams[0] and spec.beam_b is cm.beams[1]
+    assert spec.region == model.interfaces[0].region
+    assert cm.beams[0].name == "a" and cm.beams[0].length == pytest.approx(10.0)
+    # its bond covers the same length
+    from skfem_reissner.solver import _Compiled
+
+    assert _Compiled(cm).interfaces[0].weight.sum() == pytest.approx(6.0)
+
+
+def test_coarsening_of_an_arc_keeps_the_exact_curve():
+    beam = sr.Beam(sr.arc_mesh(3.0, np.pi / 2, 4), sr.Section(1, 1, 1, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    coarse = coarsen_model(model)
+    # two elements of a quarter arc: the length is the arc's (the chord would be shorter)
+    assert coarse.beams[0].nelems == 2
+    assert coarse.beams[0].length == pytest.approx(3.0 * np.pi / 2, rel=1e-12)
+
+
+def test_estimate_is_lazy_and_kept():
+    model, _beam = _mattiasson(8)
+    result = sr.solve(model)
+    assert "_error_estimate" not in result.__dict__  # the solve did not form it
+    est = result.error_estimate
+    assert result.error_estimate is est
+    assert est.iterations <= 3  # Newton from the fine state: one or two iterations
+
+
+def test_reaction_error_of_a_propped_cantilever():
+    # statically indeterminate: the reactions depend on the discretisation
+    def solve(n):
+        beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], n), sr.Section(1e6, 1e6, 1e6, 1, 1, 1))
+        model = sr.Model([beam])
+        model.clamp(beam, "start")
+        model.fix(beam, "end", ["r^1", "r^2", "r^3", "theta^1"])
+        model.force(beam, n // 2, [0.0, -20.0, 0.0])
+        return sr.solve(model), beam
+
+    fine, beam_fine = solve(256)
+    finer, beam_ref = solve(512)
+    ref = finer.reaction(beam_ref, "end") + (finer.reaction(beam_ref, "end")
+                                             - fine.reaction(beam_fine, "end")) / 3
+    result, beam = solve(16)
+    true = result.reaction(beam, "end") - ref
+    estimated = result.error_estimate.reaction(beam, "end")
+    # the reference (Richardson of 256 and 512 elements) is good to ~1e-8 of the force,
+    # far below the 16-element errors
+    assert 0.5 < estimated[1] / true[1] < 2.0
+    assert np.all(estimated[[3, 4]] == 0.0)  # not held: no reaction, no error
+
+
+def test_foundation_traction_error():
+    # Winkler foundation under a point load (the case of the precision sweeps)
+    def solve(n):
+        lam = 1 / np.sqrt(2.0)
+        L = 20 / lam
+        beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
+                       sr.Section(1e6, 1e6, 1e6, 1.0, 1.0, 1.0))
+        model = sr.Model([beam])
+        model.foundation(beam, Linear(1.0))
+        model.fix(beam, n // 2, ["theta^1"])
+        model.force(beam, n // 2, [0.0, -1e-4, 0.0])
+        return sr.solve(model), beam
+
+    ref, _ = solve(1024)
+    result, _beam = solve(64)
+    est = result.error_estimate
+    data = result.interface(0)
+    s = data["arclength"]
+    t_ref = np.interp(s, ref.interface(0)["arclength"], ref.interface(0)["traction"][1])
+    true = data["traction"][1] - t_ref
+    estimated = est.interface(0)["traction"][1]
+    k = np.argmax(np.abs(true))  # next to the load
+    # the reference's own error (1/256 of the 64-element one) and its interpolation
+    # between its points (spacing 1/16 of ours) stay below 1 % of the compared errors
+    assert 0.5 < estimated[k] / true[k] < 2.0
+    assert est.interface(0)["gap"].shape == data["gap"].shape
+
+
+def test_not_available_cases_are_named():
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 1), sr.Section(1, 1, 1, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, 0.1, 0.0])
+    result = sr.solve(model)
+    est = result.error_estimate
+    assert not est.available and "no element can be merged" in est.reason
+    assert np.isnan(float(est))
+    with pytest.raises(EstimateNotAvailable, match="no element can be merged"):
+        result.element_errors(beam)
+    with pytest.raises(EstimateNotAvailable, match="not available"):
+        est.reaction(beam, "start")
+
+
+class _ListHistory(Linear):
+    """A linear law that keeps a history the estimate cannot interpolate."""
+
+    def initial_history(self, npoints):
+        return [None] * npoints
+
+    def updated_history(self, gap, history):
+        return history
+
+
+def test_history_that_cannot_be_carried_is_not_estimated():
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))
+    model = sr.Model([beam])
+    model.foundation(beam, _ListHistory(1.0))
+    model.fix(beam, 4, ["theta^1"])
+    model.force(beam, 4, [0.0, -1e-3, 0.0])
+    est = estimate_error(sr.solve(model))
+    assert not est.available and "history" in est.reason
+
+
+def test_estimate_of_an_earlier_step_and_bad_step():
+    model, _beam = _mattiasson(8)
+    result = sr.solve(model, steps=2)
+    half = estimate_error(result, step=1)
+    assert half.step == 1 and half.load_factor == 0.5
+    assert 0.0 < half.position < result.error_estimate.position
+    with pytest.raises(IndexError, match="step"):
+        estimate_error(result, step=5)

@@ -7,8 +7,9 @@ Run from the repository root::
 
 For each model: the solve (``sr.solve`` from the built model, set-up
 included) and the estimate (``estimate_error(result)``: coarsening, the
-coarse solve from the fine state, the second coarsening for the observed
-order), each the median of several runs in this process, and their ratio.
+coarse solve from the fine state; with the second coarsening for the observed
+order when asked: the second ratio), each the median of several runs in this
+process, and their ratio.
 The target: the estimate at most 30 % of the solve on the 45 degree bend
 (4 load steps) and the shear test (path, the estimate at the peak).
 Output: a table on stdout and ``benchmarks/results/estimates.json``.
@@ -30,7 +31,7 @@ from skfem_reissner.estimates import estimate_error
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import bench_precision as bp  # noqa: E402 - the verification cases' model builders
+import bench_precision as bp  # the verification cases' model builders
 
 
 def _median(fn, repeats):
@@ -66,8 +67,17 @@ def run_case(key, n, repeats):
     model, _ = build(n)
     t_solve, result = _median(lambda: sr.solve(model, steps=steps), repeats)
     t_est, est = _median(lambda: estimate_error(result), repeats)
+
+    def with_order():
+        e = estimate_error(result)
+        e.reliable  # noqa: B018 - forms the next coarser estimate
+        return e
+
+    t_order, _ = _median(with_order, repeats)
     return {"case": key, "elements": n, "solve_s": t_solve, "estimate_s": t_est,
-            "ratio": t_est / t_solve, "newton_iterations": int(sum(result.iterations)),
+            "ratio": t_est / t_solve, "estimate_with_order_s": t_order,
+            "ratio_with_order": t_order / t_solve,
+            "newton_iterations": int(sum(result.iterations)),
             "coarse_iterations": est.iterations, "position_error_est": est.position,
             "observed_order": est.observed_order}
 
@@ -104,9 +114,9 @@ def main(argv=None):
             rows.append(run_case(key, n, 5 if n <= 256 else 3))
             r = rows[-1]
             print(f"{key:12s} {n:5d}  solve {r['solve_s'] * 1e3:8.1f} ms  estimate "
-                  f"{r['estimate_s'] * 1e3:7.1f} ms  ratio {r['ratio']:.2f}  "
-                  f"(Newton {r['newton_iterations']}, coarse {r['coarse_iterations']})",
-                  flush=True)
+                  f"{r['estimate_s'] * 1e3:7.1f} ms  ratio {r['ratio']:.2f}  with the order "
+                  f"check {r['ratio_with_order']:.2f}  (Newton {r['newton_iterations']}, "
+                  f"coarse {r['coarse_iterations']})", flush=True)
     if not args.quick:
         rows.append(run_shear(100))
         r = rows[-1]

@@ -48,8 +48,8 @@ from .interfaces import CompiledInterface, _element_state
 from .meshes import _carry, chain_nodes, curve_geometry
 from .model import Beam, Model, Where, _DistributedLoad, _PointLoad, _Support
 
-__all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "coarsen_model",
-           "estimate_error"]
+__all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "RefinedModel",
+           "coarsen_model", "estimate_error", "refine_model"]
 
 
 class EstimateNotAvailable(ValueError):
@@ -213,7 +213,7 @@ def coarsen_model(model: Model, compiled=None) -> CoarseModel:
     >>> model = sr.Model([beam]); model.clamp(beam, "start"); model.force(beam, 2, [0, 1, 0])
     >>> coarse = coarsen_model(model)
     >>> coarse.kept[0].tolist(), coarse.element_map[0].tolist()
-    [[0, 2, 4, 5], [0, 0, 1, 1, 2]]
+    ([0, 2, 4, 5], [0, 0, 1, 1, 2])
     """
     if not isinstance(model, Model):
         raise _checks.InputTypeError(
@@ -263,6 +263,173 @@ def coarsen_model(model: Model, compiled=None) -> CoarseModel:
     return CoarseModel(coarse, beams, kept, node_maps, element_maps, xis)
 
 
+@dataclass
+class RefinedModel:
+    """A model with marked elements split in two (see :func:`refine_model`).
+
+    Attributes
+    ----------
+    model : Model
+    beams : list of Beam
+        Its beams, in the order of the original model's.
+    node_map : list of ndarray
+        Per beam: the new node of every original node.
+    parent : list of ndarray
+        Per beam: the original element of every new element.
+    """
+
+    model: Model
+    beams: list
+    node_map: list
+    parent: list
+
+
+def _element_selection(beam: Beam, elements, where: str) -> np.ndarray:
+    """Boolean mask (nelems,) of an index sequence or a mask."""
+    if isinstance(elements, (str, bytes)) or _checks.is_real(elements) or isinstance(
+            elements, (bool, np.bool_)):
+        raise _checks.InputTypeError(
+            f"{where} must be element indices or a boolean mask, got {elements!r}")
+    e = np.asarray(elements)
+    mask = np.zeros(beam.nelems, dtype=bool)
+    if e.dtype == bool:
+        if e.shape != (beam.nelems,):
+            raise _checks.InputError(
+                f"{where}: a boolean mask must have shape ({beam.nelems},), got {e.shape}")
+        return e.copy()
+    if e.ndim != 1:
+        raise _checks.InputError(f"{where} must be a 1-D sequence, got shape {e.shape}")
+    for v in e.tolist():
+        mask[_checks.index("element", v, beam.nelems)] = True
+    return mask
+
+
+def refine_model(model: Model, elements) -> RefinedModel:
+    """The model with the marked elements split in two at their middle.
+
+    The new node is the element's own midpoint in the initial configuration
+    (its constant-curvature arc through the end frames, with the frame
+    there): on the exact curve of a generated line, arc or helix mesh,
+    whose elements reproduce their piece of curve exactly. Supports, point
+    loads, distributed loads (both halves of a loaded element), mesh
+    subdomains and boundaries and interfaces (regions are arc lengths or
+    tags, and follow) are carried over; the beams keep their names,
+    sections and strain bases.
+
+    Parameters
+    ----------
+    model : Model
+    elements : dict or sequence
+        Per beam, the elements to split: ``{beam: indices or mask}``, or a
+        sequence with one entry per beam of the model (None: none).
+
+    Returns
+    -------
+    RefinedModel
+
+    Examples
+    --------
+    >>> import numpy as np, skfem_reissner as sr
+    >>> beam = sr.Beam(sr.arc_mesh(3.0, np.pi / 2, 2), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> model = sr.Model([beam]); model.clamp(beam, "start")
+    >>> fine = refine_model(model, {beam: [1]})
+    >>> fine.beams[0].nelems, fine.parent[0].tolist()
+    (3, [0, 1, 1])
+    >>> centre = np.array([0.0, 3.0, 0.0])  # the new node lies on the arc
+    >>> bool(np.isclose(np.linalg.norm(fine.beams[0].mesh.p[:, 2] - centre), 3.0, rtol=1e-12))
+    True
+    >>> bool(np.isclose(fine.beams[0].length, 3.0 * np.pi / 2, rtol=1e-12))
+    True
+    """
+    from skfem import MeshLine1
+
+    if not isinstance(model, Model):
+        raise _checks.InputTypeError(
+            f"refine_model: model must be a Model, got {type(model).__name__}")
+    if isinstance(elements, dict):
+        for b in elements:
+            model._check(b, "refine_model")
+        per_beam = [elements.get(b) for b in model.beams]
+    else:
+        if isinstance(elements, (str, bytes)) or not hasattr(elements, "__len__") or len(
+                elements) != len(model.beams):
+            raise _checks.InputError(
+                f"refine_model: elements must be a dict {{beam: elements}} or a sequence of "
+                f"{len(model.beams)} entries (one per beam)")
+        per_beam = list(elements)
+    beams, node_maps, parents = [], [], []
+    by_id = {}
+    for bi, (beam, sel) in enumerate(zip(model.beams, per_beam)):
+        where = f"refine_model: {model._label(beam)}: elements"
+        mask = np.zeros(beam.nelems, dtype=bool) if sel is None else _element_selection(
+            beam, sel, where)
+        chain = chain_nodes(beam.mesh)
+        if not np.array_equal(beam.mesh.t[0], chain[:-1]):
+            raise _checks.InputError(
+                f"refine_model: {model._label(beam)}: elements are not numbered along the "
+                "chain")
+        split = np.flatnonzero(mask)
+        z = np.zeros((split.size, 3))
+        p0, q0 = beam.mesh.p, beam.frames
+        kin = interior_point_kinematics(beam.geometry, split, np.full(split.size, 0.5), z,
+                                        p0[:, chain[split]].T, q0[:, chain[split]].T, z, z)
+        q_mid = rot.from_matrix(np.moveaxis(kin["Rx"], 0, -1))
+        # new chain: each original node, then the midpoint of a split element after it
+        count = 1 + mask.astype(np.int64)
+        parent = np.repeat(np.arange(beam.nelems), count)
+        start = np.concatenate([[0], np.cumsum(count)])  # new chain position of old node k
+        nn = start[-1] + 1
+        p = np.empty((3, nn))
+        q = np.empty((4, nn))
+        p[:, start] = p0[:, chain]
+        q[:, start] = q0[:, chain]
+        p[:, start[split] + 1] = kin["p"].T
+        q[:, start[split] + 1] = q_mid
+        t = np.vstack((np.arange(nn - 1), np.arange(1, nn))).astype(np.int32)
+        mesh = MeshLine1(np.ascontiguousarray(p), t)
+        node_map = np.empty(beam.nnodes, dtype=np.int64)
+        node_map[chain] = start
+        old = beam.mesh
+        if old.boundaries:
+            mesh = mesh.with_boundaries({
+                name: np.flatnonzero(np.isin(mesh.facets[0], node_map[np.asarray(
+                    old.facets[0, np.asarray(f)])])).astype(np.int32)
+                for name, f in old.boundaries.items()})
+        if old.subdomains:
+            mesh = mesh.with_subdomains({
+                name: np.flatnonzero(np.isin(parent, np.asarray(e))).astype(np.int32)
+                for name, e in old.subdomains.items()})
+        cg = curve_geometry(old)
+        if cg is not None:
+            tangents = np.empty((3, nn))
+            tangents[:, start] = cg.tangents[:, chain]
+            tangents[:, start[split] + 1] = kin["Rx"][:, :, 0].T
+            _carry(mesh, tangents, cg.reference)
+        beams.append(Beam(mesh, beam.section, frames=q, name=beam.name,
+                          strain_basis=beam.strain_basis))
+        node_maps.append(node_map)
+        parents.append(parent)
+        by_id[id(beam)] = bi
+    fine = Model(beams)
+    for sup in model.supports:
+        bi = by_id[id(sup.beam)]
+        fine.supports.append(_Support(beams[bi], int(node_maps[bi][sup.node]), sup.components,
+                                      sup.displacement, sup.rotation))
+    for ld in model.point_loads:
+        bi = by_id[id(ld.beam)]
+        fine.point_loads.append(_PointLoad(beams[bi], int(node_maps[bi][ld.node]), ld.force,
+                                           ld.moment, ld.follower))
+    for dl in model.distributed_loads:
+        bi = by_id[id(dl.beam)]
+        fine.distributed_loads.append(_DistributedLoad(
+            beams[bi], dl.force, dl.moment, np.flatnonzero(np.isin(parents[bi], dl.elements))))
+    for spec in model.interfaces:
+        fine.interfaces.append(replace(
+            spec, beam_a=beams[by_id[id(spec.beam_a)]],
+            beam_b=None if spec.beam_b is None else beams[by_id[id(spec.beam_b)]]))
+    return RefinedModel(fine, beams, node_maps, parents)
+
+
 # ----------------------------------------------------------------------------- estimate
 def _angle(Ra: np.ndarray, Rb: np.ndarray) -> np.ndarray:
     """Angle of ``Ra^T Rb`` for stacks (n, 3, 3)."""
@@ -302,11 +469,13 @@ class ErrorEstimate:
         ``log2`` of the ratio of the largest position differences of the
         next coarser pair of meshes (``4h`` against ``2h``) and of this pair
         (``2h`` against ``h``), where a second coarsening is possible: near
-        2 in the asymptotic range, where the estimate holds.
+        2 in the asymptotic range, where the estimate holds. Formed when
+        first asked (one more solve, on a quarter of the elements).
     reliable : bool
         False when the observed order lies outside 1.5 to 3 (the meshes do
         not resolve the solution well enough for an order-2 estimate; the
-        numbers are then only an indication) or could not be formed.
+        numbers are then only an indication) or could not be formed; True
+        also where the estimate is at round-off (an exact solution).
     iterations : int
         Newton iterations of the coarse solve.
     time : float
@@ -321,8 +490,6 @@ class ErrorEstimate:
     order: float
     position: float = float("nan")
     rotation: float = float("nan")
-    observed_order: float | None = None
-    reliable: bool = False
     iterations: int = 0
     time: float = 0.0
     coarse: CoarseModel | None = field(default=None, repr=False)
@@ -333,6 +500,47 @@ class ErrorEstimate:
     _reactions: np.ndarray | None = field(default=None, repr=False)
     _interfaces: list = field(default_factory=list, repr=False)
     _next: ErrorEstimate | None = field(default=None, repr=False)
+    _next_maker: object = field(default=None, repr=False)
+    _checked: bool = field(default=False, repr=False)
+    _observed_order: float | None = field(default=None, repr=False)
+    _reliable: bool = field(default=False, repr=False)
+    _roundoff: float = field(default=0.0, repr=False)
+
+    def _check_order(self) -> None:
+        """Form the next coarser estimate (once, when the order is first asked)."""
+        if self._checked:
+            return
+        self._checked = True
+        if self.available and self._next_maker is not None:
+            t0 = time.perf_counter()
+            nxt = self._next_maker()
+            self._next_maker = None
+            self.time += time.perf_counter() - t0
+            if nxt.available:
+                self._next = nxt
+                self._observed_order = self.order_of(self.position, nxt.position)
+                self._reliable = (self._observed_order is not None
+                                  and 1.5 <= self._observed_order <= 3.0)
+        if self.available and self.position <= self._roundoff:
+            self._reliable = True  # exact to round-off: nothing to converge
+
+    @property
+    def observed_order(self) -> float | None:
+        """Observed order from the next coarser pair of meshes (see the class notes)."""
+        self._check_order()
+        return self._observed_order
+
+    @property
+    def reliable(self) -> bool:
+        """Whether the observed order lies between 1.5 and 3 (or the error is round-off)."""
+        self._check_order()
+        return self._reliable
+
+    @property
+    def next_coarser(self) -> ErrorEstimate | None:
+        """The estimate of the coarse solution on meshes coarsened once more (or None)."""
+        self._check_order()
+        return self._next
 
     def __float__(self) -> float:
         return float(self.position)
@@ -538,9 +746,10 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
     settings : NewtonSettings, optional
         Tolerances of the coarse solve (default ones).
     check_order : bool
-        Coarsen once more (``4h``) to measure the observed order
-        (:attr:`ErrorEstimate.observed_order`, :attr:`ErrorEstimate.reliable`);
-        costs a solve on a quarter of the elements.
+        Allow :attr:`ErrorEstimate.observed_order` and
+        :attr:`ErrorEstimate.reliable` to coarsen once more (``4h``) when
+        they are first asked (a solve on a quarter of the elements); without
+        it only a round-off estimate counts as reliable.
 
     Returns
     -------
@@ -673,15 +882,13 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
         rotation=float(d_rot.max()), iterations=int(its),
         coarse=coarse, _model=model, _nodes=d_nodes, _node_rotations=d_rot,
         _elements=elem_ind, _reactions=reactions, _interfaces=interfaces)
+    est._roundoff = 1e3 * np.finfo(float).eps * comp_c.coordinate_scale
     if check_order:
-        nxt = estimate_error(_coarse_result(coarse, comp_c, state_c, lam, R_c), 0, order,
-                             settings, check_order=False)
-        if nxt.available:
-            est._next = nxt
-            est.observed_order = est.order_of(est.position, nxt.position)
-            est.reliable = (est.observed_order is not None
-                            and 1.5 <= est.observed_order <= 3.0)
-        if est.position <= 1e3 * np.finfo(float).eps * comp_c.coordinate_scale:
-            est.reliable = True  # exact to round-off: nothing to converge
+        est._next_maker = lambda: estimate_error(
+            _coarse_result(coarse, comp_c, state_c, lam, R_c), 0, order, settings,
+            check_order=False)
+    else:
+        est._checked = True
+        est._reliable = est.position <= est._roundoff
     est.time = time.perf_counter() - t0
     return est

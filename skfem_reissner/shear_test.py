@@ -193,7 +193,7 @@ class ShearTestResult:
         (:attr:`~skfem_reissner.estimates.ErrorEstimate.reliable`).
         """
         est = self.peak_estimate
-        nxt = est._next if est.available else None
+        nxt = est.next_coarser if est.available else None
         if nxt is None or not est.reliable:
             return False
         lower = nxt._model.beams[self.result.model.beams.index(self.lower)]

@@ -5,7 +5,12 @@ import pytest
 
 import skfem_reissner as sr
 from skfem_reissner import rotations as rot
-from skfem_reissner.estimates import EstimateNotAvailable, coarsen_model, estimate_error
+from skfem_reissner.estimates import (
+    EstimateNotAvailable,
+    coarsen_model,
+    estimate_error,
+    refine_model,
+)
 from skfem_reissner.interfaces import Region
 from skfem_reissner.laws import Linear
 
@@ -221,3 +226,27 @@ def test_estimate_of_an_earlier_step_and_bad_step():
     assert 0.0 < half.position < result.error_estimate.position
     with pytest.raises(IndexError, match="step"):
         estimate_error(result, step=5)
+
+
+def test_refinement_carries_the_model_and_stays_on_the_helix():
+    sec = sr.Section(1e4, 1e4, 1e4, 1, 1, 1)
+    helix = sr.Beam(sr.helix_mesh(1.0, 0.5, 1.0, 4), sec, name="h")
+    model = sr.Model([helix])
+    model.clamp(helix, "start")
+    model.force(helix, 2, [0, 0, -1e-3])
+    model.distributed_force(helix, [0, 0, -1e-3], elements=[3])
+    model.foundation(helix, Linear(1.0), region=(0.0, 1.0))
+    fine = refine_model(model, {helix: [0, 3]}).model
+    beam = fine.beams[0]
+    assert beam.nelems == 6 and beam.name == "h"
+    # new nodes on the helix: radius 1 about the z axis, and the same length
+    assert np.allclose(np.hypot(*beam.mesh.p[:2]), 1.0, atol=1e-12)
+    assert beam.length == pytest.approx(helix.length, rel=1e-12)
+    assert fine.point_loads[0].node == 3  # node 2 moved up by the split of element 0
+    assert fine.distributed_loads[0].elements.tolist() == [4, 5]
+    assert fine.supports[0].node == 0 and fine.interfaces[0].beam_a is beam
+    # refining and coarsening back gives the original nodes
+    bare = sr.Model([helix])
+    bare.clamp(helix, "start")
+    back = coarsen_model(refine_model(bare, [np.ones(4, dtype=bool)]).model)
+    assert np.allclose(back.beams[0].mesh.p, helix.mesh.p, atol=1e-12)

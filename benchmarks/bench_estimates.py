@@ -4,6 +4,7 @@ Run from the repository root::
 
     python benchmarks/bench_estimates.py            # bend, Mattiasson, Winkler, shear test
     python benchmarks/bench_estimates.py --quick    # smaller meshes, no shear test
+    python benchmarks/bench_estimates.py --sweep    # and estimated / true over mesh sweeps
 
 For each model: the solve (``sr.solve`` from the built model, set-up
 included) and the estimate (``estimate_error(result)``: coarsening, the
@@ -101,9 +102,36 @@ def run_shear(n):
             "reliable": out.peak_error_reliable}
 
 
+SWEEP = {"mattiasson3": bp._geom(4, 2048), "mattiasson10": bp._geom(4, 2048),
+         "bend45": bp._geom(4, 2048), "winkler": bp._geom(16, 2048),
+         "newmark": bp._geom(8, 512)}
+
+
+def sweep_ratios(results):
+    """Estimated over true error over the mesh sweeps, against the self-convergence
+    references of ``benchmarks/results/precision.json`` (from ``bench_precision.py``)."""
+    refs = json.loads((Path(results) / "precision.json").read_text())["cases"]
+    rows = []
+    for key, meshes in SWEEP.items():
+        case = bp.CASES[key]
+        ref = np.array(refs[key]["self_reference"]["value"])
+        for n in meshes:
+            q, r = case.run(n)
+            true = case.error(q, ref)
+            est, reliable = case.estimate(q, r)
+            rows.append({"case": key, "elements": n, "error_true": true, "error_est": est,
+                         "est_over_true": est / true, "reliable": bool(reliable),
+                         "observed_order": r.error_estimate.observed_order})
+            print(f"{key:12s} {n:5d}  true {true:.3e}  estimated {est:.3e}  ratio "
+                  f"{est / true:.3f}  reliable {reliable}", flush=True)
+    return rows
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--sweep", action="store_true",
+                    help="also the estimated / true error over the mesh sweeps (a few minutes)")
     ap.add_argument("--results", default=str(ROOT / "benchmarks" / "results"))
     args = ap.parse_args(argv)
     sr.solve(bp._rollup_model(2)[0])  # numba compile / cache load before timing
@@ -122,10 +150,13 @@ def main(argv=None):
         r = rows[-1]
         print(f"{'shear':12s} {100:5d}  solve {r['solve_s']:8.1f} s   estimate "
               f"{r['estimate_s']:7.2f} s   ratio {r['ratio']:.3f}", flush=True)
+    report = {"rows": rows}
+    if args.sweep:
+        report["sweep"] = sweep_ratios(ROOT / "benchmarks" / "results")
     path = Path(args.results) / "estimates.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"rows": rows}, indent=1) + "\n")
-    return rows
+    path.write_text(json.dumps(report, indent=1) + "\n")
+    return report
 
 
 if __name__ == "__main__":

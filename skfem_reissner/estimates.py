@@ -786,7 +786,10 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
         return _unavailable(step, lam, order, (
             "no element can be merged with a neighbour (every node carries a support, a "
             "load or an interface end, or the beams have one element each)"), t0)
-    comp_c = _Compiled(coarse.model)
+    try:
+        comp_c = _Compiled(coarse.model)
+    except ValueError as err:  # e.g. an interface that finds no points on the coarse mesh
+        return _unavailable(step, lam, order, f"the coarse model cannot be built ({err})", t0)
     sf = result.states[step]
     # the fine state restricted to the kept nodes, element unknowns from the merged ones
     kept_global = np.concatenate([model.node_slice(b).start + k
@@ -811,7 +814,10 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
     except EstimateNotAvailable as err:
         return _unavailable(step, lam, order, str(err), t0)
     settings = settings or NewtonSettings()
-    state_c, its, ok, R_c, msg = _coarse_solve(comp_c, s0, lam, settings)
+    try:
+        state_c, its, ok, R_c, msg = _coarse_solve(comp_c, s0, lam, settings)
+    except (np.linalg.LinAlgError, ArithmeticError) as err:
+        ok, msg = False, f"{type(err).__name__}: {err}"
     if not ok:
         return _unavailable(step, lam, order, f"the coarse-mesh solve did not converge ({msg})",
                             t0)

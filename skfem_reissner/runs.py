@@ -519,6 +519,8 @@ class RunWriter(StepObserver):
         est = result.error_estimate
         if not est.available:
             log.warning("error estimate not available: %s", est.reason)
+        elif not est.reliable:
+            log.warning("%s", est)
         path = self.folder / "error_estimate.csv"
         buf = io.StringIO()
         wr = csv.writer(buf)

@@ -400,7 +400,8 @@ def _line(row):
     def e(v):
         return "      -" if v is None else f"{v:.2e}"
     return (f"{row['case']:13s} {row['code']:14s} {row['elements']:6d}  ref {e(row['error_ref'])}"
-            f"  self {e(row['error_self'])}  steps {row['steps']}  it {row['iterations']}"
+            f"  self {e(row['error_self'])}  est. {e(row.get('error_est'))}"
+            f"  steps {row['steps']}  it {row['iterations']}"
             f"  {row['time_s'] * 1e3:9.2f} ms")
 
 

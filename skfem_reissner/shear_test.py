@@ -177,6 +177,8 @@ class ShearTestResult:
         >>> out = run_shear_test(ShearTest(nelems=24, pull=0.9))  # ends after the peak
         >>> bool(abs(out.peak_error) < 0.05 * out.peak[0])
         True
+        >>> out.peak_error_reliable  # 24 elements do not resolve the bond's process zone
+        False
         """
         est = self.peak_estimate
         if not est.available:

@@ -527,8 +527,11 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1, *,
         arrays of :meth:`Result.element_results` (``strain_material``,
         ``curvature_material``, ``force_mid_material``,
         ``moment_mid_material``, ``force_b_global``, ``moment_b_global``,
-        ``force_a_global``, ``moment_a_global``, ...) and ``element``
-        (index). Field data: ``step`` and ``load_factor``.
+        ``force_a_global``, ``moment_a_global``, ...), ``element``
+        (index) and, at the step of an error estimate already formed
+        (:attr:`Result.error_estimate`), ``error_indicator`` (the local
+        indicator of every element, a length). Field data: ``step`` and
+        ``load_factor``.
 
     Examples
     --------

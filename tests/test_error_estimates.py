@@ -250,3 +250,50 @@ def test_refinement_carries_the_model_and_stays_on_the_helix():
     bare.clamp(helix, "start")
     back = coarsen_model(refine_model(bare, [np.ones(4, dtype=bool)]).model)
     assert np.allclose(back.beams[0].mesh.p, helix.mesh.p, atol=1e-12)
+
+
+def test_outputs_carry_the_estimate(tmp_path):
+    from skfem_reissner.recorders import error_estimate_rows
+    from skfem_reissner.vtk import centerline_mesh
+
+    model, beam = _mattiasson(8)
+    result = sr.solve(model)
+    # the VTK cell data appear once the estimate is formed, never forming it
+    assert "error_indicator" not in centerline_mesh(result, beam).cell_data
+    assert "_error_estimate" not in result.__dict__
+    header, rows = error_estimate_rows(result)
+    assert header[-1] == "estimated_error"
+    cells = centerline_mesh(result, beam).cell_data["error_indicator"][0]
+    assert np.array_equal(cells, result.element_errors(beam))
+    values = {(r[0], r[2], r[3]): r[4] for r in rows}
+    assert values[("position", "", "")] == float(result.error_estimate)
+    assert values[("element_indicator", 3, "")] == result.element_errors(beam)[3]
+    assert values[("reaction_force_global", 0, 2)] == result.error_estimate.reaction(
+        beam, "start")[1]
+    # not at another step
+    assert "error_indicator" not in centerline_mesh(result, beam, step=0).cell_data
+
+
+def test_damage_history_is_carried_to_the_coarse_points():
+    # a damage foundation loaded into its softening range, then partly unloaded: the
+    # coarse solve needs the fine points' largest distances (carried along the bond)
+    from skfem_reissner.laws import TanhDamage
+
+    def solve(n):
+        beam = sr.Beam(sr.line_mesh([-5, 0, 0], [5, 0, 0], n),
+                       sr.Section(1e6, 1e6, 1e6, 1, 1, 1))
+        model = sr.Model([beam])
+        model.foundation(beam, TanhDamage(1.0, 0.3, 0.1))
+        model.fix(beam, n // 2, ["theta^1"])
+        model.force(beam, n // 2, [0, -0.6, 0])
+        return sr.solve(model, steps=4, load_factors=[1.0, 0.3]), beam
+
+    ref, beam_ref = solve(128)  # its error: 1/16 of the 32-element one
+    assert ref.interface(0)["history"].max() > 0.2  # damaged (bond factor below 0.9)
+    result, beam = solve(32)
+    est = result.error_estimate
+    assert est.available
+    true = result.displacements(beam)[1, 16] - ref.displacements(beam_ref)[1, 64]
+    # the estimate keeps the fine history, so it misses the history's own
+    # discretisation error: 0.62 of the (reference-limited) true error here
+    assert 0.5 < est.nodes(beam)[1, 16] / true < 2.0

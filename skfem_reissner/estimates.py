@@ -586,7 +586,11 @@ class ErrorEstimate:
         return float(np.linalg.norm(self.nodes(beam), axis=0).max())
 
     def elements(self, beam: Beam) -> np.ndarray:
-        """Local error indicator of every element of a beam (a length), (nelems,)."""
+        """Local error indicator of every element of a beam (a length), (nelems,).
+
+        The two elements of a merged pair share one value; an element left
+        alone gets the mean of its merged neighbours' (NaN without one).
+        """
         self._need()
         return self._elements[self._model.element_slice(beam)].copy()
 

@@ -1263,7 +1263,7 @@ def run_scene(path: str | Path, progress=None, *, overrides: Sequence[str] = (),
     ...     result, files = run_scene(scene, overrides=[
     ...         "output.vtk=false", f"output.folder={str(Path(tmp) / 'out')!r}"])
     ...     sorted(files), files["steps"].read_text().count("\\n")
-    (['steps'], 3)
+    (['error_estimate', 'steps'], 3)
     >>> result.converged
     True
     """

@@ -175,6 +175,11 @@ def _element_fields(result: Result, beam: Beam, step: int) -> dict[str, np.ndarr
     er = result.element_results(beam, step)
     out = {k: np.ascontiguousarray(v.T) for k, v in er.items()}
     out["element"] = np.arange(beam.nelems, dtype=np.int64)
+    # the local error indicator, where the estimate of this step has been formed
+    # (result.error_estimate; never computed here)
+    est = result.__dict__.get("_error_estimate")
+    if est is not None and est.available and est.step == step % len(result.states):
+        out["error_indicator"] = np.ascontiguousarray(est.elements(beam))
     return out
 
 
@@ -522,8 +527,11 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1, *,
         arrays of :meth:`Result.element_results` (``strain_material``,
         ``curvature_material``, ``force_mid_material``,
         ``moment_mid_material``, ``force_b_global``, ``moment_b_global``,
-        ``force_a_global``, ``moment_a_global``, ...) and ``element``
-        (index). Field data: ``step`` and ``load_factor``.
+        ``force_a_global``, ``moment_a_global``, ...), ``element``
+        (index) and, at the step of an error estimate already formed
+        (:attr:`Result.error_estimate`), ``error_indicator`` (the local
+        indicator of every element, a length). Field data: ``step`` and
+        ``load_factor``.
 
     Examples
     --------

@@ -256,6 +256,8 @@ def coarsen_model(model: Model, compiled=None) -> CoarseModel:
         em = element_maps[by_id[id(dl.beam)]]
         coarse.distributed_loads.append(_DistributedLoad(
             cb(dl.beam), dl.force, dl.moment, np.unique(em[dl.elements])))
+    for fl in model.form_loads:  # a form is written for any basis: the same form
+        coarse.form_loads.append(replace(fl, beam=cb(fl.beam)))
     for spec in model.interfaces:
         coarse.interfaces.append(replace(
             spec, beam_a=cb(spec.beam_a),
@@ -423,6 +425,8 @@ def refine_model(model: Model, elements) -> RefinedModel:
         bi = by_id[id(dl.beam)]
         fine.distributed_loads.append(_DistributedLoad(
             beams[bi], dl.force, dl.moment, np.flatnonzero(np.isin(parents[bi], dl.elements))))
+    for fl in model.form_loads:
+        fine.form_loads.append(replace(fl, beam=beams[by_id[id(fl.beam)]]))
     for spec in model.interfaces:
         fine.interfaces.append(replace(
             spec, beam_a=beams[by_id[id(spec.beam_a)]],

@@ -297,3 +297,24 @@ def test_damage_history_is_carried_to_the_coarse_points():
     # the estimate keeps the fine history, so it misses the history's own
     # discretisation error: 0.62 of the (reference-limited) true error here
     assert 0.5 < est.nodes(beam)[1, 16] / true < 2.0
+
+
+def test_form_loads_follow_the_coarse_and_refined_models():
+    # a scikit-fem form is written for any basis: the coarse and refined models
+    # carry the same form on their own beams (without it the coarse model would
+    # be unloaded and the estimate a third of the whole deflection)
+    from skfem import LinearForm
+
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 8), sr.Section(1e9, 1e9, 1e9, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.load(beam, LinearForm(lambda v, w: -2.0 * v[1]))
+    coarse = coarsen_model(model)
+    assert [fl.beam for fl in coarse.model.form_loads] == [coarse.beams[0]]
+    refined = refine_model(model, {beam: [0]})
+    assert [fl.beam for fl in refined.model.form_loads] == [refined.beams[0]]
+    result = sr.solve(model, steps=2)
+    tip = abs(result.displacements(beam)[1, -1])
+    assert tip > 0.1  # a large deflection (q L^3 / EI = 2)
+    # second order on 8 elements: a few 1e-3 of the tip at most
+    assert float(result.error_estimate) < 1e-2 * tip

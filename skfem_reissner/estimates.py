@@ -166,7 +166,9 @@ def _coarse_beam(beam: Beam, chain: np.ndarray, cpos: np.ndarray):
         coarse = coarse.with_subdomains(sub)
     cg = curve_geometry(mesh)
     if cg is not None:
-        _carry(coarse, cg.tangents[:, nodes], cg.reference)
+        ref = cg.reference  # one direction, or one per node (path_mesh)
+        _carry(coarse, cg.tangents[:, nodes], ref if ref is None or ref.ndim == 1
+               else ref[:, nodes])
     new = Beam(coarse, beam.section, frames=beam.frames[:, nodes], name=beam.name,
                strain_basis=beam.strain_basis)
     # where the fine elements' ends sit in their coarse element (reference lengths)
@@ -406,7 +408,12 @@ def refine_model(model: Model, elements) -> RefinedModel:
             tangents = np.empty((3, nn))
             tangents[:, start] = cg.tangents[:, chain]
             tangents[:, start[split] + 1] = kin["Rx"][:, :, 0].T
-            _carry(mesh, tangents, cg.reference)
+            ref = cg.reference
+            if ref is not None and ref.ndim == 2:  # one per node (path_mesh): the frames' G3
+                ref = np.empty((3, nn))
+                ref[:, start] = cg.reference[:, chain]
+                ref[:, start[split] + 1] = kin["Rx"][:, :, 2].T
+            _carry(mesh, tangents, ref)
         beams.append(Beam(mesh, beam.section, frames=q, name=beam.name,
                           strain_basis=beam.strain_basis))
         node_maps.append(node_map)

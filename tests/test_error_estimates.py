@@ -318,3 +318,20 @@ def test_form_loads_follow_the_coarse_and_refined_models():
     assert tip > 0.1  # a large deflection (q L^3 / EI = 2)
     # second order on 8 elements: a few 1e-3 of the tip at most
     assert float(result.error_estimate) < 1e-2 * tip
+
+
+def test_coarse_and_refined_path_meshes_keep_one_reference_per_node():
+    # path_mesh carries one reference direction per node (the frames' G3):
+    # the coarse and refined meshes carry theirs at their own nodes
+    mesh = sr.path_mesh([("line", {"length": 1.0}, 4),
+                         ("arc", {"radius": 1.0, "angle": np.pi / 2}, 4)])
+    beam = sr.Beam(mesh, sr.Section(1e3, 1e3, 1e3, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    coarse = coarsen_model(model).beams[0]
+    refined = refine_model(model, {beam: np.arange(beam.nelems)}).beams[0]
+    for new in (coarse, refined):
+        cg = new.mesh.curve_geometry
+        assert cg.reference.shape == (3, new.nnodes)
+        g3 = rot.to_matrix(new.frames)[:, 2]  # (3, 3, nnodes): the third column
+        np.testing.assert_allclose(cg.reference, g3, atol=1e-12)

@@ -524,8 +524,66 @@ def _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
 
 
 @njit(**_JIT)
+def _point_load(x, Om, a, Ra, f, mu, material, coef, xs):
+    """Dead force ``f`` and moment ``mu`` at the centroid, ``x`` from end a.
+
+    The compiled :func:`~skfem_reissner.beam_kernels.interior_point_load`
+    (zero section offset) of one point of an element with the curvature
+    ``Om = kappa + K0``, ``a = E1 + c (+ Gamma)`` and the rotation ``R_a``
+    at end a; ``material`` says whether the translational strain is in the
+    material basis (else global). Returns the residual rows ``theta_a``,
+    ``Gamma``, ``kappa`` (the ``r_a`` rows are ``-f``) and the tangent
+    blocks ``(theta_a, theta_a)``, ``(theta_a, Gamma)``, ``(theta_a,
+    kappa)``, ``(Gamma, theta_a)``, ``(Gamma, kappa)``, ``(kappa,
+    theta_a)``, ``(kappa, Gamma)``, ``(kappa, kappa)``; the others are zero.
+    """
+    phix = (x * Om[0], x * Om[1], x * Om[2])
+    th2 = _dot(phix, phix)
+    sinc, _hs, alpha, beta, a1, b1, a2, b2, _gm = _coefficients(th2, coef, xs)
+    Tx = _spin(sinc, alpha, beta, phix)
+    Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
+    RTx = _mm(Ra, Tx)
+    RD = _mm(Ra, Dx)
+    wx = _mv(RTx, a)
+    arm = (x * wx[0], x * wx[1], x * wx[2])  # p - r_a, the part turning with theta_a
+    x2 = x * x
+    yf = _mtv(Ra, f)
+    mphi = _vneg(phix)
+    Sf = _skew(f)
+    Tyf = _mtv(RTx, f)
+    Dyf = _mtv(RD, f)
+    am = _cross(arm, f)
+    gta = (-am[0] - mu[0], -am[1] - mu[1], -am[2] - mu[2])
+    H = _tangent_second_derivative(phix, a, yf, th2, beta, a1, b1, a2, b2)
+    Qtata = _msc(-1.0, _mm(Sf, _skew(arm)))
+    Qtak = _msc(x2, _mm(Sf, RD))
+    Qkta = _msc(-x2, _mm(_tr(RD), Sf))
+    Qkk = _msc(-x * x2, H)
+    if mu[0] != 0.0 or mu[1] != 0.0 or mu[2] != 0.0:
+        Tmu = _mtv(RTx, mu)
+        gk = (-x2 * Dyf[0] - x * Tmu[0], -x2 * Dyf[1] - x * Tmu[1], -x2 * Dyf[2] - x * Tmu[2])
+        Qkta = _msub(Qkta, _msc(x, _mm(_tr(RTx), _skew(mu))))
+        Qkk = _madd(Qkk, _msc(x2, _tangent_derivative(mphi, _mtv(Ra, mu), alpha, beta, a1,
+                                                      b1)))
+    else:
+        gk = (-x2 * Dyf[0], -x2 * Dyf[1], -x2 * Dyf[2])
+    if material:
+        gG = (-x * Tyf[0], -x * Tyf[1], -x * Tyf[2])
+        Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
+        QtaG = _msc(x, _mm(Sf, RTx))
+        QGta = _msc(-x, _mm(_tr(RTx), Sf))
+        QGk = _msc(x2, Dmf)
+        QkG = _msc(x2, _tr(Dmf))
+    else:  # r = r_a + x gamma + ...: the Gamma rows are -x f, at fixed f constant
+        gG = (-x * f[0], -x * f[1], -x * f[2])
+        QtaG = QGta = QGk = QkG = _ZERO33
+    return gta, gG, gk, Qtata, QtaG, Qtak, QGta, QGk, Qkta, QkG, Qkk
+
+
+@njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
-             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy):
+             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy,
+             glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr_out, Z_out, Xw):
     L = L_all[e]
     L2 = L * L
     CN = (CN_all[e, 0, 0], CN_all[e, 0, 1], CN_all[e, 0, 2], CN_all[e, 1, 0], CN_all[e, 1, 1],
@@ -539,8 +597,13 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     qa = (q_a[e, 0], q_a[e, 1], q_a[e, 2], q_a[e, 3])
     qb = (q_b[e, 0], q_b[e, 1], q_b[e, 2], q_b[e, 3])
 
-    phi = (L * (kap[0] + K0[e, 0]), L * (kap[1] + K0[e, 1]), L * (kap[2] + K0[e, 2]))
-    a = ((1.0 + cho[e, 0]) + G[0], (0.0 + cho[e, 1]) + G[1], (0.0 + cho[e, 2]) + G[2])
+    Om = (kap[0] + K0[e, 0], kap[1] + K0[e, 1], kap[2] + K0[e, 2])
+    phi = (L * Om[0], L * Om[1], L * Om[2])
+    material = not glob[e]
+    if material:
+        a = ((1.0 + cho[e, 0]) + G[0], (0.0 + cho[e, 1]) + G[1], (0.0 + cho[e, 2]) + G[2])
+    else:  # global-basis strain: r' = gamma + R (E1 + c)
+        a = (1.0 + cho[e, 0], 0.0 + cho[e, 1], 0.0 + cho[e, 2])
     x = _dot(phi, phi)
     sinc, hs, alpha, beta, a1, b1, a2, b2, gam = _coefficients(x, coef, xs)
 
@@ -561,7 +624,6 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     # ---- residual
     g = g_out[e]
     Nw = _cross(N, w)
-    CNG = _mv(CN, G)
     TtY = _mtv(T, ybar)
     CMk = _mv(CM, kap)
     DtY = _mtv(D, ybar)
@@ -571,10 +633,36 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         g[3 + i] = L * Nw[i] - z[i]
         g[6 + i] = N[i]
         g[9 + i] = u[i]
-        g[12 + i] = L * (CNG[i] - TtY[i])
         g[15 + i] = L * (CMk[i] - L * DtY[i] - TtM[i])
         g[18 + i] = r_b[e, i] - r_a[e, i] - L * w[i]
         g[21 + i] = 2.0 * ve[i]
+    # the global-basis strain's terms (set for those elements only)
+    half = Nm = v = (0.0, 0.0, 0.0)
+    Th = Smk = Km = _ZERO33
+    alh = beh = a1h = b1h = 0.0
+    if material:
+        CNG = _mv(CN, G)
+        for i in range(3):
+            g[12 + i] = L * (CNG[i] - TtY[i])
+    else:
+        # energy L/2 gamma . K_m gamma, K_m = R_m C_N R_m^T at the mid-element
+        # rotation R_m = R_a exp(phi/2); the mid-section spins with theta_a +
+        # Smk kappa, Smk = L/2 R_a T(phi/2) (beam_kernels._global_strain_terms)
+        half = (0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2])
+        xh = 0.25 * x
+        sh, _hh, alh, beh, a1h, b1h, _a2h, _b2h, _gh = _coefficients(xh, coef, xs)
+        Rm = _mm(Ra, _spin(1.0 - alh * xh, sh, alh, half))
+        Km = _mm(_mm(Rm, CN), _tr(Rm))
+        Nm = _mv(Km, G)
+        v = _cross(Nm, G)
+        Th = _spin(sh, alh, beh, half)
+        Smk = _msc(0.5 * L, _mm(Ra, Th))
+        Smkv = _mtv(Smk, v)
+        for i in range(3):
+            g[12 + i] = L * (Nm[i] - N[i])
+            g[3 + i] += L * v[i]
+            g[15 + i] += L * Smkv[i]
+            g[18 + i] -= L * G[i]
 
     # ---- tangent blocks
     P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]
@@ -588,31 +676,21 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     Z = _msc(-0.5, _madd(Mv, _mm(_skew(M), P)))
     Y = _mm(_tr(Re), _madd(_skew(u), Z))
     mphi = _vneg(phi)
-    Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
     Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
     H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
     TtRaT = _tr(RaT)
     TtRaTY = _mm(TtRaT, Y)
     # element block [[A, C^T], [C, -S]]
-    AGG = _msc(L, CN)
-    AGK = _msc(L2, Dmy)
-    AKG = _tr(AGK)
     AKK = _madd(_madd(_msc(L, CM), _msc(-L2 * L, H)),
                 _madd(_msc(L2, Dmm), _msc(L, _mm(TtRaTY, Qk))))
     C12 = _msc(-L2, RaD)
     # right-hand side blocks (J_yx) of the theta_a and theta_b columns
-    RG_ta = _msc(-L, _mm(TtRaT, SN))
     Rk_ta = _madd(_madd(_msc(-L2, _mm(_tr(RaD), SN)), _msc(-L, _mm(TtRaT, _skew(z)))),
                   _msc(L, _mm(TtRaTY, Re)))
     Rk_tb = _msc(-L, TtRaTY)
     RN_ta = _msc(L, Sw)
     RM_ta = _msc(-1.0, _mm(P, Re))
-    gG = (g[12], g[13], g[14])
-    gk = (g[15], g[16], g[17])
-    gN = (g[18], g[19], g[20])
-    gM = (g[21], g[22], g[23])
     # nodal rows: J_xy (theta rows) and J_xx
-    JtaG = _msc(L, _mm(SN, RaT))
     Jtak = _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk))
     JtaN = _msc(-L, Sw)
     JtaM = _msc(-1.0, _mm(_tr(Re), PT))
@@ -621,16 +699,95 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     Ktata = _madd(_msc(-L, _mm(SN, Sw)), _mm(Y, Re))
     Ktatb = _msc(-1.0, Y)
     Ktbta = _msc(-1.0, _mm(Z, Re))
+    if material:
+        Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
+        AGG = _msc(L, CN)
+        AGK = _msc(L2, Dmy)
+        AKG = _tr(AGK)
+        C11 = _msc(-L, RaT)
+        RG_ta = _msc(-L, _mm(TtRaT, SN))
+        JtaG = _msc(L, _mm(SN, RaT))
+    else:
+        Sg = _skew(G)
+        SNm = _skew(Nm)
+        A = _msub(_mm(Km, Sg), SNm)  # dN_m / dtheta_m
+        B1 = _madd(_msc(-1.0, _mm(Sg, Km)), SNm)  # dv / dgamma
+        GA = _msc(-1.0, _mm(Sg, A))
+        SmkT = _tr(Smk)
+        GAS = _mm(GA, Smk)
+        dSv_ta = _msc(0.5 * L, _mm(_tr(Th), _mm(_tr(Ra), _skew(v))))
+        dSv_k = _msc(-0.25 * L2, _tangent_derivative((-half[0], -half[1], -half[2]),
+                                                     _mtv(Ra, v), alh, beh, a1h, b1h))
+        AGG = _msc(L, Km)
+        AGK = _msc(L, _mm(A, Smk))
+        AKG = _msc(L, _mm(SmkT, B1))
+        C11 = (-L, 0.0, 0.0, 0.0, -L, 0.0, 0.0, 0.0, -L)
+        RG_ta = _msc(L, A)
+        JtaG = _msc(L, B1)
+        Ktata = _madd(Ktata, _msc(L, GA))
+        Jtak = _madd(Jtak, _msc(L, GAS))
+        Rk_ta = _madd(Rk_ta, _msc(L, _madd(dSv_ta, _mm(SmkT, GA))))
+        AKK = _madd(AKK, _msc(L, _madd(dSv_k, _mm(SmkT, GAS))))
+
+    # ---- distributed loads: dead forces and moments at the points of the
+    # element (quadrature weights included), linear in the load factor. Their
+    # sums at load factor 1 are the rate (derivative by the load factor).
+    p0, p1 = dl_ptr[e], dl_ptr[e + 1]
+    loaded = p1 > p0 and (lam != 0.0 or rate)
+    lr = (0.0, 0.0, 0.0)
+    lta = lG = lk = (0.0, 0.0, 0.0)
+    Ltata = LtaG = Ltak = LGta = LGk = Lkta = LkG = Lkk = _ZERO33
+    if loaded:
+        for k in range(p0, p1):
+            fk = (dl_f[k, 0], dl_f[k, 1], dl_f[k, 2])
+            mk = (dl_m[k, 0], dl_m[k, 1], dl_m[k, 2])
+            gta, gG, gk, Qtata, QtaG, Qtak, QGta, QGk, Qkta, QkG, Qkk = _point_load(
+                dl_x[k] * L, Om, a, Ra, fk, mk, material, coef, xs)
+            lr = _vsub(lr, fk)
+            lta = _vadd(lta, gta)
+            lG = _vadd(lG, gG)
+            lk = _vadd(lk, gk)
+            Ltata = _madd(Ltata, Qtata)
+            LtaG = _madd(LtaG, QtaG)
+            Ltak = _madd(Ltak, Qtak)
+            LGta = _madd(LGta, QGta)
+            LGk = _madd(LGk, QGk)
+            Lkta = _madd(Lkta, Qkta)
+            LkG = _madd(LkG, QkG)
+            Lkk = _madd(Lkk, Qkk)
+        for i in range(3):
+            g[i] += lam * lr[i]
+            g[3 + i] += lam * lta[i]
+            g[12 + i] += lam * lG[i]
+        # nodal rows (both branches); the element rows of a locked element
+        # after its end-moment rows (as beam_kernels adds the loads to the
+        # element equations)
+        Ktata = _madd(Ktata, _msc(lam, Ltata))
+        JtaG = _madd(JtaG, _msc(lam, LtaG))
+        Jtak = _madd(Jtak, _msc(lam, Ltak))
+        if not locked[e]:
+            for i in range(3):
+                g[15 + i] += lam * lk[i]
+            RG_ta = _madd(RG_ta, _msc(lam, LGta))
+            Rk_ta = _madd(Rk_ta, _msc(lam, Lkta))
+            AGK = _madd(AGK, _msc(lam, LGk))
+            AKG = _madd(AKG, _msc(lam, LkG))
+            AKK = _madd(AKK, _msc(lam, Lkk))
+    gG = (g[12], g[13], g[14])
+    gk = (g[15], g[16], g[17])
+    gN = (g[18], g[19], g[20])
+    gM = (g[21], g[22], g[23])
 
     X = X_out[e]
+    Zr = Z_out[e]
     if locked[e]:
-        # dense LU of the regularised J_yy; all 13 right-hand sides
+        # dense LU of the regularised J_yy; all 13 (14 with the rate)
+        # right-hand sides
         for i in range(12):
             for j in range(12):
                 Jyy[i, j] = 0.0
-            for j in range(13):
+            for j in range(14):
                 Rs[i, j] = 0.0
-        C11 = _msc(-L, RaT)
         C22 = _msc(-1.0, _mm(P, Qk))
         _put(Jyy, 0, 0, AGG)
         _put(Jyy, 0, 3, AGK)
@@ -659,10 +816,27 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         gk = _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]),
                                                       (r_a[e, 0], r_a[e, 1], r_a[e, 2])),
                           N, M, gk, Jyy, Rs)
+        if loaded:
+            gk = (gk[0] + lam * lk[0], gk[1] + lam * lk[1], gk[2] + lam * lk[2])
+            _put(Jyy, 0, 3, _madd(_get(Jyy, 0, 3), _msc(lam, LGk)))
+            _put(Jyy, 3, 0, _madd(_get(Jyy, 3, 0), _msc(lam, LkG)))
+            _put(Jyy, 3, 3, _madd(_get(Jyy, 3, 3), _msc(lam, Lkk)))
+            _put(Rs, 0, 3, _madd(_get(Rs, 0, 3), _msc(lam, LGta)))
+            _put(Rs, 3, 3, _madd(_get(Rs, 3, 3), _msc(lam, Lkta)))
         for i in range(3):
             g[15 + i] = gk[i]
         _put_col(Rs, 3, 12, gk)
-        _lu_solve(Jyy, Rs, X, 12, 13)
+        ncol = 13
+        if rate:
+            ncol = 14
+            _put_col(Rs, 0, 13, lG)
+            _put_col(Rs, 3, 13, lk)
+        _lu_solve(Jyy, Rs, Xw, 12, ncol)
+        for i in range(12):
+            for j in range(13):
+                X[i, j] = Xw[i, j]
+            if rate:
+                Zr[i] = Xw[i, 13]
     else:
         Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
         na = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
@@ -671,9 +845,11 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         Rei = _msc(1.0 / (ne * ne), _tr(Re))
         # (we I - [ve])^-1 = (we^2 I + we [ve] + ve ve^T) / (we |eq|^2)
         Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
-        # C11^-1 = (-L Ra T)^-1;  C22^-1 = (-L P Re Ra T)^-1 = C11^-1 Re^-1 P^-1
+        # C11^-1 = (-L Ra T)^-1;  C22^-1 = (-L P Re Ra T)^-1 = (-L Ra T)^-1 Re^-1 P^-1
         E1 = _msc(-1.0 / L, _mm(Tinv, Rai))
         E2 = _mm(E1, _mm(Rei, Pi))
+        if not material:  # C11 = -L I
+            E1 = (-1.0 / L, 0.0, 0.0, 0.0, -1.0 / L, 0.0, 0.0, 0.0, -1.0 / L)
         # columns r_b (R_N = I, the other blocks zero); columns r_a are minus these
         XN = _msc(-1.0, _mm(_tr(E1), _mm(AGG, E1)))
         XM = _mm(_tr(E2), _msub(_msc(-1.0, _mm(AKG, E1)), _mm(_tr(C12), XN)))
@@ -697,6 +873,14 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         _put_col(X, 3, 12, Xk)
         _put_col(X, 6, 12, XN)
         _put_col(X, 9, 12, XM)
+        if rate:  # the rate column: R_N = R_M = 0
+            XG, Xk, XN, XM = _solve_col(lG, lk, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), E1, E2, C12,
+                                        AGG, AGK, AKG, AKK)
+            for i in range(3):
+                Zr[i] = XG[i]
+                Zr[3 + i] = Xk[i]
+                Zr[6 + i] = XN[i]
+                Zr[9 + i] = XM[i]
 
     # ---- condensed nodal matrix K = J_xx - J_xy X and f = g_x - J_xy X_g
     # J_xy has the rows [0, 0, -I, 0] (r_a), [0, 0, I, 0] (r_b),
@@ -734,27 +918,44 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         f[3 + i] = kta[i]
         f[6 + i] = g[6 + i] - XN[i]
         f[9 + i] = ktb[i]
+    if rate:  # f_rate = rate_x - J_xy Z (rate_x: the r_a and theta_a rows)
+        fr = fr_out[e]
+        XG, Xk = (Zr[0], Zr[1], Zr[2]), (Zr[3], Zr[4], Zr[5])
+        XN, XM = (Zr[6], Zr[7], Zr[8]), (Zr[9], Zr[10], Zr[11])
+        kta = _vsub(lta, _vadd(_vadd(_mv(JtaG, XG), _mv(Jtak, Xk)),
+                               _vadd(_mv(JtaN, XN), _mv(JtaM, XM))))
+        ktb = _vneg(_vadd(_mv(Jtbk, Xk), _mv(JtbM, XM)))
+        for i in range(3):
+            fr[i] = lr[i] + XN[i]
+            fr[3 + i] = kta[i]
+            fr[6 + i] = -XN[i]
+            fr[9 + i] = ktb[i]
 
 
 @njit(**_JIT)
 def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                  g, K, f, X, coef, xs, band, start, stop):
-    Rs = np.empty((12, 13))
+                  g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr, Z,
+                  start, stop):
+    Rs = np.empty((12, 14))
     Jyy = np.empty((12, 12))
+    Xw = np.empty((12, 14))
     for e in range(start, stop):
         _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                 g, K, f, X, coef, xs, band, Rs, Jyy)
+                 g, K, f, X, coef, xs, band, Rs, Jyy, glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate,
+                 fr, Z, Xw)
 
 
 @njit(parallel=True, **_JIT)
 def _element_loop_parallel(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                           compliance, g, K, f, X, coef, xs, band, nchunks):
+                           compliance, g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f,
+                           dl_m, lam, rate, fr, Z, nchunks):
     n = L.shape[0]
     for c in prange(nchunks):
         start = (n * c) // nchunks
         stop = (n * (c + 1)) // nchunks
         _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                      compliance, g, K, f, X, coef, xs, band, start, stop)
+                      compliance, g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m,
+                      lam, rate, fr, Z, start, stop)
 
 
 _COEF, _XS = _tables()
@@ -772,17 +973,21 @@ def _as(a, shape):
 
 
 def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, force, moment,
-                   locked=None, compliance=None, *, parallel=None, out=None):
+                   locked=None, compliance=None, *, loads=None, load_factor=0.0, rate=False,
+                   parallel=None, out=None):
     """Element residual and condensed system in one compiled pass.
 
     Same as ``g, J = element_equations(geometry, C_N, C_M, r_a, q_a, r_b, q_b,
-    strain, curvature, force, moment)`` followed by ``K, f, X = condense(g, J,
-    locked, compliance)``, without forming ``J``.
+    strain, curvature, force, moment)`` (plus the distributed loads)
+    followed by ``K, f, X = condense(g, J, locked, compliance)``, without
+    forming ``J``.
 
     Parameters
     ----------
     geometry : ElementGeometry
-        ``length`` (n,), ``curvature`` (n, 3), ``chord_offset`` (n, 3).
+        ``length`` (n,), ``curvature`` (n, 3), ``chord_offset`` (n, 3) and
+        ``global_strain`` (the elements whose translational strain is in the
+        global basis).
     C_N, C_M : ndarray, shape (3, 3) or (n, 3, 3)
     r_a, r_b : ndarray, shape (n, 3)
     q_a, q_b : ndarray, shape (n, 4)
@@ -792,12 +997,25 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
         ``compliance``); none if omitted.
     compliance : ndarray, shape (n, 2), optional
         Required when ``locked`` has a True entry.
+    loads : tuple of 4 arrays, optional
+        Dead point loads at the centroid inside the elements, at load factor
+        1 (a distributed load times its quadrature weights): ``(ptr, xi,
+        point_force, point_moment)`` with the points of element ``e`` at
+        ``ptr[e]:ptr[e + 1]`` (int64, (n + 1,)), their position along the
+        element ``xi`` (m,) from 0 (end a) to 1 (end b), force and moment
+        (m, 3), global basis.
+    load_factor : float
+        Multiplies ``loads``.
+    rate : bool
+        Also return the derivative with respect to the load factor,
+        condensed in the same solve (what ``condense(..., rate=)`` returns).
     parallel : bool, optional
         Use the multi-threaded loop (default: when there are at least 256
         elements and numba has more than one thread).
-    out : tuple of 4 arrays, optional
-        ``(g, K, f, X)`` buffers of the right shapes to write into (reused
-        across Newton iterations); the arrays returned are these.
+    out : tuple of arrays, optional
+        ``(g, K, f, X)`` (and ``f_rate, Z`` with ``rate``) buffers of the
+        right shapes to write into (reused across Newton iterations); the
+        arrays returned are these.
 
     Returns
     -------
@@ -805,6 +1023,23 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     K : ndarray, shape (n, 12, 12)
     f : ndarray, shape (n, 12)
     X : ndarray, shape (n, 12, 13)
+    f_rate, Z : ndarray, shape (n, 12)
+        With ``rate``: ``rate_x - J_xy J_yy^{-1} rate_y`` and ``J_yy^{-1}
+        rate_y`` (``rate`` the derivative of ``g`` by the load factor).
+
+    Examples
+    --------
+    One straight element at rest: no residual, and the condensed stiffness
+    of a clamped end against a tip force is ``L / EA`` axially.
+
+    >>> import numpy as np
+    >>> from skfem_reissner.beam_kernels import ElementGeometry
+    >>> geom = ElementGeometry(np.ones(1), np.zeros((1, 3)), np.zeros((1, 3)))
+    >>> z, q = np.zeros((1, 3)), np.array([[1.0, 0, 0, 0]])
+    >>> g, K, f, X = element_system(geom, 2.0 * np.eye(3), np.eye(3), z, q,
+    ...                             np.array([[1.0, 0, 0]]), q, z, z, z, z)
+    >>> float(abs(g).max()), round(float(1.0 / K[0, 6, 6]), 12)
+    (0.0, 0.5)
     """
     if not available:
         raise RuntimeError("skfem_reissner.fast_kernels needs numba (pip install numba)")
@@ -834,27 +1069,41 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
             raise ValueError("compliance is required for locked elements")
         compliance = np.zeros((n, 2))
     compliance = _as(compliance, (n, 2))
-    if out is not None and out[0].shape == (n, 24):
-        g, K, f, X = out  # reused buffers: no fresh pages on every call
+    glob = np.ascontiguousarray(geometry.strain_is_global(), dtype=np.bool_)
+    if loads is None:
+        loads = (np.zeros(n + 1, dtype=np.int64), np.zeros(0), np.zeros((0, 3)),
+                 np.zeros((0, 3)))
+    ptr, xi, pf, pm = loads
+    m = xi.shape[0]
+    ptr = np.ascontiguousarray(ptr, dtype=np.int64)
+    if ptr.shape != (n + 1,) or ptr[0] != 0 or ptr[-1] != m:
+        raise ValueError(f"loads: ptr must have {n + 1} entries from 0 to {m}")
+    loads = (ptr, np.ascontiguousarray(xi, dtype=float), _as(pf, (m, 3)), _as(pm, (m, 3)))
+    size = 6 if rate else 4
+    if out is not None and len(out) == size and out[0].shape == (n, 24):
+        bufs = out  # reused buffers: no fresh pages on every call
     else:
-        g = np.empty((n, 24))
-        K = np.empty((n, 12, 12))
-        f = np.empty((n, 12))
-        X = np.empty((n, 12, 13))
+        bufs = (np.empty((n, 24)), np.empty((n, 12, 12)), np.empty((n, 12)),
+                np.empty((n, 12, 13)))
+        if rate:
+            bufs += (np.empty((n, 12)), np.empty((n, 12)))
+    g, K, f, X = bufs[:4]
+    fr, Z = bufs[4:] if rate else (np.empty((1, 12)), np.empty((1, 12)))
+    lam = float(load_factor)
     nthreads = numba.get_num_threads()
     if parallel is None:
         parallel = n >= 256 and nthreads > 1
+    tail = (g, K, f, X, _COEF, _XS, _band(), glob, *loads, lam, bool(rate), fr, Z)
     try:
         if parallel and n > 0:
-            _element_loop_parallel(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(),
-                                   nthreads)
+            _element_loop_parallel(*args, locked, compliance, *tail, nthreads)
         else:
-            _element_loop(*args, locked, compliance, g, K, f, X, _COEF, _XS, _band(), 0, n)
+            _element_loop(*args, locked, compliance, *tail, 0, n)
     except ZeroDivisionError as err:
         # a zero pivot (the dense solve of a locked element) or a half-turn
         # closure mismatch: reported like numpy.linalg.solve of the reference
         raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
-    return g, K, f, X
+    return bufs
 
 
 @njit(inline="always", **_JIT)

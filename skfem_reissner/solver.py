@@ -527,13 +527,20 @@ class _Compiled:
                 pts_f.append(np.broadcast_to(dl.force, (ge.size, 3)))
                 pts_m.append(np.broadcast_to(dl.moment, (ge.size, 3)))
         if pts_e:
-            self.dl_elem = np.concatenate(pts_e)
-            self.dl_xi = np.concatenate(pts_xi)
-            w = np.concatenate(pts_w)[:, None]
-            self.dl_force = np.concatenate(pts_f) * w
-            self.dl_moment = np.concatenate(pts_m) * w
+            # the points sorted by element (stable): those of element e are
+            # dl_ptr[e]:dl_ptr[e + 1], as the compiled kernel reads them
+            order = np.argsort(np.concatenate(pts_e), kind="stable")
+            self.dl_elem = np.concatenate(pts_e)[order]
+            self.dl_xi = np.concatenate(pts_xi)[order]
+            w = np.concatenate(pts_w)[order, None]
+            self.dl_force = np.concatenate(pts_f)[order] * w
+            self.dl_moment = np.concatenate(pts_m)[order] * w
         else:
             self.dl_elem = np.zeros(0, dtype=np.int64)
+            self.dl_xi = np.zeros(0)
+            self.dl_force = np.zeros((0, 3))
+            self.dl_moment = np.zeros((0, 3))
+        self.dl_ptr = np.searchsorted(self.dl_elem, np.arange(ne + 1)).astype(np.int64)
         self.dl_force_scale = (
             float(np.abs(self.dl_force).max()) if self.dl_elem.size else 0.0
         )
@@ -729,36 +736,40 @@ class _Compiled:
             raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
         if kernel == "numpy":
             return False
-        if kernel == "numba":
-            if not fast_kernels.available:
-                raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-            if self.dl_elem.size or np.any(self.geometry.global_strain):
-                raise ValueError("kernel='numba' does not support distributed loads "
-                                 "or global-basis strains")
-            return True
-        return (fast_kernels.available and self.dl_elem.size == 0
-                and not np.any(self.geometry.global_strain))
+        if kernel == "numba" and not fast_kernels.available:
+            raise RuntimeError("kernel='numba' needs numba (pip install numba)")
+        return fast_kernels.available
 
-    def element_system(self, state: State, lam: float, kernel: str = "auto"):
+    def element_system(self, state: State, lam: float, kernel: str = "auto",
+                       rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        The compiled kernel (one fused pass) when :meth:`use_fast_kernel`,
-        else :meth:`equations` followed by :func:`condense`.
+        The compiled kernel (one fused pass, distributed loads included) when
+        :meth:`use_fast_kernel`, else :meth:`equations` followed by
+        :func:`condense`. With ``rate`` also the condensed load-factor
+        derivatives ``(f_rate, Z)`` of :func:`condense`.
         """
         locked = closure_rank_loss(self.geometry, state.curvatures.T)
         if self.use_fast_kernel(kernel):
             r, q = state.positions, state.quaternions
             ea, eb = self.ea, self.eb
+            loads = None
+            if self.dl_elem.size:
+                loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
             out = fast_kernels.element_system(
                 self.geometry, self.C_N, self.C_M,
                 r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
                 state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-                locked, self.compliance, out=getattr(self, "_kernel_buffers", None),
+                locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
+                out=getattr(self, "_kernel_buffers", None),
             )
             # the next iteration writes into the same arrays: callers use a
             # linearisation before they ask for the next one
             self._kernel_buffers = out
             return out
+        if rate:
+            g, J, g_rate = self.equations(state, lam, load_rate=True)
+            return (g, *condense(g, J, locked, self.compliance, rate=g_rate))
         g, J = self.equations(state, lam)
         K, f, X = condense(g, J, locked, self.compliance)
         return g, K, f, X
@@ -945,22 +956,15 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
     """
     load_rates = load_rates and comp.dl_elem.size > 0
     rate_nodal = rate_interior = None
-    if fast:
-        g, K, f, X = comp.element_system(state, lam, kernel)
-        J = None  # only the interfaces need it, and they take the numpy path
-    elif load_rates:
-        g, J, g_rate = comp.equations(state, lam, load_rate=True)
+    # the interfaces form the closure blocks they need themselves (J = None)
+    J = None
+    if load_rates:
+        # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
+        # dg_y/dlam and J_yy^-1 dg_y/dlam
+        g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, kernel,
+                                                                    rate=True)
     else:
-        g, J = comp.equations(state, lam)
-    if not fast:
-        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-        if load_rates:
-            # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
-            # dg_y/dlam and J_yy^-1 dg_y/dlam
-            K, f, X, rate_nodal, rate_interior = condense(g, J, locked, comp.compliance,
-                                                          rate=g_rate)
-        else:
-            K, f, X = condense(g, J, locked, comp.compliance)
+        g, K, f, X = comp.element_system(state, lam, kernel)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)

@@ -179,27 +179,20 @@ def rigid_motion_residual(model, rotation_vector, translation) -> float:
 
 def _solve_elements(comp: _Compiled, state: State, lam: float, iterations: int = 30) -> State:
     """Solve the element equations for the element unknowns at fixed nodes."""
-    from .beam_kernels import closure_rank_loss, condense
-
     for _ in range(iterations):
-        g, J = comp.equations(state, lam)
+        g, _, _, X = comp.element_system(state, lam)
         if np.abs(g[:, 12:]).max() < 1e-13 * max(1.0, np.abs(g).max()):
             break
-        _, _, X = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
-                           comp.compliance)
         dy = -X[:, :, 12]
         state = apply_increment(state, np.zeros((6, state.positions.shape[1])), dy.T)
     return state
 
 
 def _reduced_system(comp: _Compiled, state: State, lam: float):
-    from .beam_kernels import closure_rank_loss, condense
-
-    g, J = comp.equations(state, lam)
-    K, _, X = condense(g, J, closure_rank_loss(comp.geometry, state.curvatures.T),
-                       comp.compliance)
+    # copies: the compiled kernel writes into the same arrays on its next call
+    g, K, _, X = (a.copy() for a in comp.element_system(state, lam))
     R = comp.nodal_residual(g, comp.load_vector(lam, state))
-    groups, _, _ = comp.interface_terms(state, X, J, K, R)
+    groups, _, _ = comp.interface_terms(state, X, None, K, R)
     if comp.follower_nodes.size:
         groups.insert(1, (comp.follower_dofs, comp.follower_tangent(state, lam)))
     return R, groups

@@ -14,6 +14,8 @@ from skfem_reissner.beam_kernels import (
     closure_rank_loss,
     condense,
     element_equations,
+    interior_point_kinematics,
+    interior_point_load,
 )
 
 needs_numba = pytest.mark.skipif(
@@ -86,7 +88,8 @@ def _rel(a, b):
     n = a.shape[0]
     d = np.abs(a - b).reshape(n, -1).max(axis=1)
     s = np.abs(a).reshape(n, -1).max(axis=1)
-    return float((d / s).max())
+    # an element without loads has a zero rate: there both must be exactly zero
+    return float((d / np.where(s > 0.0, s, 1.0)).max(initial=0.0))
 
 
 def _assert_agree(ref, new, tol=1e-12):
@@ -269,13 +272,142 @@ def test_kernel_setting_is_checked():
         sr.solve(model, kernel="fortran")
 
 
+def _loaded_reference(geometry, C_N, C_M, state, loads, lam, locked, compliance):
+    """numpy: element equations plus the point loads, condensed with the rate."""
+    ptr, xi, pf, pm = loads
+    el = np.repeat(np.arange(ptr.size - 1), np.diff(ptr))
+    g, J = element_equations(geometry, C_N, C_M, **state, locked=locked)
+    kin = interior_point_kinematics(geometry, el, xi, np.zeros((el.size, 3)), state["r_a"][el],
+                                    state["q_a"][el], state["strain"][el],
+                                    state["curvature"][el])
+    gl, Jl = interior_point_load(kin, pf, pm)
+    g_rate = np.zeros_like(g)
+    np.add.at(g_rate, el, gl)
+    np.add.at(g, el, lam * gl)
+    np.add.at(J, el, lam * Jl)
+    return (g, *condense(g, J, locked, compliance, rate=g_rate))
+
+
+def _random_loads(rng, n):
+    """0 to 3 points per element (the solver's 3 Gauss points and others)."""
+    counts = rng.integers(0, 4, n)
+    ptr = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    m = int(ptr[-1])
+    pm = rng.normal(size=(m, 3))
+    pm[::3] = 0.0  # force-only points take a shorter branch
+    return ptr, rng.uniform(0.0, 1.0, m), rng.normal(size=(m, 3)), pm
+
+
 @needs_numba
-def test_numba_kernel_refuses_distributed_loads():
-    beam, model = _bend_model(4)
-    model.distributed_force(beam, [0.0, 0.0, 1.0])
-    with pytest.raises(ValueError, match="distributed"):
-        sr.solve(model, kernel="numba")
-    assert sr.solve(model, kernel="auto").converged  # numpy path
+@pytest.mark.parametrize("curvature_scale", [0.0, 1.0, 4.0])
+@pytest.mark.parametrize("basis", ["material", "global", "mixed"])
+def test_distributed_loads_and_strain_bases_match_numpy(curvature_scale, basis):
+    # straight (scale 0, K0 aside), curved and twisted elements, several
+    # turns at scale 4; forces and moments at points inside the elements,
+    # with the load-factor rate condensed in the same solve
+    rng = np.random.default_rng(11)
+    n = 300
+    geometry, state = _random_state(rng, n, curvature_scale)
+    glob = {"material": np.zeros(n, bool), "global": np.ones(n, bool),
+            "mixed": rng.uniform(size=n) < 0.5}[basis]
+    geometry = ElementGeometry(geometry.length, geometry.curvature, geometry.chord_offset,
+                               glob)
+    C_N, C_M = _spd(rng, n), _spd(rng, n)
+    loads = _random_loads(rng, n)
+    locked = np.zeros(n, dtype=bool)
+    ref = _loaded_reference(geometry, C_N, C_M, state, loads, 0.7, locked, None)
+    new = _fast(geometry, C_N, C_M, state, loads=loads, load_factor=0.7, rate=True)
+    # the same formulas in another order: round-off, amplified by the
+    # condition of J_yy (the states are drawn well-conditioned), as for the
+    # unloaded kernel
+    for name, a, b in zip(["g", "K", "f", "X", "f_rate", "Z"], ref, new):
+        assert a.shape == b.shape, name
+        assert _rel(a, b) < 1e-12, (name, _rel(a, b))
+
+
+@needs_numba
+def test_loads_on_a_locked_element_match_numpy():
+    # the dense branch: a full turn (exactly 2 pi on element 0), loads added
+    # after the end-moment rows as in the numpy equations
+    rng = np.random.default_rng(5)
+    n = 6
+    geometry, state = _random_state(rng, n, 0.3)
+    axis = np.array([0.3, -0.4, np.sqrt(1 - 0.25)])
+    K0 = geometry.curvature.copy()
+    K0[0] = 2 * np.pi * axis / geometry.length[0]
+    state["curvature"][0] = 0.0
+    glob = np.array([True, False, True, False, True, False])
+    geometry = ElementGeometry(geometry.length, K0, geometry.chord_offset, glob)
+    locked = closure_rank_loss(geometry, state["curvature"])
+    assert locked[0] and not locked[1:].any()
+    sec = sr.Section(**BEND_SECTION)
+    C_N = np.broadcast_to(sec.C_N, (n, 3, 3))
+    C_M = np.broadcast_to(sec.C_M, (n, 3, 3))
+    compliance = 1e-8 * geometry.length[:, None] / np.stack(
+        [np.linalg.norm(C_N, axis=(1, 2)), np.linalg.norm(C_M, axis=(1, 2))], axis=1)
+    loads = (np.arange(0, 3 * n + 1, 3, dtype=np.int64), np.tile([0.1, 0.5, 0.9], n),
+             rng.normal(size=(3 * n, 3)), rng.normal(size=(3 * n, 3)))
+    ref = _loaded_reference(geometry, C_N, C_M, state, loads, 1.3, locked, compliance)
+    new = _fast(geometry, C_N, C_M, state, locked, compliance, loads=loads, load_factor=1.3,
+                rate=True)
+    # residual: round-off; the condensation of the locked element: to the
+    # sensitivity of its regularised J_yy (condition ~1e21, see
+    # test_matches_numpy_on_a_locked_element), 1e-6 as there
+    assert _rel(ref[0], new[0]) < 1e-14
+    for a, b in zip(ref[1:], new[1:]):
+        assert _rel(a[1:], b[1:]) < 1e-12
+        assert _rel(a[:1], b[:1]) < 1e-6
+
+
+def _loaded_bend(basis="material", nelems=8):
+    beam = sr.Beam(sr.arc_mesh(radius=100.0, angle=np.pi / 4, nelems=nelems),
+                   sr.Section(**BEND_SECTION), strain_basis=basis)
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, 0.0, 300.0], follower=True)
+    model.distributed_force(beam, [0.0, 0.0, 4.0])
+    model.distributed_moment(beam, [0.0, 50.0, 0.0])
+    return beam, model
+
+
+@needs_numba
+@pytest.mark.parametrize("basis", ["material", "global"])
+def test_distributed_loads_same_solution_and_quadratic_newton_with_both_kernels(basis):
+    # distributed force and moment (dead) with a follower tip force, both
+    # strain bases: the compiled path takes every feature
+    beam, model = _loaded_bend(basis)
+    runs = {}
+    for kernel in ("numpy", "numba"):
+        runs[kernel] = sr.solve(model, steps=3, kernel=kernel, force_tol=1e-14,
+                                moment_tol=1e-14)
+        assert runs[kernel].converged
+    a, b = (runs[k].positions(beam)[:, -1] for k in ("numpy", "numba"))
+    assert runs["numpy"].iterations == runs["numba"].iterations
+    # same equations: the tips agree to the solver tolerance (1e-14 of the scales)
+    assert np.abs(a - b).max() <= 1e-11 * np.abs(a).max()
+    # quadratic: e_{k+1} <= C e_k^2 above the round-off floor (as in
+    # test_solver.test_newton_converges_quadratically_on_the_bend)
+    hist = np.array(runs["numba"].residual_history[-1]) * 1e-14
+    tail = hist[(hist > 1e-13) & (hist < 1e-1)]
+    assert tail.size >= 2
+    assert np.max(tail[1:] / tail[:-1] ** 2) < 100.0
+
+
+@needs_numba
+def test_compiled_condensed_tangent_with_distributed_loads_matches_finite_differences():
+    from skfem_reissner.testing import check_reduced_tangent
+
+    beam, model = _loaded_bend("global", nelems=3)
+    model.distributed_force(beam, [1.0, -2.0, 0.5])
+    result = sr.solve(model, steps=2)
+    # the reduced residual's derivative (element unknowns solved again at
+    # each perturbed state), central differences with h = 1e-6: the
+    # truncation error is ~h^2 relative, round-off ~eps / h
+    assert check_reduced_tangent(model, result.states[-1], 1.0) < 1e-6
+    s = result.states[-1]
+    s = type(s)(s.positions + 0.5, s.quaternions, s.strains + 0.01, s.curvatures - 0.01,
+                s.forces, s.moments)
+    assert check_reduced_tangent(model, s, 0.5) < 1e-6
 
 
 def test_module_imports_without_numba():

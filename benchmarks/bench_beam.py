@@ -121,9 +121,9 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
 
     comp = _Compiled(model)
     state = result.states[-1]
-    K = comp.element_system(state, 1.0, kernel)[1]
+    K = comp.element_system(state, 1.0)[1]
     asm = comp.assembler
-    t_kernel = _median_time(lambda: comp.element_system(state, 1.0, kernel), part_repeats)
+    t_kernel = _median_time(lambda: comp.element_system(state, 1.0), part_repeats)
     rhs = np.ones(asm.nfree)
     if asm.banded:
         k = asm.half_bandwidth
@@ -343,7 +343,7 @@ def main(argv=None):
     args = ap.parse_args(argv)
     sizes = args.sizes or ([10, 100, 1000, 10000] if args.quick
                            else [10, 100, 1000, 10000, 100000])
-    kernels = args.kernels or (["numpy", "numba"] if fast_kernels.available else ["numpy"])
+    kernels = args.kernels or ["numba"]  # the numpy element kernel has left the solver
     info = machine()
     print(json.dumps(info, indent=1))
     if "numba" in kernels:  # compile (or load the cache) before timing

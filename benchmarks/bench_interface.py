@@ -74,7 +74,7 @@ def _median_time(fn, repeats=REPEATS):
 
 
 def _iteration(comp, state, fast):
-    lin = _linearize(comp, state, 1.0, fast)
+    lin = _linearize(comp, state, 1.0)
     dx = comp.targets(1.0, state)
     _increment(comp, lin, dx)
     return _recover(comp, state, lin, dx)[0]
@@ -82,8 +82,8 @@ def _iteration(comp, state, fast):
 
 def _parts(comp, state, fast):
     """Median times of the parts of one iteration on ``state``."""
-    out = {"element_s": _median_time(partial(comp.element_system, state, 1.0, "auto"))}
-    lin = _linearize(comp, state, 1.0, fast)
+    out = {"element_s": _median_time(partial(comp.element_system, state, 1.0))}
+    lin = _linearize(comp, state, 1.0)
     mats = [m for _, m in lin.groups]
     asm = comp.assembler
     rhs = np.ones(asm.nfree)
@@ -100,7 +100,7 @@ def _parts(comp, state, fast):
     out["half_bandwidth"] = asm.half_bandwidth
     if comp.interfaces:
         itf = comp.interfaces[0]
-        _, K, _, X = comp.element_system(state, 1.0, "auto")
+        _, K, _, X = comp.element_system(state, 1.0)
         K, X = K.copy(), X.copy()
         out["interface_kinematics_s"] = _median_time(partial(itf._gaps, comp, state))
         out["interface_s"] = _median_time(partial(itf.contribute, comp, state, X, None, K))
@@ -113,7 +113,7 @@ def measure_layers(n):
     runs = {}
     for bonded in (False, True):
         comp = _Compiled(layers(n, bonded))
-        fast = comp.use_fast_kernel("auto")
+        fast = None  # unused: every model takes the compiled kernel
         state = _iteration(comp, comp.initial, fast)
         _iteration(comp, state, fast)  # warm-up (compilation)
         runs[bonded] = (comp, state, fast)

@@ -704,8 +704,8 @@ def markdown(report):
          "and `precision.csv`. Machine: " + report["machine"].get("cpu", "?") + ", "
          + str(report["machine"].get("nproc", "?")) + " cores, shared (load average "
          + f"{report['machine'].get('loadavg_start')} at the start, "
-         + f"{report['machine'].get('loadavg_end')} at the end), numba kernel where the model "
-         "allows it (not with distributed loads: the two-layer case runs the numpy kernel).",
+         + f"{report['machine'].get('loadavg_end')} at the end), the compiled (numba) "
+         "kernels in every case.",
          "",
          (f"Each mesh is twice the previous one, from a few elements until the self-convergence "
          f"error is below {TOL:g} or the mesh reaches {MAX_ELEMS:g} elements (the roll-up runs "

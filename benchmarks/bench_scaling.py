@@ -89,7 +89,7 @@ def child(case, n):
     _, model, _ = bench_beam.CASES[case](n)
     comp = _Compiled(model)
     asm = comp.assembler
-    K = comp.element_system(comp.initial, 1.0, "numba")[1]
+    K = comp.element_system(comp.initial, 1.0)[1]
     ab = asm.band(K)
     del K
     k = asm.half_bandwidth

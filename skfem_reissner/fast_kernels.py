@@ -55,8 +55,8 @@ or at a closure mismatch of a half turn (``w_e = 0``, ``P`` singular), far
 outside Newton's range. Near those states both solves lose digits in
 proportion to the condition number and agree only to that accuracy.
 
-``available`` is False when numba cannot be imported; the module still
-imports, but :func:`element_system` then raises :class:`RuntimeError`.
+numba is a core dependency: without it the package does not import (an
+:class:`ImportError` says so); ``available`` stays, always True.
 """
 
 from __future__ import annotations
@@ -68,21 +68,17 @@ from .rotations import _SERIES
 __all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_solve",
            "element_system"]
 
-try:  # pragma: no cover - depends on the environment
+try:
     import numba
     from numba import njit, prange
+except ImportError as err:  # pragma: no cover - depends on the environment
+    raise ImportError(
+        "skfem_reissner needs numba, a core dependency (its kernels are compiled): "
+        "pip install numba") from err
 
-    available = True
-except ImportError:  # pragma: no cover - depends on the environment
-    numba = None
-    available = False
-
-    def njit(*args, **kwargs):
-        if args and callable(args[0]):
-            return args[0]
-        return lambda f: f
-
-    prange = range
+#: Kept for callers of earlier versions: numba is a core dependency, so the
+#: compiled kernels are always there.
+available = True
 
 
 # ---------------------------------------------------------------------------
@@ -1041,8 +1037,6 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     >>> float(abs(g).max()), round(float(1.0 / K[0, 6, 6]), 12)
     (0.0, 0.5)
     """
-    if not available:
-        raise RuntimeError("skfem_reissner.fast_kernels needs numba (pip install numba)")
     L = np.ascontiguousarray(geometry.length, dtype=float)
     n = L.shape[0]
     v3 = (n, 3)

@@ -76,7 +76,7 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
-from . import _checks, fast_kernels, interface_kernels
+from . import _checks, interface_kernels
 from . import rotations as rot
 from .beam_kernels import (
     _E1,
@@ -92,13 +92,13 @@ __all__ = ["InterfaceSpec", "Region"]
 _GAUSS = {n: np.polynomial.legendre.leggauss(n) for n in range(1, 9)}
 
 #: Evaluate the interface terms with the compiled passes of
-#: :mod:`~skfem_reissner.interface_kernels` (when numba is available); the
-#: numpy versions otherwise. Tests switch it off to compare both.
+#: :mod:`~skfem_reissner.interface_kernels` (the production path); False
+#: selects the numpy versions, which the tests compare against.
 COMPILED = True
 
 
 def _compiled() -> bool:
-    return COMPILED and fast_kernels.available
+    return COMPILED
 
 
 @dataclass(frozen=True)

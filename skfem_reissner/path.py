@@ -276,14 +276,13 @@ class _ModelPath:
         self.comp = comp
         self.settings = settings
         self.rates = comp.target_rates()
-        self.fast = comp.use_fast_kernel(settings.kernel)
         self._scales = [_law_scales(itf.law) for itf in comp.interfaces]
         self._measured: list = []  # (state, scaled distances) of the last two states
 
     def converged(self, state, lam, it, dprev):
         """(linearization, converged, message) at a state."""
         comp, settings = self.comp, self.settings
-        lin = _linearize(comp, state, lam, self.fast, settings.kernel, load_rates=True)
+        lin = _linearize(comp, state, lam, load_rates=True)
         if it == 0:
             lin.targets = comp.targets(lam, state)
             return lin, False, ""
@@ -1000,7 +999,7 @@ def solve_path(
     walk = None
     elapsed0 = 0.0
     if resume is None:
-        lin0 = _linearize(comp, state, 0.0, False)
+        lin0 = _linearize(comp, state, 0.0)
         result = Result(model, progress=progress, observer=observer)
         result._compiled = comp
         _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -23,7 +24,6 @@ from . import rotations as rot
 from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
     closure_rank_loss,
-    condense,
     element_equations,
     interior_point_kinematics,
     interior_point_load,
@@ -72,9 +72,11 @@ class NewtonSettings:
     max_step : float
         Largest load-factor step.
     kernel : str
-        Element kernel: ``"numba"`` (compiled, :mod:`skfem_reissner.fast_kernels`),
-        ``"numpy"`` (batched reference) or ``"auto"`` (numba when it is
-        installed and the model has no distributed loads).
+        ``"auto"`` or ``"numba"``: the compiled element kernel
+        (:mod:`skfem_reissner.fast_kernels`), which takes every model. The
+        numpy element kernel has left the solver: ``"numpy"`` is still
+        accepted, with a :class:`FutureWarning` saying that the compiled
+        kernel runs (it will be refused in a later version).
     """
 
     force_tol: float = 1e-10
@@ -111,6 +113,11 @@ class NewtonSettings:
                 f"NewtonSettings: min_step ({self.min_step}) must not exceed max_step "
                 f"({self.max_step})")
         _checks.choice("NewtonSettings: kernel", self.kernel, ("auto", "numpy", "numba"))
+        if self.kernel == "numpy":
+            warnings.warn(
+                "NewtonSettings: kernel='numpy' is deprecated: the numpy element kernel has "
+                "left the solver and the compiled kernel runs (the same equations); drop the "
+                "argument", FutureWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -730,49 +737,31 @@ class _Compiled:
         return g, J
 
     # --- compiled element kernel (fast_kernels) -----------------------------
-    def use_fast_kernel(self, kernel: str = "auto") -> bool:
-        """Whether :meth:`element_system` takes the compiled path."""
-        if kernel not in ("auto", "numpy", "numba"):
-            raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
-        if kernel == "numpy":
-            return False
-        if kernel == "numba" and not fast_kernels.available:
-            raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-        return fast_kernels.available
-
-    def element_system(self, state: State, lam: float, kernel: str = "auto",
-                       rate: bool = False):
+    def element_system(self, state: State, lam: float, rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        The compiled kernel (one fused pass, distributed loads included) when
-        :meth:`use_fast_kernel`, else :meth:`equations` followed by
-        :func:`condense`. With ``rate`` also the condensed load-factor
-        derivatives ``(f_rate, Z)`` of :func:`condense`.
+        One fused compiled pass (:func:`fast_kernels.element_system`), the
+        distributed loads included. With ``rate`` also the condensed
+        load-factor derivatives ``(f_rate, Z)``: the nodal rows
+        ``dg_x/dlam - J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
         """
         locked = closure_rank_loss(self.geometry, state.curvatures.T)
-        if self.use_fast_kernel(kernel):
-            r, q = state.positions, state.quaternions
-            ea, eb = self.ea, self.eb
-            loads = None
-            if self.dl_elem.size:
-                loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
-            out = fast_kernels.element_system(
-                self.geometry, self.C_N, self.C_M,
-                r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-                state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-                locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
-                out=getattr(self, "_kernel_buffers", None),
-            )
-            # the next iteration writes into the same arrays: callers use a
-            # linearisation before they ask for the next one
-            self._kernel_buffers = out
-            return out
-        if rate:
-            g, J, g_rate = self.equations(state, lam, load_rate=True)
-            return (g, *condense(g, J, locked, self.compliance, rate=g_rate))
-        g, J = self.equations(state, lam)
-        K, f, X = condense(g, J, locked, self.compliance)
-        return g, K, f, X
+        r, q = state.positions, state.quaternions
+        ea, eb = self.ea, self.eb
+        loads = None
+        if self.dl_elem.size:
+            loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
+        out = fast_kernels.element_system(
+            self.geometry, self.C_N, self.C_M,
+            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
+            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
+            locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
+            out=getattr(self, "_kernel_buffers", None),
+        )
+        # the next iteration writes into the same arrays: callers use a
+        # linearisation before they ask for the next one
+        self._kernel_buffers = out
+        return out
     # --- end compiled element kernel ----------------------------------------
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -947,8 +936,8 @@ class _Linearization:
     rate_interior: np.ndarray | None = None
 
 
-def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
-               kernel: str = "auto", load_rates: bool = False) -> _Linearization:
+def _linearize(comp: _Compiled, state: State, lam: float,
+               load_rates: bool = False) -> _Linearization:
     """Element equations, condensation, loads and interfaces at a state.
 
     ``load_rates`` (path following of a model with distributed loads) adds
@@ -961,10 +950,9 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
     if load_rates:
         # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
         # dg_y/dlam and J_yy^-1 dg_y/dlam
-        g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, kernel,
-                                                                    rate=True)
+        g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, rate=True)
     else:
-        g, K, f, X = comp.element_system(state, lam, kernel)
+        g, K, f, X = comp.element_system(state, lam)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
@@ -1176,10 +1164,9 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
     history: list[float] = []
     dprev = None
     lin = None
-    fast = comp.use_fast_kernel(settings.kernel)
     for it in range(settings.max_iterations + 1):
         try:
-            lin = _linearize(comp, state, lam, fast, settings.kernel)
+            lin = _linearize(comp, state, lam)
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
@@ -1448,8 +1435,7 @@ def solve(
     if msg:
         raise MechanismError(msg)
     if resume is None:
-        lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel),
-                          settings.kernel)
+        lin0 = _linearize(comp, state, 0.0)
         result = Result(model, progress=progress, observer=observer)
         result._compiled = comp
         _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)

@@ -531,7 +531,7 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1, *,
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, np.pi])
-    >>> result = sr.solve(model, kernel="numpy")
+    >>> result = sr.solve(model)
     >>> mesh = centerline_mesh(result, beam)
     >>> mesh.points.shape, mesh.cells[0].type, mesh.point_data["G2"].shape
     ((5, 3), 'line', (5, 3))
@@ -617,7 +617,7 @@ def solid_mesh(
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sec)
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
-    >>> result = sr.solve(model, kernel="numpy")
+    >>> result = sr.solve(model)
     >>> mesh = solid_mesh(result, beam, segments=3)
     >>> mesh.cells[0].type, mesh.cells[0].data.shape, mesh.points.shape
     ('hexahedron', (6, 8), (28, 3))
@@ -684,7 +684,7 @@ def interface_mesh(
     >>> model = sr.Model([beam]); model.foundation(beam, Linear(10.0))
     0
     >>> model.fix(beam, 0, ["theta^1"]); model.force(beam, "end", [0, -0.01, 0])
-    >>> mesh = interface_mesh(sr.solve(model, kernel="numpy"), 0, ribbon=True)
+    >>> mesh = interface_mesh(sr.solve(model), 0, ribbon=True)
     >>> [c.type for c in mesh.cells], mesh.point_data["gap"].shape
     (['vertex', 'quad'], (16, 3))
     """
@@ -979,7 +979,7 @@ class VtkSeries:
     ...                name="strip")
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, 1.0])
-    >>> result = sr.solve(model, steps=2, kernel="numpy")
+    >>> result = sr.solve(model, steps=2)
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     series = VtkSeries(model, tmp, prefix="run", solid=False)
     ...     for s in range(len(result.states)):
@@ -1278,7 +1278,7 @@ def write_vtu(
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, 1.0])
-    >>> result = sr.solve(model, steps=2, kernel="numpy")
+    >>> result = sr.solve(model, steps=2)
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     out = write_vtu(result, tmp)
     ...     sorted(f.name for f in out.iterdir())[:3]

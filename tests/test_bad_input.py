@@ -423,18 +423,18 @@ CASES = [
     ("interface offset_b wrong length", _two_layers(offset_b=[1.0]), VE, "offset_b"),
     ("interface order float", _two_layers(order=2.0), TE, "order"),
     ("interface layers far apart",
-     lambda: sr.solve(_two_layers(dz=100.0)(), kernel="numpy"), VE,
+     lambda: sr.solve(_two_layers(dz=100.0)()), VE,
      "interface 0: the layers are 100 apart.*cutoff"),
     ("interface beyond the explicit cutoff",
-     lambda: sr.solve(_two_layers(dz=1.0, cutoff=0.5)(), kernel="numpy"), VE,
+     lambda: sr.solve(_two_layers(dz=1.0, cutoff=0.5)()), VE,
      "interface 0.*within the cutoff"),
     # --- mechanisms -----------------------------------------------------------------------
     ("centroid foundation leaves the twist free",
-     _with_model(lambda m, b: (m.foundation(b, Linear(10.0)), sr.solve(m, kernel="numpy"))),
+     _with_model(lambda m, b: (m.foundation(b, Linear(10.0)), sr.solve(m))),
      sr.MechanismError, r"upper: rotation about axis \[1.0, 0.0, 0.0\] through \[0.0, 0.0, 0.0\]"),
     ("foundation without axial stiffness",
      _with_model(lambda m, b: (m.foundation(b, Linear([0.0, 1.0, 1.0]), offset=[0, 0.1, 0.1]),
-                               m.fix(b, 0, ["theta^1"]), sr.solve(m, kernel="numpy"))),
+                               m.fix(b, 0, ["theta^1"]), sr.solve(m))),
      sr.MechanismError, r"upper: translation along \[1.0, 0.0, 0.0\]"),
     ("bond without shear stiffness", lambda: sr.solve(_bonded(Linear([0.0, 1.0, 1.0]))),
      sr.MechanismError, r"b: translation along \[1.0, 0.0, 0.0\]"),
@@ -605,7 +605,7 @@ def test_negative_node_index_load_gives_the_end_load():
         model, beam = _model(2)
         model.clamp(beam, "start")
         model.force(beam, where, [0.0, np.float32(1e-4), 0.0])
-        return sr.solve(model, steps=np.int64(1), kernel="numpy").displacements(beam)[1, -1]
+        return sr.solve(model, steps=np.int64(1)).displacements(beam)[1, -1]
 
     w = tip(-1)
     assert w == tip("end")
@@ -624,7 +624,7 @@ def test_distinct_components_of_a_node_may_be_prescribed_separately():
     model.prescribe(beam, "end", displacement=[None, 1e-3, None])
     model.prescribe(beam, "end", displacement=[None, None, 2e-3])
     model.fix(beam, "start", ["r^1"])  # held twice at its initial value: harmless
-    r = sr.solve(model, kernel="numpy")
+    r = sr.solve(model)
     assert r.displacements(beam)[1:, -1] == pytest.approx([1e-3, 2e-3], rel=1e-9)
 
 

@@ -238,32 +238,30 @@ def _bend_model(nelems=16):
     return beam, model
 
 
-@needs_numba
-def test_bend_45_degrees_same_tip_with_both_kernels():
-    beam, model = _bend_model()
-    tips, its = [], []
-    for kernel in ("numpy", "numba"):
-        result = sr.solve(model, steps=4, kernel=kernel)
-        assert result.converged
-        tips.append(result.positions(beam)[:, -1])
-        its.append(result.iterations)
-    assert its[0] == its[1]
-    assert np.abs(tips[0] - tips[1]).max() <= 1e-12 * np.abs(tips[0]).max()
+def test_numpy_kernel_setting_warns_and_runs_the_compiled_kernel():
+    # the numpy element kernel has left the solver: kernel="numpy" is still
+    # accepted, says so, and gives exactly the compiled run
+    beam, model = _bend_model(4)
+    with pytest.warns(FutureWarning, match="compiled kernel runs"):
+        old = sr.solve(model, steps=2, kernel="numpy")
+    new = sr.solve(model, steps=2)
+    assert old.iterations == new.iterations
+    assert np.array_equal(old.positions(beam), new.positions(beam))
 
 
 @needs_numba
-def test_rollup_with_locked_elements_same_with_both_kernels():
-    # one full turn on 1 element: the element is locked at the solution
+def test_rollup_with_locked_elements_converges_to_the_closed_form():
+    # one full turn on 1 element: the element is locked at the solution and
+    # the tip is back at its start, the end frame too (to the solver tolerance)
     beam = sr.Beam(sr.line_mesh([0, 0, 0], [2.0, 0, 0], 1), sr.Section(1e4, 1e4, 1e4, 1, 3, 3))
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.moment(beam, "end", [0.0, 0.0, 2 * np.pi * 3.0 / 2.0])
-    q = []
-    for kernel in ("numpy", "numba"):
-        result = sr.solve(model, steps=1, kernel=kernel)
-        assert result.converged
-        q.append(result.quaternions(beam)[:, -1])
-    assert np.allclose(q[0], q[1], atol=1e-12)
+    result = sr.solve(model, steps=1)
+    assert result.converged
+    assert np.abs(result.positions(beam)[:, -1]).max() < 1e-10
+    q = result.quaternions(beam)[:, -1]
+    assert min(np.abs(q - [1, 0, 0, 0]).max(), np.abs(q + [1, 0, 0, 0]).max()) < 1e-10
 
 
 def test_kernel_setting_is_checked():
@@ -372,25 +370,21 @@ def _loaded_bend(basis="material", nelems=8):
 
 @needs_numba
 @pytest.mark.parametrize("basis", ["material", "global"])
-def test_distributed_loads_same_solution_and_quadratic_newton_with_both_kernels(basis):
+def test_newton_stays_quadratic_with_distributed_loads(basis):
     # distributed force and moment (dead) with a follower tip force, both
-    # strain bases: the compiled path takes every feature
-    beam, model = _loaded_bend(basis)
-    runs = {}
-    for kernel in ("numpy", "numba"):
-        runs[kernel] = sr.solve(model, steps=3, kernel=kernel, force_tol=1e-14,
-                                moment_tol=1e-14)
-        assert runs[kernel].converged
-    a, b = (runs[k].positions(beam)[:, -1] for k in ("numpy", "numba"))
-    assert runs["numpy"].iterations == runs["numba"].iterations
-    # same equations: the tips agree to the solver tolerance (1e-14 of the scales)
-    assert np.abs(a - b).max() <= 1e-11 * np.abs(a).max()
+    # strain bases, on the compiled path
+    _, model = _loaded_bend(basis)
+    result = sr.solve(model, steps=3, force_tol=1e-14, moment_tol=1e-14)
+    assert result.converged
     # quadratic: e_{k+1} <= C e_k^2 above the round-off floor (as in
-    # test_solver.test_newton_converges_quadratically_on_the_bend)
-    hist = np.array(runs["numba"].residual_history[-1]) * 1e-14
-    tail = hist[(hist > 1e-13) & (hist < 1e-1)]
-    assert tail.size >= 2
-    assert np.max(tail[1:] / tail[:-1] ** 2) < 100.0
+    # test_solver.test_newton_converges_quadratically_on_the_bend; linear
+    # convergence, e.g. a load tangent left out, makes e_{k+1} / e_k^2 grow
+    # like 1 / e_k)
+    for hist in result.residual_history[1:]:
+        hist = np.array(hist) * 1e-14
+        tail = hist[(hist > 1e-13) & (hist < 1e-1)]
+        assert tail.size >= 2
+        assert np.max(tail[1:] / tail[:-1] ** 2) < 100.0
 
 
 @needs_numba
@@ -410,21 +404,16 @@ def test_compiled_condensed_tangent_with_distributed_loads_matches_finite_differ
     assert check_reduced_tangent(model, s, 0.5) < 1e-6
 
 
-def test_module_imports_without_numba():
+def test_package_without_numba_says_it_needs_numba():
+    # numba is a core dependency: without it the import fails, naming it
     code = (
         "import sys; sys.modules['numba'] = None\n"
-        "from skfem_reissner import fast_kernels as fk\n"
-        "assert fk.available is False\n"
         "try:\n"
-        "    fk.element_system(*[None] * 11)\n"
-        "except RuntimeError as err:\n"
-        "    assert 'numba' in str(err)\n"
+        "    import skfem_reissner\n"
+        "except ImportError as err:\n"
+        "    assert 'needs numba' in str(err), err\n"
         "else:\n"
         "    raise AssertionError('no error')\n"
-        "import skfem_reissner as sr, numpy as np\n"
-        "b = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1, 1, 1, 1, 1, 1))\n"
-        "m = sr.Model([b]); m.clamp(b, 'start'); m.moment(b, 'end', [0, 0, 1.0])\n"
-        "assert sr.solve(m).converged\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -504,7 +493,7 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
     model.interface(top, bot, Linear([1e5, 1e9, 1e9]), offset_a=[0, 0, -h / 2],
                     offset_b=[0, 0, h / 2])
     comp = _Compiled(model)
-    lin = _linearize(comp, comp.initial, 1.0, comp.use_fast_kernel("auto"))
+    lin = _linearize(comp, comp.initial, 1.0)
     asm = comp.assembler
     ab = asm.band([m for _, m in lin.groups]).copy(order="F")
     k, nf = asm.half_bandwidth, asm.nfree

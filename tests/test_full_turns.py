@@ -33,11 +33,9 @@ from skfem_reissner.beam_kernels import (
 L = 10.0
 EI = 100.0
 ISOTROPIC = {"EA": 1e4, "GA2": 1e4, "GA3": 1e4, "GJ": EI, "EI2": EI, "EI3": EI}
-KERNELS = [
-    "numpy",
-    pytest.param("numba", marks=pytest.mark.skipif(not fast_kernels.available,
-                                                   reason="numba not installed")),
-]
+# the compiled element kernel (the numpy one is the oracle of the element
+# tests below and in test_fast_kernels.py)
+KERNELS = ["auto"]
 # iterations of the one load step (seen: 2 to 5, also at 0.999 and 1.001 turns)
 MAX_ITERATIONS = 6
 
@@ -147,16 +145,6 @@ def test_full_turns_with_torsion_stiffness_different_from_bending(turns, kernel)
         err, rot_err, _, _ = _solve_and_check(FRAMES["rotated"], axis, turns, kernel, section)
         assert err < 1e-10
         assert rot_err < 1e-10
-
-
-def test_same_iterations_and_tip_with_both_kernels():
-    if not fast_kernels.available:
-        pytest.skip("numba not installed")
-    for axis in ("issue", "random2"):
-        out = [_solve_and_check(FRAMES["rotated"], AXES[axis], 1, k) for k in ("numpy", "numba")]
-        assert out[0][2] == out[1][2]
-        tips = [o[3].positions(o[3].model.beams[0])[:, -1] for o in out]
-        assert np.abs(tips[0] - tips[1]).max() < 1e-12 * L
 
 
 def _exact_locked_system(axis, turns, section=ISOTROPIC):

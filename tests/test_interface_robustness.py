@@ -34,7 +34,7 @@ def _contribute(model, state):
     from skfem_reissner.solver import _Compiled
 
     comp = _Compiled(model)
-    _, K, _, X = comp.element_system(comp.initial, 1.0, "numpy")
+    _, K, _, X = comp.element_system(comp.initial, 1.0)
     return comp.interfaces[0].contribute(comp, state, X, None, K.copy())
 
 

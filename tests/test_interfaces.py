@@ -308,7 +308,7 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
     rng = np.random.default_rng(11 + case)
     comp = _Compiled(model)
     state = _random_full_state(model, rng)
-    _, K, _, X = comp.element_system(state, 1.0, "numpy")
+    _, K, _, X = comp.element_system(state, 1.0)
     itf = comp.interfaces[0]
     ea = comp.ea[itf._elems]
     ref = interior_point_kinematics(comp.geometry, itf._elems, itf._xi, itf._offsets,
@@ -363,7 +363,7 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
     state = _random_full_state(model, np.random.default_rng(5))
     L = comp.geometry.length[0]
     state.curvatures[:, 0] = [0.0, 0.0, 2 * np.pi * (1 - gap) / L]
-    _, K, _, X = comp.element_system(state, 1.0, "numpy")
+    _, K, _, X = comp.element_system(state, 1.0)
     itf = comp.interfaces[0]
     mus = {}
     for compiled in (True, False):

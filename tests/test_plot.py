@@ -24,7 +24,7 @@ def roll():
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
-    return sr.solve(model, steps=2, kernel="numpy")
+    return sr.solve(model, steps=2)
 
 
 def test_plot_curve(tmp_path):

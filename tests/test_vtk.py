@@ -31,7 +31,7 @@ def _roll(section=None, steps=2, **kw):
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
-    return sr.solve(model, steps=steps, kernel="numpy", **kw), beam
+    return sr.solve(model, steps=steps, **kw), beam
 
 
 @pytest.fixture(scope="module")
@@ -74,7 +74,7 @@ def _two_layer(n=8, K=1e3, law=None, q=1e-3, L=1.0, region=None):
     model.interface(top, bot, law or Linear([K, big, big]), offset_a=[0, 0, -h / 2],
                     offset_b=[0, 0, h / 2], region=region)
     model.distributed_force(top, [0, 0, -q])
-    return sr.solve(model, steps=2, kernel="numpy")
+    return sr.solve(model, steps=2)
 
 
 def _pvd(path):
@@ -254,7 +254,7 @@ def test_interface_foundation_partners():
     model.foundation(beam, Linear(10.0))
     model.fix(beam, 0, ["theta^1"])
     model.force(beam, "end", [0, -0.01, 0])
-    result = sr.solve(model, kernel="numpy")
+    result = sr.solve(model)
     mesh = sv.interface_mesh(result, 0, deformed=True)
     np.testing.assert_allclose(mesh.point_data["points_b"], result.interface(0, 0)["points_a"].T)
     np.testing.assert_allclose(mesh.point_data["gap"],
@@ -437,7 +437,7 @@ def test_station_kinematics_match_interior_points():
     model.moment(beam, "end", [0.4, 0.3, 1.0])
     model.force(beam, "end", [0.1, -0.2, 0.3])
     with np.errstate(over="ignore"):  # unused closed-form branch of a series in the solver
-        result = sr.solve(model, kernel="numpy")
+        result = sr.solve(model)
     assert result.converged
     assert np.abs(beam.geometry.curvature).max() > 0.1
     xi = np.linspace(0, 1, 5)
@@ -498,7 +498,7 @@ def unloading():
     model = sr.Model([beam])
     model.clamp(beam, "start")
     model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
-    result = sr.solve(model, load_factors=[1.0, 0.5], kernel="numpy")
+    result = sr.solve(model, load_factors=[1.0, 0.5])
     assert result.converged and np.any(np.diff(result.load_factors) < 0)
     return result
 
@@ -558,7 +558,7 @@ def test_names_from_model(tmp_path):
     for name in names:
         model.interface(top, bot, law, name=name)
     model.force(top, "end", [0.01, 0, 0])
-    result = sr.solve(model, kernel="numpy")
+    result = sr.solve(model)
     series = sv.VtkSeries(model, tmp_path)
     written = series.write_step(result, 1)
     layers, itfs = sv._output_names(model)
@@ -580,7 +580,7 @@ def test_shear_test_interface_named(tmp_path):
 
     model = build_shear_test(ShearTest(nelems=4))[0]
     assert model.interfaces[0].name == "adhesive"
-    result = sr.solve(model, steps=1, kernel="numpy")
+    result = sr.solve(model, steps=1)
     sv.write_vtu(result, tmp_path, prefix="shear")
     assert (tmp_path / "shear_adhesive.pvd").is_file()
     assert (tmp_path / "shear_adhesive_0001.vtu").is_file()

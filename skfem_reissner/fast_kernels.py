@@ -1,8 +1,8 @@
 """Compiled (numba) element kernel: equations and static condensation fused.
 
 :func:`element_system` computes, element by element in one compiled loop,
-exactly what :func:`~skfem_reissner.beam_kernels.element_equations` (with the
-tangent) followed by :func:`~skfem_reissner.beam_kernels.condense` computes:
+exactly what ``element_equations`` (the numpy oracle in ``tests/numpy_beam.py``) (with the
+tangent) followed by ``condense`` computes:
 the element residual ``g`` (24) and, after condensation of the element
 unknowns, the nodal matrix ``K`` (12 x 12), right-hand side ``f`` (12) and
 the recovery matrix ``X`` (12 x 13). No 24 x 24 tangent is formed.
@@ -523,7 +523,7 @@ def _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, d, N, M, w, Jyy, Rs):
 def _point_load(x, Om, a, Ra, f, mu, material, coef, xs):
     """Dead force ``f`` and moment ``mu`` at the centroid, ``x`` from end a.
 
-    The compiled :func:`~skfem_reissner.beam_kernels.interior_point_load`
+    The compiled ``interior_point_load`` (the numpy oracle in ``tests/numpy_beam.py``)
     (zero section offset) of one point of an element with the curvature
     ``Om = kappa + K0``, ``a = E1 + c (+ Gamma)`` and the rotation ``R_a``
     at end a; ``material`` says whether the translational strain is in the

@@ -178,8 +178,8 @@ def _put3(A, B):
 
 
 @njit(parallel=True, **_JITC)
-def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatures, coef, xs,
-                     p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
+def _kinematics_loop(elems, xi, offsets, L, K0, cho, glob, ea, r, q, strains, curvatures, coef,
+                     xs, p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
                      cf_out, with_jp, frames, nchunks):  # pragma: no cover - compiled
     m = elems.shape[0]
     for c in prange(nchunks):
@@ -188,6 +188,9 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             node = ea[e]
             x = xi[n] * L[e]
             phix, a = _rotation_and_chord(e, x, K0, cho, strains, curvatures)
+            if glob[e]:
+                # global-basis strain: p = r_a + x gamma + x R_a T_x (E1 + c) + R_x s
+                a = (1.0 + cho[e, 0], cho[e, 1], cho[e, 2])
             th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
             sinc, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
             cf = cf_out[n]
@@ -207,6 +210,9 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
             arm = (x * wx[0] + ps[0], x * wx[1] + ps[1], x * wx[2] + ps[2])
             for i in range(3):
                 p[n, i] = r[i, node] + arm[i]
+            if glob[e]:
+                for i in range(3):
+                    p[n, i] += x * strains[i, e]
             x_out[n] = x
             for i in range(3):
                 phix_out[n, i] = phix[i]
@@ -230,20 +236,30 @@ def _kinematics_loop(elems, xi, offsets, L, K0, cho, ea, r, q, strains, curvatur
                     J[i, 3 + j] = -Sarm[3 * i + j]
                     J[i, 12 + j] = x * RTx[3 * i + j]
                     J[i, 15 + j] = x2 * RaD[3 * i + j] - x * Sps_RTx[3 * i + j]
+            if glob[e]:
+                for i in range(3):
+                    for j in range(3):
+                        J[i, 12 + j] = x if i == j else 0.0
 
 
 def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
                      offsets: np.ndarray, store: dict | None = None,
                      jacobian: bool = True, frames: bool = True) -> dict[str, np.ndarray]:
-    """Kinematics of interior points of material-basis elements, compiled.
+    """Kinematics of interior material points, compiled.
 
-    Same keys and values as
-    :func:`~skfem_reissner.beam_kernels.interior_point_kinematics` for the
-    ones the interfaces use (``p``, ``Rx``, ``Jp``, ``x``, ``phix``, ``a``,
-    ``Ra``, ``Dx``, ``ps``, ``RaT_x``), with ``Jp`` of shape (m, 3, 18): the
-    multiplier columns, which are zero, are left out. One more key,
-    ``coefficients`` (m, 7), keeps ``alpha, beta, a1, b1, a2, b2, sinc`` of
-    ``|x Omega|^2`` for the per-element pass.
+    A point sits at arc length ``x = xi L`` from end a of its element, at the
+    offset ``s`` (material basis) from the centroid: ``p = r_a + x R_a
+    T(x Omega) a + R_a exp(x Omega) s`` with ``a = E1 + c + Gamma`` (material
+    basis strain), or ``p = r_a + x gamma + x R_a T(x Omega) (E1 + c) + R_a
+    exp(x Omega) s`` for elements with the global-basis strain. The keys
+    ``p``, ``Rx`` (the section rotation ``R_a exp(x Omega)``), ``Jp`` (the
+    derivative of ``p`` with respect to ``r_a, theta_a, r_b, theta_b, Gamma,
+    kappa``, (m, 3, 18): the multiplier columns, which are zero, are left
+    out), ``x``, ``phix``, ``a``, ``Ra``, ``Dx``, ``ps`` (``R_x s``) and
+    ``RaT_x`` are those of the numpy oracle ``interior_point_kinematics`` of
+    the tests. One more key, ``coefficients`` (m, 7), keeps ``alpha, beta,
+    a1, b1, a2, b2, sinc`` of ``|x Omega|^2`` for the per-element pass of
+    the interfaces (whose beams have material-basis strains).
 
     Parameters
     ----------
@@ -297,8 +313,9 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
         out.update({name: _buffer(store, name, (m, 3, 3)) for name in names})
     mats = [out[name] if frames else np.zeros((1, 3, 3)) for name in names]
     Jp = _jp_buffer(store, m) if jacobian else np.zeros((1, 3, 18))
+    glob = np.ascontiguousarray(geometry.strain_is_global(), dtype=np.bool_)
     _kinematics_loop(
-        elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, ea,
+        elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, glob, ea,
         state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
         out["p"], mats[0], Jp, out["x"], out["phix"], out["a"], mats[1], mats[2], out["ps"],
         mats[3], out["coefficients"], jacobian, frames, _chunks(m))
@@ -329,7 +346,7 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force,
 
     ``Q`` (12 x 12) is the block of the unknowns ``theta_a, theta_b, Gamma,
     kappa`` (compact indices 0, 3, 6, 9) of the tangent of
-    :func:`~skfem_reissner.beam_kernels.interior_point_load`: the rows and
+    ``interior_point_load`` (the numpy oracle in ``tests/numpy_beam.py``): the rows and
     columns of ``r_a`` and ``r_b`` are zero. The point's derivatives are
     formed from its kinematics (what :func:`point_kinematics` writes into
     ``Jp``): ``dp/dtheta_a = -[arm]``, ``dp/dGamma = x R_a T_x`` and

@@ -83,7 +83,6 @@ from .beam_kernels import (
     ElementGeometry,
     _mT,
     _tr,
-    interior_point_kinematics,
     skew_b,
 )
 
@@ -266,13 +265,17 @@ def _offset(value, what: str) -> np.ndarray:
 
 
 def _initial_points(geometry: ElementGeometry, beam, elems, xi, offset, p0, q0):
-    t = beam.mesh.t
-    z = np.zeros((elems.size, 3))
-    kin = interior_point_kinematics(
-        geometry, elems, xi, np.broadcast_to(offset, (elems.size, 3)),
-        p0[:, t[0, elems]].T, q0[:, t[0, elems]].T, z, z,
-    )
-    return kin
+    """Positions ``p`` and section rotations ``Rx`` of points of ``beam`` at its
+    initial state (compiled point kinematics)."""
+    from .solver import State
+
+    z = np.zeros((3, beam.nelems))
+    initial = State(np.ascontiguousarray(p0, dtype=float), np.ascontiguousarray(q0), z, z, z, z)
+    return interface_kernels.point_kinematics(
+        geometry, np.ascontiguousarray(beam.mesh.t[0], dtype=np.int64), initial,
+        np.ascontiguousarray(elems, dtype=np.int64), np.ascontiguousarray(xi, dtype=float),
+        np.ascontiguousarray(np.broadcast_to(offset, (elems.size, 3)), dtype=float),
+        jacobian=False)
 
 
 def _closest_points(beam, offset, targets, cutoff):
@@ -347,7 +350,7 @@ def _point_load_tangent(kin: dict[str, np.ndarray], force: np.ndarray) -> np.nda
 
     The leading (m, 18, 18) block (unknowns ``r_a, theta_a, r_b, theta_b,
     Gamma, kappa``) of the tangent of
-    :func:`~skfem_reissner.beam_kernels.interior_point_load` without moments;
+    ``interior_point_load`` (the numpy oracle in ``tests/numpy_beam.py``) without moments;
     the multiplier rows and columns are zero.
     """
     m = force.shape[0]
@@ -420,13 +423,6 @@ class _Grouping:
             return values[self.order].reshape(self.unique.size, self._count, *shape).sum(axis=1)
         return np.asarray(self._matrix @ values.reshape(values.shape[0], -1)).reshape(
             self.unique.size, *shape)
-
-
-def _element_state(comp, state, elems: np.ndarray):
-    """``r_a, q_a, Gamma, kappa`` of the elements ``elems``, per element (rows)."""
-    ea = comp.ea[elems]
-    return (state.positions[:, ea].T, state.quaternions[:, ea].T, state.strains[:, elems].T,
-            state.curvatures[:, elems].T)
 
 
 class _EndPoints:
@@ -550,9 +546,9 @@ class CompiledInterface:
         # those of the interpolation too
         self.ends = _EndPoints(self._elems, self._xi, self._offsets)
         e = self.ends
-        p0 = e.interpolate(interior_point_kinematics(
-            comp.geometry, e.elems, e.xi, e.offsets, *_element_state(comp, comp.initial, e.elems)
-        )["p"])
+        p0 = e.interpolate(interface_kernels.point_kinematics(
+            comp.geometry, comp.ea, comp.initial, e.elems, e.xi, e.offsets, jacobian=False,
+            frames=False)["p"])
         m = self.npoints
         self.p0_a = p0[:m]
         if self.foundation:
@@ -588,16 +584,17 @@ class CompiledInterface:
 
     # -- kinematics --------------------------------------------------------
     def _kin(self, comp, state, elems, xi, offset, store="_store", frames=None):
+        if not hasattr(self, store):
+            setattr(self, store, {})
         if _compiled():
-            if not hasattr(self, store):
-                setattr(self, store, {})
             # the compiled passes form the derivatives they need themselves, and
             # the point frames only in the interface frame
             return interface_kernels.point_kinematics(
                 comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store),
                 jacobian=False, frames=self.local if frames is None else frames)
-        return interior_point_kinematics(comp.geometry, elems, xi, offset,
-                                         *_element_state(comp, state, elems))
+        # the numpy versions of the passes read the derivatives and the frames
+        return interface_kernels.point_kinematics(
+            comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store))
 
     def _kin_all(self, comp, state):
         """Kinematics of the end points, and of the bond points of A and B.
@@ -651,7 +648,7 @@ class CompiledInterface:
         ``mu = B_s^{-T} P_s^T f`` (k, 6) and ``G(mu)`` (k, 18, 18): the
         derivative of the element's nodal and constitutive rows at end forces
         ``mu`` and zero section stiffness, i.e. the leading block of
-        :func:`~skfem_reissner.beam_kernels.element_equations` with
+        ``element_equations`` (the numpy oracle in ``tests/numpy_beam.py``) with
         ``C_N = C_M = 0`` (linear in ``mu``). ``B_s`` (closure rows, strain
         columns) is read from ``J`` when given, else formed here: it is block
         triangular, ``[[-L R_a T, -L^2 R_a D], [0, -P Q_k]]``.

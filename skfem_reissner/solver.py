@@ -24,9 +24,6 @@ from . import rotations as rot
 from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
     closure_rank_loss,
-    element_equations,
-    interior_point_kinematics,
-    interior_point_load,
 )
 from .model import DOF_NAMES, Beam, Model, Where
 
@@ -400,12 +397,14 @@ class Result:
             M = M + corr[es, 3:].T
         geom = beam.geometry
         kappa = s.curvatures[:, es]
-        kin = interior_point_kinematics(
-            geom, np.arange(beam.nelems), np.full(beam.nelems, 0.5),
-            np.zeros((beam.nelems, 3)), r[:, t[0]].T, q[:, t[0]].T,
-            s.strains[:, es].T, kappa.T,
-        )
-        Rm = kin["Ra"] @ np.moveaxis(rot.exp_matrix(kin["phix"].T), -1, 0)
+        from .interface_kernels import point_kinematics
+
+        c = np.ascontiguousarray  # the compiled pass's array layout
+        beam_state = State(c(r), c(q), c(s.strains[:, es]), c(kappa), N, M)
+        kin = point_kinematics(geom, t[0], beam_state, np.arange(beam.nelems),
+                               np.full(beam.nelems, 0.5), np.zeros((beam.nelems, 3)),
+                               jacobian=False)
+        Rm = kin["Rx"]
         Mmid = M + np.cross((r[:, t[1]].T - kin["p"]), N.T).T
         Ma = M + np.cross((r[:, t[1]] - r[:, t[0]]).T, N.T).T
         gl = geom.strain_is_global()
@@ -701,40 +700,6 @@ class _Compiled:
     def load_rate(self, state: State) -> np.ndarray:
         """Derivative of the nodal loads with respect to the load factor."""
         return self.load_vector(1.0, state)
-
-    def equations(self, state: State, lam: float, tangent: bool = True,
-                  load_rate: bool = False):
-        """Element residuals and tangents (with interior loads) at a state.
-
-        With ``load_rate`` also the derivative of the residuals with respect
-        to the load factor, (nelems, 24): the distributed loads' share at a
-        load factor of 1 (they enter linearly).
-        """
-        r, q = state.positions, state.quaternions
-        ea, eb = self.ea, self.eb
-        g, J = element_equations(
-            self.geometry, self.C_N, self.C_M,
-            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-            tangent=tangent,
-        )
-        g_rate = np.zeros_like(g) if load_rate else None
-        if self.dl_elem.size and (lam != 0.0 or load_rate):
-            e = self.dl_elem
-            kin = interior_point_kinematics(
-                self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
-                r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
-            )
-            # linear in the load: the share at load factor 1 is the rate
-            gl, Jl = interior_point_load(kin, self.dl_force, self.dl_moment, tangent)
-            np.add.at(g, e, lam * gl)
-            if tangent:
-                np.add.at(J, e, lam * Jl)
-            if load_rate:
-                np.add.at(g_rate, e, gl)
-        if load_rate:
-            return g, J, g_rate
-        return g, J
 
     # --- compiled element kernel (fast_kernels) -----------------------------
     def element_system(self, state: State, lam: float, rate: bool = False):

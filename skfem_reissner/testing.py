@@ -1,10 +1,12 @@
 """Conformance checks that users can run on their own models and sections.
 
-* :func:`check_element_tangent`: the beam element's tangent against central
-  finite differences of its residual, on any state.
+* :func:`check_element_tangent`: the compiled element's condensed tangent
+  against central finite differences of its residual, on any state.
 * :func:`check_model_tangent`: the whole model (elements, interior loads,
   follower forces) against finite differences, with the multiplicative
   rotation update used by the solver.
+* :func:`check_reduced_tangent`: the condensed tangent with the interfaces,
+  the element unknowns solved again at each perturbed state.
 * :func:`rigid_motion_residual`: the residual of a rigidly moved unloaded
   model, which must vanish for an objective formulation.
 """
@@ -13,8 +15,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import fast_kernels
 from . import rotations as rot
-from .beam_kernels import ElementGeometry, element_equations
+from .beam_kernels import ElementGeometry, closure_rank_loss
 from .solver import State, _Compiled, apply_increment
 
 __all__ = [
@@ -40,6 +43,27 @@ def _perturb_local(state: dict, k: int, h: float) -> dict:
     return out
 
 
+def _condense(J: np.ndarray, locked: np.ndarray, compliance: np.ndarray):
+    """``K = J_xx - J_xy J_yy^-1 J_yx`` and ``X = J_yy^-1 J_yx`` of (n, 24, 24)
+    tangents, with the compliance of the compiled kernel on the closure rows
+    of locked elements (a plain dense solve: the reference of the checks)."""
+    Jyy = J[:, 12:, 12:].copy()
+    for e in np.flatnonzero(locked):
+        Jyy[e, 6:9, 6:9] -= compliance[e, 0] * np.eye(3)
+        Jyy[e, 9:12, 9:12] -= compliance[e, 1] * np.eye(3)
+    X = np.linalg.solve(Jyy, J[:, 12:, :12])
+    return J[:, :12, :12] - J[:, :12, 12:] @ X, X
+
+
+def _compliance(geometry: ElementGeometry, C_N: np.ndarray, C_M: np.ndarray) -> np.ndarray:
+    """The closure compliance of locked elements, as the solver sets it."""
+    n = geometry.length.size
+    C_N = np.broadcast_to(C_N, (n, 3, 3))
+    C_M = np.broadcast_to(C_M, (n, 3, 3))
+    return 1e-8 * geometry.length[:, None] / np.stack(
+        [np.linalg.norm(C_N, axis=(1, 2)), np.linalg.norm(C_M, axis=(1, 2))], axis=1)
+
+
 def check_element_tangent(
     geometry: ElementGeometry,
     C_N: np.ndarray,
@@ -47,23 +71,32 @@ def check_element_tangent(
     state: dict,
     h: float = 1e-6,
 ) -> float:
-    """Largest relative difference of the element tangent and central FD.
+    """Condensed element tangent of the compiled kernel against central FD.
+
+    The compiled kernel (:func:`~skfem_reissner.fast_kernels.element_system`)
+    returns the element residual ``g`` (24 rows) and, condensed, the nodal
+    element matrix ``K`` and the recovery matrix ``X``; it forms no 24 x 24
+    tangent. This check differentiates ``g`` by central differences (the
+    rotations by spins, as the solver updates them) and condenses that
+    tangent by a dense solve: ``K`` and ``X`` must match it.
 
     Parameters
     ----------
     geometry : ElementGeometry
     C_N, C_M : ndarray, shape (3, 3) or (n, 3, 3)
     state : dict
-        Keyword arguments ``r_a, q_a, r_b, q_b, strain, curvature, force,
-        moment`` of :func:`~skfem_reissner.beam_kernels.element_equations`
-        (batch-first arrays).
+        Batch-first arrays ``r_a, q_a, r_b, q_b`` (end positions and
+        quaternions), ``strain, curvature`` (material basis, or the global
+        strain for elements with ``geometry.global_strain``) and ``force,
+        moment`` (the multipliers: force and moment at end b, global basis).
     h : float
         Step of the central differences (rotations: spin angle).
 
     Returns
     -------
     float
-        ``max |J - J_fd| / max |J_fd|``.
+        The larger of ``max |K - K_fd| / max |K_fd|`` and the same for the
+        strain and multiplier columns ``X[..., :12]``.
 
     Examples
     --------
@@ -77,32 +110,46 @@ def check_element_tangent(
     >>> check_element_tangent(g, np.eye(3), np.eye(3), s) < 1e-7
     True
     """
-    _, J = element_equations(geometry, C_N, C_M, **state)
-    Jfd = np.zeros_like(J)
+    names = ["r_a", "q_a", "r_b", "q_b", "strain", "curvature", "force", "moment"]
+    locked = closure_rank_loss(geometry, state["curvature"])
+    compliance = _compliance(geometry, C_N, C_M)
+
+    def run(st):
+        out = fast_kernels.element_system(geometry, C_N, C_M, *(st[k] for k in names),
+                                          locked, compliance)
+        return [a.copy() for a in out]
+
+    _, K, _, X = run(state)
+    n = geometry.length.size
+    Jfd = np.zeros((n, 24, 24))
     for k in range(24):
-        gp, _ = element_equations(geometry, C_N, C_M, **_perturb_local(state, k, h),
-                                  tangent=False)
-        gm, _ = element_equations(geometry, C_N, C_M, **_perturb_local(state, k, -h),
-                                  tangent=False)
+        gp = run(_perturb_local(state, k, h))[0]
+        gm = run(_perturb_local(state, k, -h))[0]
         Jfd[:, :, k] = (gp - gm) / (2.0 * h)
-    return float(np.abs(J - Jfd).max() / np.abs(Jfd).max())
+    Kfd, Xfd = _condense(Jfd, locked, compliance)
+    return float(max(np.abs(K - Kfd).max() / np.abs(Kfd).max(),
+                     np.abs(X[..., :12] - Xfd).max() / np.abs(Xfd).max()))
 
 
 def _full_residual(comp: _Compiled, state: State, lam: float) -> np.ndarray:
-    g, _ = comp.equations(state, lam, tangent=False)
+    g = comp.element_system(state, lam)[0].copy()
     R = comp.nodal_residual(g, comp.load_vector(lam, state))
     return np.concatenate([R, g[:, 12:].ravel()])
 
 
 def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
                         h: float = 1e-6) -> float:
-    """Largest relative difference of the model tangent and central FD.
+    """Condensed model tangent against the condensation of central FD.
 
     The unknowns are all nodal increments ``[dr, dtheta]`` (rotations
     updated multiplicatively, as in the solver) and all element unknowns; the
     residual is the assembled nodal residual (internal minus external forces)
-    followed by the element equations. Interfaces act through the condensed
-    system and are checked by :func:`check_reduced_tangent`.
+    followed by the element equations, both from the compiled kernel. Its
+    central-difference tangent, condensed on the nodal unknowns by a dense
+    solve, must match the matrix the solver assembles (the compiled element
+    matrices, interior loads included, and the follower-load tangent).
+    Interfaces act through the condensed system and are checked by
+    :func:`check_reduced_tangent`.
 
     Parameters
     ----------
@@ -117,27 +164,32 @@ def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
     Returns
     -------
     float
-        ``max |K - K_fd| / max |K_fd|``.
+        ``max |K - K_fd| / max |K_fd|`` over the nodal dofs.
+
+    Examples
+    --------
+    >>> import skfem_reissner as sr
+    >>> beam = sr.Beam(sr.arc_mesh(1.0, 1.0, 2), sr.Section(1, 1, 1, 1, 1, 1))
+    >>> model = sr.Model([beam])
+    >>> model.distributed_force(beam, [0.0, 0.0, 0.5])
+    >>> check_model_tangent(model) < 1e-6
+    True
     """
     comp = _Compiled(model)
     state = comp.initial if state is None else state
     nd = model.ndofs
     ne = model.nelems
-    _, J = comp.equations(state, lam)
-    n_un = nd + 12 * ne
-    K = np.zeros((n_un, n_un))
-    ed = comp.edofs
-    rows_x = ed
-    rows_y = nd + 12 * np.arange(ne)[:, None] + np.arange(12)
-    loc = np.concatenate([rows_x, rows_y], axis=1)
+    K = np.zeros((nd, nd))
+    Ke = comp.element_system(state, lam)[1]
     for e in range(ne):
-        K[np.ix_(loc[e], loc[e])] += J[e]
+        K[np.ix_(comp.edofs[e], comp.edofs[e])] += Ke[e]
     if comp.follower_nodes.size:
         Kf = comp.follower_tangent(state, lam)
         for i, node in enumerate(comp.follower_nodes):
             d = 6 * node + np.arange(6)
             K[np.ix_(d, d)] += Kf[i]
-    Kfd = np.zeros_like(K)
+    n_un = nd + 12 * ne
+    Jfd = np.zeros((n_un, n_un))
     for k in range(n_un):
         cols = []
         for sgn in (1.0, -1.0):
@@ -149,7 +201,13 @@ def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
                 dy[k - nd] = sgn * h
             s = apply_increment(state, dx.reshape(-1, 6).T, dy.reshape(-1, 12).T)
             cols.append(_full_residual(comp, s, lam))
-        Kfd[:, k] = (cols[0] - cols[1]) / (2.0 * h)
+        Jfd[:, k] = (cols[0] - cols[1]) / (2.0 * h)
+    Jyy = Jfd[nd:, nd:].copy()
+    locked = closure_rank_loss(comp.geometry, state.curvatures.T)
+    for e in np.flatnonzero(locked):
+        d = nd + 12 * e + np.arange(6, 12)
+        Jyy[d - nd, d - nd] -= np.repeat(comp.compliance[e], 3)
+    Kfd = Jfd[:nd, :nd] - Jfd[:nd, nd:] @ np.linalg.solve(Jyy, Jfd[nd:, :nd])
     return float(np.abs(K - Kfd).max() / np.abs(Kfd).max())
 
 

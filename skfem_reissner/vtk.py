@@ -279,8 +279,8 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
 
     Station order: node 0, then for each element ``e`` its interior stations
     ``xi[1:-1]`` followed by node ``e + 1``. Inside an element the exact
-    constant-curvature kinematics (that of
-    :func:`skfem_reissner.beam_kernels.interior_point_kinematics` at zero
+    constant-curvature kinematics (the compiled
+    :func:`skfem_reissner.interface_kernels.point_kinematics` at zero
     offset, without its derivatives): ``p(x) = r_a + x R_a T(x Omega)
     (E1 + c + Gamma)`` and ``R(x) = R_a exp(x Omega)``. Returns ``(p (ns,
     3), R (ns, 3, 3))``.
@@ -304,20 +304,17 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
     p[node_ids] = r[:, chain].T
     R[node_ids] = Rn[chain]
     if m:
-        geom = beam.geometry
+        from .interface_kernels import point_kinematics
+        from .solver import State
+
+        c = np.ascontiguousarray  # the compiled pass's array layout
+        beam_state = State(c(r), c(q), c(s.strains[:, es]), c(s.curvatures[:, es]), None, None)
         elems = np.repeat(np.arange(ne), m)
-        ea = t[0, elems]
-        x = np.tile(inner, ne) * geom.length[elems]
-        Omega = s.curvatures[:, es][:, elems] + geom.curvature[elems].T  # (3, k)
-        phix = x * Omega
-        gl = geom.strain_is_global(elems)
-        strain = s.strains[:, es][:, elems]
-        a = (_E1 + geom.chord_offset[elems]).T + np.where(gl, 0.0, strain)
-        Ra = Rn[ea]  # (k, 3, 3)
-        w = np.einsum("nij,jn->ni", Ra, rot.tangent_map_apply(phix, a))
+        kin = point_kinematics(beam.geometry, c(t[0], dtype=np.int64), beam_state, elems,
+                               np.tile(inner, ne), np.zeros((elems.size, 3)), jacobian=False)
         ids = (np.arange(ne)[:, None] * (m + 1) + 1 + np.arange(m)[None, :]).ravel()
-        p[ids] = r[:, ea].T + x[:, None] * w + np.where(gl[:, None], x[:, None] * strain.T, 0.0)
-        R[ids] = Ra @ np.moveaxis(rot.exp_matrix(phix), -1, 0)
+        p[ids] = kin["p"]
+        R[ids] = kin["Rx"]
     return p, R
 
 
@@ -564,7 +561,7 @@ def solid_mesh(
     Each element is cut into ``segments`` slices. At a station ``xi`` in
     ``[0, 1]`` of an element the section is placed with the element's exact
     interior kinematics (constant curvature, see
-    :func:`skfem_reissner.beam_kernels.interior_point_kinematics`): a section
+    :func:`skfem_reissner.interface_kernels.point_kinematics`): a section
     point with offset ``s`` (material basis) is at ``p(xi) + R(xi) s``, which
     is the kinematics evaluated at that offset. At the nodes the nodal
     position and frame are used, so neighbouring elements share their end

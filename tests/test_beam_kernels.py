@@ -2,16 +2,15 @@
 
 import numpy as np
 import pytest
-
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import (
-    ElementGeometry,
-    closure_rank_loss,
+from numpy_beam import (
     element_equations,
-    element_geometry,
+    fd_element_tangent,
     interior_point_kinematics,
     interior_point_load,
 )
+
+from skfem_reissner import rotations as rot
+from skfem_reissner.beam_kernels import ElementGeometry, closure_rank_loss, element_geometry
 from skfem_reissner.testing import check_element_tangent
 
 
@@ -47,8 +46,13 @@ def test_element_tangent_matches_finite_differences(curvature_scale, mixed_bases
     rng = np.random.default_rng(1)
     mask = np.arange(8) % 2 == 0 if mixed_bases else None
     geometry, state = _random_state(rng, 8, curvature_scale, mask)
-    err = check_element_tangent(geometry, _spd(rng, 8), _spd(rng, 8), state)
-    assert err < 1e-6
+    C_N, C_M = _spd(rng, 8), _spd(rng, 8)
+    # the numpy oracle's 24 x 24 tangent
+    assert fd_element_tangent(geometry, C_N, C_M, state) < 1e-6
+    # the compiled kernel's condensed K and X against the condensation of the
+    # finite-difference tangent of its residual (the same accuracy, times
+    # the condition of J_yy, ~1e2 on these states)
+    assert check_element_tangent(geometry, C_N, C_M, state) < 1e-6
 
 
 @pytest.mark.parametrize("mixed_bases", [False, True])

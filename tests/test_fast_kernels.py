@@ -5,18 +5,17 @@ import sys
 
 import numpy as np
 import pytest
-
-import skfem_reissner as sr
-from skfem_reissner import fast_kernels
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import (
-    ElementGeometry,
-    closure_rank_loss,
+from numpy_beam import (
     condense,
     element_equations,
     interior_point_kinematics,
     interior_point_load,
 )
+
+import skfem_reissner as sr
+from skfem_reissner import fast_kernels
+from skfem_reissner import rotations as rot
+from skfem_reissner.beam_kernels import ElementGeometry, closure_rank_loss
 
 needs_numba = pytest.mark.skipif(
     not fast_kernels.available, reason="numba is not installed (optional extra 'fast')"

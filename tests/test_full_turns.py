@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from numpy_beam import condense, element_equations
 from scipy.linalg import expm
 
 import skfem_reissner as sr
@@ -25,8 +26,6 @@ from skfem_reissner.beam_kernels import (
     LOCK_FULL,
     ElementGeometry,
     closure_rank_loss,
-    condense,
-    element_equations,
     lock_weight,
 )
 

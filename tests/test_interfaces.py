@@ -299,8 +299,9 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
     """The numba passes (kinematics, per element, per pair) compute what the
     numpy versions compute, to round-off, on a random deformed state with
     random element unknowns (curvatures up to ~1 rad per element)."""
+    from numpy_beam import interior_point_kinematics
+
     from skfem_reissner import interfaces
-    from skfem_reissner.beam_kernels import interior_point_kinematics
     from skfem_reissner.interface_kernels import point_kinematics
     from skfem_reissner.solver import _Compiled
 

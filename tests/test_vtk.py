@@ -428,7 +428,7 @@ def test_deformed_points_as_before(roll, layers, tmp_path):
 
 
 def test_station_kinematics_match_interior_points():
-    from skfem_reissner.beam_kernels import interior_point_kinematics
+    from numpy_beam import interior_point_kinematics
 
     # a helix: initial curvature and chord offsets enter the interior kinematics
     beam = sr.Beam(sr.helix_mesh(0.5, 0.3, 1.5, 6), sr.Section(1, 1, 1, 1, 1, 1))

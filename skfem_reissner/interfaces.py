@@ -59,12 +59,12 @@ Newton iteration makes one kinematics call (of the end points; the
 points' positions, and their rows of the pair blocks, are interpolated from
 them), one per-element pass for the forces of the points spread on the end
 points (``f`` on A, ``-f`` on B), ``mu`` and ``G(mu)`` (``B_s`` is formed
-directly; no element tangent is needed) and one per-pair pass. With numba
-these are the compiled passes of :mod:`~skfem_reissner.interface_kernels`
-(writing into arrays kept between iterations; the geometric tangent is
-added to the element matrices in place), otherwise numpy versions (same
-results to round-off; ``COMPILED = False`` selects them). The interpolation
-between the end points is one object for both, :class:`_EndPoints`.
+directly; no element tangent is needed) and one per-pair pass: the compiled
+passes of :mod:`~skfem_reissner.interface_kernels` (writing into arrays kept
+between iterations; the geometric tangent is added to the element matrices
+in place). Their numpy oracle, which the tests compare them with, is
+``tests/numpy_interfaces.py``. The interpolation between the end points is
+one object for both, :class:`_EndPoints`.
 """
 
 from __future__ import annotations
@@ -77,28 +77,15 @@ from scipy.sparse import csr_matrix
 from scipy.spatial import cKDTree
 
 from . import _checks, interface_kernels
-from . import rotations as rot
 from .beam_kernels import (
     _E1,
     ElementGeometry,
-    _mT,
-    _tr,
     skew_b,
 )
 
 __all__ = ["InterfaceSpec", "Region"]
 
 _GAUSS = {n: np.polynomial.legendre.leggauss(n) for n in range(1, 9)}
-
-#: Evaluate the interface terms with the compiled passes of
-#: :mod:`~skfem_reissner.interface_kernels` (the production path); False
-#: selects the numpy versions, which the tests compare against.
-COMPILED = True
-
-
-def _compiled() -> bool:
-    return COMPILED
-
 
 @dataclass(frozen=True)
 class Region:
@@ -345,55 +332,6 @@ def _default_cutoff(label: str, spec: InterfaceSpec, pA0: np.ndarray, pB0: np.nd
     return d <= size + closest
 
 
-def _point_load_tangent(kin: dict[str, np.ndarray], force: np.ndarray) -> np.ndarray:
-    """Tangent of dead point forces at interior points, nodal and strain block.
-
-    The leading (m, 18, 18) block (unknowns ``r_a, theta_a, r_b, theta_b,
-    Gamma, kappa``) of the tangent of
-    ``interior_point_load`` (the numpy oracle in ``tests/numpy_beam.py``) without moments;
-    the multiplier rows and columns are zero.
-    """
-    m = force.shape[0]
-    x = kin["x"]
-    xm = x[:, None, None]
-    x2 = xm * xm
-    Ra, Dx, ps, phix, a, RTx = (kin[k] for k in ("Ra", "Dx", "ps", "phix", "a", "RaT_x"))
-    yf = np.einsum("nji,nj->ni", Ra, force)
-    nu = np.cross(ps, force)
-    ynu = np.einsum("nji,nj->ni", Ra, nu)
-    Sf = skew_b(force)
-    RTxT = _tr(RTx)  # T_x^T R_a^T
-    mphi = -phix.T
-    Dm_f = _mT(rot.tangent_map_derivative(mphi, yf.T))
-    Dm_nu = _mT(rot.tangent_map_derivative(mphi, ynu.T))
-    H = _mT(rot.tangent_map_second_derivative(phix.T, a.T, yf.T))
-    RTxT_Sf = RTxT @ Sf
-    dnu_ta = Sf @ skew_b(ps)
-    Jt = np.zeros((m, 18, 18))
-    # theta_a row: [f] d(p - r_a)
-    Jt[:, 3:6, 3:18] = Sf @ kin["Jp"][:, :, 3:18]
-    # Gamma row
-    Jt[:, 12:15, 15:18] = x2 * Dm_f
-    Jt[:, 12:15, 3:6] = -xm * RTxT_Sf
-    # kappa row
-    Jt[:, 15:18, 15:18] = -(xm * x2 * H) + x2 * Dm_nu - x2 * (RTxT @ dnu_ta @ RTx)
-    Jt[:, 15:18, 12:15] = x2 * _tr(Dm_f)
-    Jt[:, 15:18, 3:6] = -(x2 * (_tr(Dx) @ Ra.transpose(0, 2, 1) @ Sf)
-                          + xm * (RTxT @ (skew_b(nu) + dnu_ta)))
-    return Jt
-
-
-def _project(Q, X, uel):
-    """``Kg = -W^T Q W`` and ``const = W^T Q[:, 12:18] X0`` with ``W = [I; -X1]``."""
-    Xu = X[uel, 0:6, :]
-    X1u, X0u = Xu[:, :, :12], Xu[:, :, 12]
-    X1uT = np.swapaxes(X1u, 1, 2)
-    QW = Q[:, :, :12] - Q[:, :, 12:18] @ X1u
-    v = np.einsum("nij,nj->ni", Q[:, :, 12:18], X0u)
-    return (X1uT @ QW[:, 12:18] - QW[:, :12],
-            v[:, :12] - np.einsum("nij,nj->ni", X1uT, v[:, 12:18]))
-
-
 class _Grouping:
     """Sum per-point arrays by element (the grouping is fixed)."""
 
@@ -586,15 +524,11 @@ class CompiledInterface:
     def _kin(self, comp, state, elems, xi, offset, store="_store", frames=None):
         if not hasattr(self, store):
             setattr(self, store, {})
-        if _compiled():
-            # the compiled passes form the derivatives they need themselves, and
-            # the point frames only in the interface frame
-            return interface_kernels.point_kinematics(
-                comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store),
-                jacobian=False, frames=self.local if frames is None else frames)
-        # the numpy versions of the passes read the derivatives and the frames
+        # the compiled passes form the derivatives they need themselves, and
+        # the point frames only in the interface frame
         return interface_kernels.point_kinematics(
-            comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store))
+            comp.geometry, comp.ea, state, elems, xi, offset, getattr(self, store),
+            jacobian=False, frames=self.local if frames is None else frames)
 
     def _kin_all(self, comp, state):
         """Kinematics of the end points, and of the bond points of A and B.
@@ -642,84 +576,6 @@ class CompiledInterface:
         return gap, t
 
     # -- residual and tangent ------------------------------------------------
-    def _end_force_terms(self, comp, state, PsTf, J):
-        """End-force corrections and their geometric tangent on the interface elements.
-
-        ``mu = B_s^{-T} P_s^T f`` (k, 6) and ``G(mu)`` (k, 18, 18): the
-        derivative of the element's nodal and constitutive rows at end forces
-        ``mu`` and zero section stiffness, i.e. the leading block of
-        ``element_equations`` (the numpy oracle in ``tests/numpy_beam.py``) with
-        ``C_N = C_M = 0`` (linear in ``mu``). ``B_s`` (closure rows, strain
-        columns) is read from ``J`` when given, else formed here: it is block
-        triangular, ``[[-L R_a T, -L^2 R_a D], [0, -P Q_k]]``.
-        """
-        uel = self.group.unique
-        geom = self._geo
-        L = geom.length
-        k = uel.size
-        Lc = L[:, None]
-        Lm = L[:, None, None]
-        phi = Lc * (state.curvatures[:, uel].T + geom.curvature)
-        a = _E1 + geom.chord_offset + state.strains[:, uel].T
-        qa = state.quaternions[:, comp.ea[uel]]
-        qb = state.quaternions[:, comp.eb[uel]]
-        Ra = _mT(rot.to_matrix(qa))
-        T = _mT(rot.tangent_map(phi.T))
-        RaT_ = Ra @ T
-        p = rot.multiply(qa, rot.from_rotation_vector(phi.T))
-        eq = rot.multiply(qb, rot.conjugate(p))
-        eq = np.where(eq[0] < 0.0, -eq, eq)
-        we = eq[0]
-        ve = eq[1:].T
-        P = we[:, None, None] * np.eye(3) - skew_b(ve)
-        Re = _mT(rot.to_matrix(eq))
-        D = _mT(rot.tangent_map_derivative(phi.T, a.T))
-        RaD = Ra @ D
-        Qk = Lm * (Re @ RaT_)
-        if J is not None:
-            Bs = J[uel, 18:24, 12:18]
-        else:
-            Bs = np.zeros((k, 6, 6))
-            Bs[:, :3, :3] = -Lm * RaT_
-            Bs[:, :3, 3:] = -Lm * Lm * RaD
-            Bs[:, 3:, 3:] = -(P @ Qk)
-        mu = np.linalg.solve(np.swapaxes(Bs, 1, 2), PsTf[:, :, None])[:, :, 0]
-        force, moment = mu[:, :3], mu[:, 3:]
-        w = np.einsum("nij,nj->ni", RaT_, a)
-        RaT = _tr(Ra)
-        ReT = _tr(Re)
-        ybar = np.einsum("nij,nj->ni", RaT, force)
-        u = we[:, None] * moment + np.cross(ve, moment)
-        z = np.einsum("nij,nj->ni", ReT, u)
-        mbar = np.einsum("nij,nj->ni", RaT, z)
-        SN = skew_b(force)
-        Z = -0.5 * (moment[:, :, None] * ve[:, None, :] + skew_b(moment) @ P)
-        Y = ReT @ (skew_b(u) + Z)
-        Dm_y = _mT(rot.tangent_map_derivative(-phi.T, ybar.T))
-        Dm_m = _mT(rot.tangent_map_derivative(-phi.T, mbar.T))
-        H = _mT(rot.tangent_map_second_derivative(phi.T, a.T, ybar.T))
-        TtRaT = _tr(RaT_)
-        TtRaTY = TtRaT @ Y
-        DtRaT = _tr(RaD)
-        G = np.zeros((k, 18, 18))
-        ta, tb = slice(3, 6), slice(9, 12)
-        sG, sk = slice(12, 15), slice(15, 18)
-        G[:, tb, tb] = Z
-        G[:, tb, ta] = -Z @ Re
-        G[:, tb, sk] = -Z @ Qk
-        G[:, ta, ta] = -Lm * (SN @ skew_b(w)) + Y @ Re
-        G[:, ta, sk] = Lm * Lm * (SN @ RaD) + Y @ Qk
-        G[:, ta, sG] = Lm * (SN @ RaT_)
-        G[:, ta, tb] = -Y
-        G[:, sG, sk] = Lm * Lm * Dm_y
-        G[:, sG, ta] = -Lm * (TtRaT @ SN)
-        G[:, sk, sk] = -Lm**3 * H + Lm * Lm * Dm_m + Lm * (TtRaTY @ Qk)
-        G[:, sk, sG] = Lm * Lm * _tr(Dm_y)
-        G[:, sk, ta] = (-Lm * Lm * (DtRaT @ SN)
-                        - Lm * (TtRaT @ skew_b(z) - TtRaTY @ Re))
-        G[:, sk, tb] = -Lm * TtRaTY
-        return mu, G
-
     def contribute(self, comp, state, X, J, K=None):
         """Residual, tangents and right-hand-side constants of the interface.
 
@@ -729,9 +585,9 @@ class CompiledInterface:
         state : State
         X : ndarray, shape (nelems, 12, 13)
             Condensation output of all elements (see ``condense``).
-        J : ndarray, shape (nelems, 24, 24), or None
-            Element tangents (their closure rows give ``B_s``); when not
-            given, ``B_s`` is formed from the state.
+        J : None
+            Not read (``B_s`` is formed from the state); kept in the
+            signature, which the numpy oracle of the tests shares.
         K : ndarray, shape (nelems, 12, 12), optional
             Condensed element matrices. When given, the geometric tangent is
             added to them in place (``geo`` is then empty).
@@ -776,34 +632,23 @@ class CompiledInterface:
             Cth = D @ skew_b(d) - w[:, :, None] * skew_b(t)
         else:
             RxT = Cth = None
-        if _compiled():
-            X = np.ascontiguousarray(X, dtype=float)
-            Kt = np.zeros((comp.model.nelems, 12, 12)) if K is None else K
-            # the per-element pass also writes the rows of the pair blocks
-            # the per-element pass writes the rows Pt (and constants) of the
-            # end points, one block each; the bond points' rows Pc of the pair
-            # blocks are their interpolation
-            ends = self._end_rows()
-            cel, mu = interface_kernels.element_terms(
-                kin, fe, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
-                state, X, Kt, self._store, rows=ends)
-            geo = [(uel, Kt[uel])] if K is None else []
-            rows = interface_kernels.pair_rows(self._pairing.ptr, self._pairing.order,
-                                               not self.foundation, self._store)
-            interface_kernels.interpolate_rows(ends, rows, self.ends.first, self.ends.c, m)
-            pair, res, const = interface_kernels.pair_terms(
-                rows, X, elems, m, not self.foundation, D, fA, RxT, Cth,
-                self._pairing.ptr, self._pairing.order, self._store)
-        else:
-            Ps = kin["Jp"][:, :, 12:18]
-            Q = -grouping.sum(_point_load_tangent(kin, fe))
-            PsTf = grouping.sum(np.einsum("nik,ni->nk", Ps, fe))
-            mu, G = self._end_force_terms(comp, state, PsTf, J)
-            Q -= G
-            Kg, cel = _project(Q, X, uel)
-            geo = [(uel, Kg)]
-            Jp = self.ends.interpolate(kin["Jp"][:, :, :18])
-            pair, res, const = self._pairs(Jp, X, m, D, fA, RxT, Cth)
+        X = np.ascontiguousarray(X, dtype=float)
+        Kt = np.zeros((comp.model.nelems, 12, 12)) if K is None else K
+        # the compiled passes (their numpy oracle: tests/numpy_interfaces.py);
+        # the per-element pass writes the rows Pt (and constants) of the
+        # end points, one block each; the bond points' rows Pc of the pair
+        # blocks are their interpolation
+        ends = self._end_rows()
+        cel, mu = interface_kernels.element_terms(
+            kin, fe, grouping.ptr, grouping.order, uel, comp.geometry, comp.ea, comp.eb,
+            state, X, Kt, self._store, rows=ends)
+        geo = [(uel, Kt[uel])] if K is None else []
+        rows = interface_kernels.pair_rows(self._pairing.ptr, self._pairing.order,
+                                           not self.foundation, self._store)
+        interface_kernels.interpolate_rows(ends, rows, self.ends.first, self.ends.c, m)
+        pair, res, const = interface_kernels.pair_terms(
+            rows, X, elems, m, not self.foundation, D, fA, RxT, Cth,
+            self._pairing.ptr, self._pairing.order, self._store)
         return {"geo": geo, "const_elem": [(uel, cel)], "mu": [(uel, mu)],
                 "pair": pair, "res": res, "pair_const": const}
 
@@ -824,32 +669,6 @@ class CompiledInterface:
             store["end_slot"] = np.zeros(nv, dtype=np.int64)
         return {"left": store["end_left"], "cp": store["end_cp"],
                 "point_pair": store["end_pair"], "point_slot": store["end_slot"]}
-
-    def _pairs(self, Jp, X, m, D, fA, RxT, Cth):
-        """Numpy version of :func:`~skfem_reissner.interface_kernels.pair_terms`."""
-        Xp = X[self._elems, 0:6, :]
-        Ps = Jp[:, :, 12:18]
-        Pt = Jp[:, :, :12] - Ps @ Xp[:, :, :12]  # total derivative dp/dx
-        cp = -np.einsum("nij,nj->ni", Ps, Xp[:, :, 12])  # constant part of dp
-        # Pc = [PtA, -PtB]: Delta varies by -Pc dx + dd
-        if self.foundation:
-            Pc = Pt
-            dd = -cp
-        else:
-            Pc = np.concatenate([Pt[:m], -Pt[m:]], axis=2)
-            dd = cp[m:] - cp[:m]
-        DP = D @ Pc
-        rhs = np.einsum("nij,nj->ni", D, dd)
-        if RxT is not None:
-            St = -RxT @ X[self.elem_a, 3:6, :12]
-            St[:, :, 3:6] += np.eye(3)
-            cth = -np.einsum("nij,nj->ni", RxT, X[self.elem_a, 3:6, 12])
-            DP[:, :, :12] -= Cth @ St
-            rhs += np.einsum("nij,nj->ni", Cth, cth)
-        PcT = np.swapaxes(Pc, 1, 2)
-        s = self._pairing.sum
-        return (s(PcT @ DP), s(-np.einsum("nki,nk->ni", Pc, fA)),
-                s(-np.einsum("nki,nk->ni", Pc, rhs)))
 
     def update_history(self, comp, state) -> None:
         """Commit law history at a converged state."""

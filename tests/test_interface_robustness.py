@@ -9,6 +9,7 @@ as a failed iteration: it cuts the load step, as it does for the numpy path.
 
 import numpy as np
 import pytest
+from numpy_interfaces import contribute as numpy_contribute
 
 import skfem_reissner as sr
 from skfem_reissner import interfaces
@@ -46,8 +47,7 @@ def _initial(model):
                                                        s.curvatures, s.forces, s.moments)))
 
 
-def test_kinematics_pass_reports_non_finite_state(monkeypatch):
-    monkeypatch.setattr(interfaces, "COMPILED", True)
+def test_kinematics_pass_reports_non_finite_state():
     model = _pair()
     state = _initial(model)
     state.strains[:, 1] = np.nan
@@ -55,10 +55,9 @@ def test_kinematics_pass_reports_non_finite_state(monkeypatch):
         _contribute(model, state)
 
 
-def test_element_pass_reports_division_by_zero(monkeypatch):
+def test_element_pass_reports_division_by_zero():
     """A half-turn closure mismatch (scalar part exactly 0) divides by zero in
     the closed-form inverse of the end-force solve: inf / nan, reported."""
-    monkeypatch.setattr(interfaces, "COMPILED", True)
     model = _pair()
     state = _initial(model)
     # straight elements along x: identity frames, zero curvature; node 1 of
@@ -87,8 +86,7 @@ class _Overflowing:
         return None
 
 
-def test_pair_pass_reports_non_finite_law_tangent(monkeypatch):
-    monkeypatch.setattr(interfaces, "COMPILED", True)
+def test_pair_pass_reports_non_finite_law_tangent():
     model = _pair(_Overflowing([3.0, 5.0, 7.0]))
     state = _initial(model)
     state.positions[2, 5:] += 0.01  # layer B moved: gaps of 0.01
@@ -113,7 +111,8 @@ def _issue_pair():
 
 @pytest.mark.parametrize("compiled", [True, False])
 def test_diverging_iterate_cuts_the_step(compiled, monkeypatch):
-    monkeypatch.setattr(interfaces, "COMPILED", compiled)
+    if not compiled:  # the numpy oracle of the interface passes in their place
+        monkeypatch.setattr(interfaces.CompiledInterface, "contribute", numpy_contribute)
     model, a = _issue_pair()
     result = sr.solve(model)
     assert result.converged

@@ -1,9 +1,11 @@
 """Foundations and bonded layers (VERIFICATION.md: Hetenyi, Newmark)."""
 
 import itertools
+from functools import partial
 
 import numpy as np
 import pytest
+from numpy_interfaces import contribute as numpy_contribute
 
 import skfem_reissner as sr
 from skfem_reissner import rotations as rot
@@ -295,13 +297,12 @@ def _compiled_vs_numpy_models():
 
 @pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
 @pytest.mark.parametrize("case", range(3))
-def test_compiled_interface_passes_match_numpy(case, monkeypatch):
+def test_compiled_interface_passes_match_numpy(case):
     """The numba passes (kinematics, per element, per pair) compute what the
     numpy versions compute, to round-off, on a random deformed state with
     random element unknowns (curvatures up to ~1 rad per element)."""
     from numpy_beam import interior_point_kinematics
 
-    from skfem_reissner import interfaces
     from skfem_reissner.interface_kernels import point_kinematics
     from skfem_reissner.solver import _Compiled
 
@@ -324,9 +325,9 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
         assert np.allclose(value, r, rtol=0, atol=1e-14 * max(1.0, np.abs(r).max())), key
     outs = {}
     for compiled in (True, False):
-        monkeypatch.setattr(interfaces, "COMPILED", compiled)
         Kc = K.copy()
-        o = itf.contribute(comp, state, X, None, Kc)
+        contribute = itf.contribute if compiled else partial(numpy_contribute, itf)
+        o = contribute(comp, state, X, None, Kc)
         for el, kg in o["geo"]:
             Kc[el] += kg
         outs[compiled] = {"K": Kc, "mu": o["mu"][0][1].copy(), "cel": o["const_elem"][0][1].copy(),
@@ -340,7 +341,7 @@ def test_compiled_interface_passes_match_numpy(case, monkeypatch):
 
 @pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
 @pytest.mark.parametrize("gap", [1e-3, 1e-8])
-def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
+def test_compiled_end_force_shift_near_a_rank_loss(gap):
     """The end-force shift of an element whose closure map is nearly singular
     (|phi| = 2 pi (1 - gap), smallest singular value of T about gap): the
     compiled pass solves with the closed-form block inverses while T keeps
@@ -351,7 +352,6 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
     LU the round-off is amplified by the condition of T squared, 1 / gap^2
     (measured 1.4e-12 relative at gap 1e-3, 1.0e-8 at 1e-5); between two LUs
     (gap 1e-8) by about 1 / gap (measured 2.2e-10)."""
-    from skfem_reissner import interfaces
     from skfem_reissner.solver import _Compiled
 
     sec = sr.Section(50, 40, 30, 5, 4, 3)
@@ -368,8 +368,8 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap, monkeypatch):
     itf = comp.interfaces[0]
     mus = {}
     for compiled in (True, False):
-        monkeypatch.setattr(interfaces, "COMPILED", compiled)
-        o = itf.contribute(comp, state, X, None, K.copy())
+        contribute = itf.contribute if compiled else partial(numpy_contribute, itf)
+        o = contribute(comp, state, X, None, K.copy())
         mus[compiled] = o["mu"][0][1]
     assert np.all(np.isfinite(mus[True]))
     scale = np.abs(mus[False]).max()

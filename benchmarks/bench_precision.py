@@ -760,9 +760,6 @@ def markdown(report):
            "measure that of Newton's tolerance, not of the discretisation (with the tight "
            "tolerances the 16384-element value agrees with the one before the bond points "
            "moved with their element ends to 1.1e-10)."),
-          ("* Two-layer slip: the distributed load keeps this case on the numpy element kernel "
-           "(the compiled one takes no distributed loads), about 0.5 ms per element per "
-           "solve (4 s at 8192 elements): the slowest case per element."),
           ("* Winkler: the Hetenyi value is the infinite Euler-Bernoulli beam; ours is a finite "
           "(lambda L = 20), shear-deformable (GA = 1e6) beam, which puts the published column's "
           "floor near the *published ref. minus self ref.* value; the published error dips "

@@ -1301,16 +1301,6 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     """
     nfree = out.size // ldab
     factors = (None,) * len(mats) if factors is None else tuple(factors)
-    if not available:
-        out[: nfree * ldab] = 0.0
-        for loc, m, fac in zip(locs, mats, factors):
-            if fac is not None:
-                m = np.einsum("nri,nrj->nij", fac[0], _factor_right(fac))
-            r = loc[:, :, None]
-            c = loc[:, None, :]
-            ok = (r >= 0) & (c >= 0)
-            out += np.bincount((c * ldab + (2 * k + r - c))[ok], m[ok], out.size)
-        return out
     kinds, lefts, rights, mats = _split_factors(mats, factors)
     mmax = max([loc.shape[1] for loc in locs] + [1])
     nthreads = numba.get_num_threads()
@@ -1373,10 +1363,7 @@ def add_at(out: np.ndarray, dofs: np.ndarray, values: np.ndarray,
         raise ValueError("out must be a 1-D float64 array")
     if check and dofs.size and (dofs.min() < 0 or dofs.max() >= out.shape[0]):
         raise IndexError("dofs out of range")
-    if available:
-        _add_at(out, np.ascontiguousarray(dofs, dtype=np.int64), np.ascontiguousarray(values))
-    else:
-        np.add.at(out, dofs, values)
+    _add_at(out, np.ascontiguousarray(dofs, dtype=np.int64), np.ascontiguousarray(values))
     return out
 
 
@@ -1393,10 +1380,6 @@ def add_at_two(out_a: np.ndarray, out_b: np.ndarray, dofs: np.ndarray, values_a:
     >>> a.tolist(), b.tolist()
     ([1.0, 3.0], [2.0, 6.0])
     """
-    if not available:
-        np.add.at(out_a, dofs, values_a)
-        np.add.at(out_b, dofs, values_b)
-        return
     for out in (out_a, out_b):
         if not (out.dtype == np.float64 and out.ndim == 1):
             raise ValueError("out_a and out_b must be 1-D float64 arrays")
@@ -1567,8 +1550,6 @@ def band_lu_solve(ab: np.ndarray, k: int, b: np.ndarray,
     >>> info, np.allclose(A @ x, [1.0, 2.0, 3.0])
     (0, True)
     """
-    if not available:
-        raise RuntimeError("band_lu_solve needs numba")
     if not 0.0 < tau <= 1.0:
         raise ValueError(f"tau must be in (0, 1], got {tau}")
     if not ab.flags.f_contiguous or ab.dtype != np.float64 or ab.shape[0] != 3 * k + 1:
@@ -2094,8 +2075,6 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     >>> info, np.round(x, 12).tolist()  # [[2, -1, 0], [-1, 4, -1], [0, -1, 2]] x = b
     (0, [0.666666666667, 0.333333333333, 0.666666666667])
     """
-    if not available:
-        raise RuntimeError("band_sweep_solve needs numba")
     if not 0.0 < tau <= 1.0:
         raise ValueError(f"tau must be in (0, 1], got {tau}")
     work = {} if work is None else work

@@ -22,9 +22,9 @@ forms the points' rows of the pair blocks from those of the end points.
 
 Each pass is one compiled loop, split into chunks over the two threads, that
 writes into arrays kept between iterations. They compute what the numpy
-versions in :mod:`~skfem_reissner.interfaces` compute, to round-off (the tests
-compare both). The derivatives of a point are formed where they are used, from
-its kinematics, not read from a stored ``Jp``. The 3 x 3 helpers are those of
+oracle of the tests (``tests/numpy_interfaces.py``) computes, to round-off
+(the tests compare both). The derivatives of a point are formed where they
+are used, from its kinematics, not read from a stored ``Jp``. The 3 x 3 helpers are those of
 :mod:`~skfem_reissner.fast_kernels`, inlined so that they compile with fused
 multiply-adds; the per-element projection works on 3 x 3 blocks.
 """
@@ -43,7 +43,6 @@ from .fast_kernels import (
     _XS,
     _ZERO33,
     _coefficients,
-    available,
     njit,
     prange,
 )
@@ -76,8 +75,6 @@ _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "
 def _inlined(names: tuple[str, ...], inline: str = "always") -> dict:
     """Copies of the helpers ``names`` of fast_kernels compiled with the
     passes' flags (contracting, numpy's error model), inlined by default."""
-    if not available:  # pragma: no cover - depends on the environment
-        return {name: getattr(fast_kernels, name) for name in names}
     ns = dict(vars(fast_kernels))
     out = {}
     for name in names:
@@ -104,15 +101,8 @@ del _h
 # by LU instead of their closed-form inverses (beam_kernels.closure_rank_loss)
 _RANK_TOL = 1e-6
 
-if available:  # pragma: no cover - depends on the environment
-    import numba
-
-    def _threads() -> int:
-        return numba.get_num_threads()
-else:  # pragma: no cover
-
-    def _threads() -> int:
-        return 1
+def _threads() -> int:
+    return fast_kernels.numba.get_num_threads()
 
 
 def _chunks(n: int) -> int:
@@ -125,7 +115,7 @@ def _finite(what: str, *arrays: np.ndarray) -> None:
 
     The passes compute with numpy's error model (a division by zero gives
     inf or nan); this turns such a result into the error the solver treats
-    as a failed iteration, as it does for the numpy versions.
+    as a failed iteration.
     """
     for a in arrays:
         if not np.isfinite(a).all():

@@ -577,6 +577,72 @@ def _point_load(x, Om, a, Ra, f, mu, material, coef, xs):
 
 
 @njit(**_JIT)
+def _element_loads(L, Om, a, Ra, material, p0, p1, dl_x, dl_f, dl_m, coef, xs):
+    """Sums of :func:`_point_load` over the points ``p0:p1`` of an element
+    (load factor 1): the ``r_a`` rows, the residual rows ``theta_a, Gamma,
+    kappa`` and the eight tangent blocks, in the order of ``_point_load``."""
+    lr = lta = lG = lk = (0.0, 0.0, 0.0)
+    Ltata = LtaG = Ltak = LGta = LGk = Lkta = LkG = Lkk = _ZERO33
+    for k in range(p0, p1):
+        fk = (dl_f[k, 0], dl_f[k, 1], dl_f[k, 2])
+        mk = (dl_m[k, 0], dl_m[k, 1], dl_m[k, 2])
+        gta, gG, gk, Qtata, QtaG, Qtak, QGta, QGk, Qkta, QkG, Qkk = _point_load(
+            dl_x[k] * L, Om, a, Ra, fk, mk, material, coef, xs)
+        lr = _vsub(lr, fk)
+        lta = _vadd(lta, gta)
+        lG = _vadd(lG, gG)
+        lk = _vadd(lk, gk)
+        Ltata = _madd(Ltata, Qtata)
+        LtaG = _madd(LtaG, QtaG)
+        Ltak = _madd(Ltak, Qtak)
+        LGta = _madd(LGta, QGta)
+        LGk = _madd(LGk, QGk)
+        Lkta = _madd(Lkta, Qkta)
+        LkG = _madd(LkG, QkG)
+        Lkk = _madd(Lkk, Qkk)
+    return lr, lta, lG, lk, Ltata, LtaG, Ltak, LGta, LGk, Lkta, LkG, Lkk
+
+
+@njit(**_JIT)
+def _global_terms(L, phi, x, Ra, CN, G, coef, xs):
+    """The energy terms of an element with the global-basis strain.
+
+    Energy ``L/2 gamma . K_m gamma``, ``K_m = R_m C_N R_m^T`` at the
+    mid-element rotation ``R_m = R_a exp(phi/2)``; the mid-section spins with
+    ``theta_a + Smk kappa``, ``Smk = L/2 R_a T(phi/2)`` (the numpy oracle's
+    ``_global_strain_terms``). Returns ``N_m = K_m gamma``, ``v = N_m x
+    gamma``, ``Smk^T v`` (residual), the blocks ``A_GG, A_Gk, A_kG`` of
+    ``J_yy``, ``J_(Gamma, theta_a)``, ``J_(theta_a, Gamma)`` and the terms
+    added to ``J_(theta_a, theta_a)``, ``J_(theta_a, kappa)``,
+    ``J_(kappa, theta_a)``, ``A_kk``.
+    """
+    L2 = L * L
+    half = (0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2])
+    xh = 0.25 * x
+    sh, _hh, alh, beh, a1h, b1h, _a2h, _b2h, _gh = _coefficients(xh, coef, xs)
+    Rm = _mm(Ra, _spin(1.0 - alh * xh, sh, alh, half))
+    Km = _mm(_mm(Rm, CN), _tr(Rm))
+    Nm = _mv(Km, G)
+    v = _cross(Nm, G)
+    Th = _spin(sh, alh, beh, half)
+    Smk = _msc(0.5 * L, _mm(Ra, Th))
+    Smkv = _mtv(Smk, v)
+    Sg = _skew(G)
+    SNm = _skew(Nm)
+    A = _msub(_mm(Km, Sg), SNm)  # dN_m / dtheta_m
+    B1 = _madd(_msc(-1.0, _mm(Sg, Km)), SNm)  # dv / dgamma
+    GA = _msc(-1.0, _mm(Sg, A))
+    SmkT = _tr(Smk)
+    GAS = _mm(GA, Smk)
+    dSv_ta = _msc(0.5 * L, _mm(_tr(Th), _mm(_tr(Ra), _skew(v))))
+    dSv_k = _msc(-0.25 * L2, _tangent_derivative((-half[0], -half[1], -half[2]),
+                                                 _mtv(Ra, v), alh, beh, a1h, b1h))
+    return (Nm, v, Smkv, _msc(L, Km), _msc(L, _mm(A, Smk)), _msc(L, _mm(SmkT, B1)),
+            _msc(L, A), _msc(L, B1), _msc(L, GA), _msc(L, GAS),
+            _msc(L, _madd(dSv_ta, _mm(SmkT, GA))), _msc(L, _madd(dSv_k, _mm(SmkT, GAS))))
+
+
+@njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
              M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy,
              glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr_out, Z_out, Xw):
@@ -632,28 +698,15 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         g[15 + i] = L * (CMk[i] - L * DtY[i] - TtM[i])
         g[18 + i] = r_b[e, i] - r_a[e, i] - L * w[i]
         g[21 + i] = 2.0 * ve[i]
-    # the global-basis strain's terms (set for those elements only)
-    half = Nm = v = (0.0, 0.0, 0.0)
-    Th = Smk = Km = _ZERO33
-    alh = beh = a1h = b1h = 0.0
+    # the global-basis strain's blocks (set for those elements only)
+    GAGG = GAGK = GAKG = GRG_ta = GJtaG = dKtata = dJtak = dRk_ta = dAKK = _ZERO33
     if material:
         CNG = _mv(CN, G)
         for i in range(3):
             g[12 + i] = L * (CNG[i] - TtY[i])
     else:
-        # energy L/2 gamma . K_m gamma, K_m = R_m C_N R_m^T at the mid-element
-        # rotation R_m = R_a exp(phi/2); the mid-section spins with theta_a +
-        # Smk kappa, Smk = L/2 R_a T(phi/2) (beam_kernels._global_strain_terms)
-        half = (0.5 * phi[0], 0.5 * phi[1], 0.5 * phi[2])
-        xh = 0.25 * x
-        sh, _hh, alh, beh, a1h, b1h, _a2h, _b2h, _gh = _coefficients(xh, coef, xs)
-        Rm = _mm(Ra, _spin(1.0 - alh * xh, sh, alh, half))
-        Km = _mm(_mm(Rm, CN), _tr(Rm))
-        Nm = _mv(Km, G)
-        v = _cross(Nm, G)
-        Th = _spin(sh, alh, beh, half)
-        Smk = _msc(0.5 * L, _mm(Ra, Th))
-        Smkv = _mtv(Smk, v)
+        Nm, v, Smkv, GAGG, GAGK, GAKG, GRG_ta, GJtaG, dKtata, dJtak, dRk_ta, dAKK = \
+            _global_terms(L, phi, x, Ra, CN, G, coef, xs)
         for i in range(3):
             g[12 + i] = L * (Nm[i] - N[i])
             g[3 + i] += L * v[i]
@@ -704,53 +757,23 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         RG_ta = _msc(-L, _mm(TtRaT, SN))
         JtaG = _msc(L, _mm(SN, RaT))
     else:
-        Sg = _skew(G)
-        SNm = _skew(Nm)
-        A = _msub(_mm(Km, Sg), SNm)  # dN_m / dtheta_m
-        B1 = _madd(_msc(-1.0, _mm(Sg, Km)), SNm)  # dv / dgamma
-        GA = _msc(-1.0, _mm(Sg, A))
-        SmkT = _tr(Smk)
-        GAS = _mm(GA, Smk)
-        dSv_ta = _msc(0.5 * L, _mm(_tr(Th), _mm(_tr(Ra), _skew(v))))
-        dSv_k = _msc(-0.25 * L2, _tangent_derivative((-half[0], -half[1], -half[2]),
-                                                     _mtv(Ra, v), alh, beh, a1h, b1h))
-        AGG = _msc(L, Km)
-        AGK = _msc(L, _mm(A, Smk))
-        AKG = _msc(L, _mm(SmkT, B1))
+        AGG, AGK, AKG, RG_ta, JtaG = GAGG, GAGK, GAKG, GRG_ta, GJtaG
         C11 = (-L, 0.0, 0.0, 0.0, -L, 0.0, 0.0, 0.0, -L)
-        RG_ta = _msc(L, A)
-        JtaG = _msc(L, B1)
-        Ktata = _madd(Ktata, _msc(L, GA))
-        Jtak = _madd(Jtak, _msc(L, GAS))
-        Rk_ta = _madd(Rk_ta, _msc(L, _madd(dSv_ta, _mm(SmkT, GA))))
-        AKK = _madd(AKK, _msc(L, _madd(dSv_k, _mm(SmkT, GAS))))
+        Ktata = _madd(Ktata, dKtata)
+        Jtak = _madd(Jtak, dJtak)
+        Rk_ta = _madd(Rk_ta, dRk_ta)
+        AKK = _madd(AKK, dAKK)
 
     # ---- distributed loads: dead forces and moments at the points of the
     # element (quadrature weights included), linear in the load factor. Their
     # sums at load factor 1 are the rate (derivative by the load factor).
     p0, p1 = dl_ptr[e], dl_ptr[e + 1]
     loaded = p1 > p0 and (lam != 0.0 or rate)
-    lr = (0.0, 0.0, 0.0)
-    lta = lG = lk = (0.0, 0.0, 0.0)
+    lr = lta = lG = lk = (0.0, 0.0, 0.0)
     Ltata = LtaG = Ltak = LGta = LGk = Lkta = LkG = Lkk = _ZERO33
     if loaded:
-        for k in range(p0, p1):
-            fk = (dl_f[k, 0], dl_f[k, 1], dl_f[k, 2])
-            mk = (dl_m[k, 0], dl_m[k, 1], dl_m[k, 2])
-            gta, gG, gk, Qtata, QtaG, Qtak, QGta, QGk, Qkta, QkG, Qkk = _point_load(
-                dl_x[k] * L, Om, a, Ra, fk, mk, material, coef, xs)
-            lr = _vsub(lr, fk)
-            lta = _vadd(lta, gta)
-            lG = _vadd(lG, gG)
-            lk = _vadd(lk, gk)
-            Ltata = _madd(Ltata, Qtata)
-            LtaG = _madd(LtaG, QtaG)
-            Ltak = _madd(Ltak, Qtak)
-            LGta = _madd(LGta, QGta)
-            LGk = _madd(LGk, QGk)
-            Lkta = _madd(Lkta, Qkta)
-            LkG = _madd(LkG, QkG)
-            Lkk = _madd(Lkk, Qkk)
+        lr, lta, lG, lk, Ltata, LtaG, Ltak, LGta, LGk, Lkta, LkG, Lkk = _element_loads(
+            L, Om, a, Ra, material, p0, p1, dl_x, dl_f, dl_m, coef, xs)
         for i in range(3):
             g[i] += lam * lr[i]
             g[3 + i] += lam * lta[i]

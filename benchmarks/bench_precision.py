@@ -761,8 +761,8 @@ def markdown(report):
          "and `precision.csv`. Machine: " + report["machine"].get("cpu", "?") + ", "
          + str(report["machine"].get("nproc", "?")) + " cores, shared (load average "
          + f"{report['machine'].get('loadavg_start')} at the start, "
-         + f"{report['machine'].get('loadavg_end')} at the end), numba kernel where the model "
-         "allows it (not with distributed loads: the two-layer case runs the numpy kernel).",
+         + f"{report['machine'].get('loadavg_end')} at the end), the compiled (numba) "
+         "kernels in every case.",
          "",
          (f"Each mesh is twice the previous one, from a few elements until the self-convergence "
          f"error is below {TOL:g} or the mesh reaches {MAX_ELEMS:g} elements (the roll-up runs "
@@ -817,9 +817,6 @@ def markdown(report):
            "measure that of Newton's tolerance, not of the discretisation (with the tight "
            "tolerances the 16384-element value agrees with the one before the bond points "
            "moved with their element ends to 1.1e-10)."),
-          ("* Two-layer slip: the distributed load keeps this case on the numpy element kernel "
-           "(the compiled one takes no distributed loads), about 0.5 ms per element per "
-           "solve (4 s at 8192 elements): the slowest case per element."),
           ("* Winkler: the Hetenyi value is the infinite Euler-Bernoulli beam; ours is a finite "
           "(lambda L = 20), shear-deformable (GA = 1e6) beam, which puts the published column's "
           "floor near the *published ref. minus self ref.* value; the published error dips "

@@ -43,13 +43,24 @@ import numpy as np
 
 from . import _checks
 from . import rotations as rot
-from .beam_kernels import interior_point_kinematics
-from .interfaces import CompiledInterface, _element_state
+from .interface_kernels import point_kinematics
+from .interfaces import CompiledInterface
 from .meshes import _carry, chain_nodes, curve_geometry
 from .model import Beam, Model, Where, _DistributedLoad, _PointLoad, _Support
 
 __all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "RefinedModel",
            "coarsen_model", "estimate_error", "refine_model"]
+
+
+def _interior_points(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
+                     offsets: np.ndarray) -> dict[str, np.ndarray]:
+    """Positions ``p`` (m, 3) and section rotations ``Rx`` (m, 3, 3) of interior
+    points from their elements' own kinematics (the compiled point pass)."""
+    c = np.ascontiguousarray
+    st = type(state)(c(state.positions), c(state.quaternions), c(state.strains),
+                     c(state.curvatures), state.forces, state.moments)
+    return point_kinematics(geometry, c(ea, dtype=np.int64), st, c(elems, dtype=np.int64),
+                            c(xi, dtype=float), c(offsets, dtype=float), jacobian=False)
 
 
 class EstimateNotAvailable(ValueError):
@@ -375,8 +386,12 @@ def refine_model(model: Model, elements) -> RefinedModel:
         split = np.flatnonzero(mask)
         z = np.zeros((split.size, 3))
         p0, q0 = beam.mesh.p, beam.frames
-        kin = interior_point_kinematics(beam.geometry, split, np.full(split.size, 0.5), z,
-                                        p0[:, chain[split]].T, q0[:, chain[split]].T, z, z)
+        from .solver import State
+
+        zero = np.zeros((3, beam.nelems))
+        kin = _interior_points(beam.geometry, beam.mesh.t[0],
+                               State(p0, q0, zero, zero, zero, zero), split,
+                               np.full(split.size, 0.5), z)
         q_mid = rot.from_matrix(np.moveaxis(kin["Rx"], 0, -1))
         # new chain: each original node, then the midpoint of a split element after it
         count = 1 + mask.astype(np.int64)
@@ -642,8 +657,7 @@ def _interior_gaps(comp, state, itf: CompiledInterface, elems_a, xi_a, elems_b, 
     """Gaps (law basis) at points of an interface from the elements' own interior
     kinematics (not the interpolation between their end points), (m, 3)."""
     def points(st, elems, xi, offsets):
-        return interior_point_kinematics(comp.geometry, elems, xi, offsets,
-                                         *_element_state(comp, st, elems))
+        return _interior_points(comp.geometry, comp.ea, st, elems, xi, offsets)
 
     ka, ka0 = points(state, elems_a, xi_a, itf.offset_a), points(comp.initial, elems_a, xi_a,
                                                                   itf.offset_a)
@@ -708,10 +722,9 @@ def _coarse_solve(comp, state, lam: float, settings):
     from .assembly import SingularMatrixError
     from .solver import _increment, _linearize, _recover, _residual_check
 
-    fast = comp.use_fast_kernel(settings.kernel)
     first = None
     for it in range(settings.max_iterations + 1):
-        lin = _linearize(comp, state, lam, fast, settings.kernel)
+        lin = _linearize(comp, state, lam)
         scaled, at_floor, targets, tgt_ok = _residual_check(comp, state, lam, lin, settings)
         if not np.isfinite(scaled):
             return state, it, False, None, f"non-finite residual ({lin.worst})"
@@ -859,8 +872,8 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
             e_f = pos[removed]  # the fine element that starts at the removed node
             ce = coarse.model.element_slice(cbm).start + coarse.element_map[bi][e_f]
             xi = coarse.element_xi[bi][0, e_f]
-            kin = interior_point_kinematics(comp_c.geometry, ce, xi, np.zeros((ce.size, 3)),
-                                            *_element_state(comp_c, state_c, ce))
+            kin = _interior_points(comp_c.geometry, comp_c.ea, state_c, ce, xi,
+                                   np.zeros((ce.size, 3)))
             pc[:, ns.start + removed] = kin["p"].T
             Rc[ns.start + removed] = kin["Rx"]
         # local indicator per coarse element: relative kinematics of end b in the frame of a

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
@@ -23,10 +24,6 @@ from . import rotations as rot
 from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
     closure_rank_loss,
-    condense,
-    element_equations,
-    interior_point_kinematics,
-    interior_point_load,
 )
 from .model import DOF_NAMES, Beam, Model, Where
 
@@ -72,9 +69,11 @@ class NewtonSettings:
     max_step : float
         Largest load-factor step.
     kernel : str
-        Element kernel: ``"numba"`` (compiled, :mod:`skfem_reissner.fast_kernels`),
-        ``"numpy"`` (batched reference) or ``"auto"`` (numba when it is
-        installed and the model has no distributed loads).
+        ``"auto"`` or ``"numba"``: the compiled element kernel
+        (:mod:`skfem_reissner.fast_kernels`), which takes every model. The
+        numpy element kernel has left the solver: ``"numpy"`` is still
+        accepted, with a :class:`FutureWarning` saying that the compiled
+        kernel runs (it will be refused in a later version).
     """
 
     force_tol: float = 1e-10
@@ -111,6 +110,11 @@ class NewtonSettings:
                 f"NewtonSettings: min_step ({self.min_step}) must not exceed max_step "
                 f"({self.max_step})")
         _checks.choice("NewtonSettings: kernel", self.kernel, ("auto", "numpy", "numba"))
+        if self.kernel == "numpy":
+            warnings.warn(
+                "NewtonSettings: kernel='numpy' is deprecated: the numpy element kernel has "
+                "left the solver and the compiled kernel runs (the same equations); drop the "
+                "argument", FutureWarning, stacklevel=3)
 
 
 @dataclass(frozen=True)
@@ -487,12 +491,14 @@ class Result:
             M = M + corr[es, 3:].T
         geom = beam.geometry
         kappa = s.curvatures[:, es]
-        kin = interior_point_kinematics(
-            geom, np.arange(beam.nelems), np.full(beam.nelems, 0.5),
-            np.zeros((beam.nelems, 3)), r[:, t[0]].T, q[:, t[0]].T,
-            s.strains[:, es].T, kappa.T,
-        )
-        Rm = kin["Ra"] @ np.moveaxis(rot.exp_matrix(kin["phix"].T), -1, 0)
+        from .interface_kernels import point_kinematics
+
+        c = np.ascontiguousarray  # the compiled pass's array layout
+        beam_state = State(c(r), c(q), c(s.strains[:, es]), c(kappa), N, M)
+        kin = point_kinematics(geom, t[0], beam_state, np.arange(beam.nelems),
+                               np.full(beam.nelems, 0.5), np.zeros((beam.nelems, 3)),
+                               jacobian=False)
+        Rm = kin["Rx"]
         Mmid = M + np.cross((r[:, t[1]].T - kin["p"]), N.T).T
         Ma = M + np.cross((r[:, t[1]] - r[:, t[0]]).T, N.T).T
         gl = geom.strain_is_global()
@@ -633,13 +639,20 @@ class _Compiled:
                 pts_f.append(np.broadcast_to(dl.force, (ge.size, 3)))
                 pts_m.append(np.broadcast_to(dl.moment, (ge.size, 3)))
         if pts_e:
-            self.dl_elem = np.concatenate(pts_e)
-            self.dl_xi = np.concatenate(pts_xi)
-            w = np.concatenate(pts_w)[:, None]
-            self.dl_force = np.concatenate(pts_f) * w
-            self.dl_moment = np.concatenate(pts_m) * w
+            # the points sorted by element (stable): those of element e are
+            # dl_ptr[e]:dl_ptr[e + 1], as the compiled kernel reads them
+            order = np.argsort(np.concatenate(pts_e), kind="stable")
+            self.dl_elem = np.concatenate(pts_e)[order]
+            self.dl_xi = np.concatenate(pts_xi)[order]
+            w = np.concatenate(pts_w)[order, None]
+            self.dl_force = np.concatenate(pts_f)[order] * w
+            self.dl_moment = np.concatenate(pts_m)[order] * w
         else:
             self.dl_elem = np.zeros(0, dtype=np.int64)
+            self.dl_xi = np.zeros(0)
+            self.dl_force = np.zeros((0, 3))
+            self.dl_moment = np.zeros((0, 3))
+        self.dl_ptr = np.searchsorted(self.dl_elem, np.arange(ne + 1)).astype(np.int64)
         self.dl_force_scale = (
             float(np.abs(self.dl_force).max()) if self.dl_elem.size else 0.0
         )
@@ -821,80 +834,32 @@ class _Compiled:
         """Derivative of the nodal loads with respect to the load factor."""
         return self.load_vector(1.0, state, rate=True)
 
-    def equations(self, state: State, lam: float, tangent: bool = True,
-                  load_rate: bool = False):
-        """Element residuals and tangents (with interior loads) at a state.
+    # --- compiled element kernel (fast_kernels) -----------------------------
+    def element_system(self, state: State, lam: float, rate: bool = False):
+        """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        With ``load_rate`` also the derivative of the residuals with respect
-        to the load factor, (nelems, 24): the distributed loads' share at a
-        load factor of 1 (they enter linearly).
+        One fused compiled pass (:func:`fast_kernels.element_system`), the
+        distributed loads included. With ``rate`` also the condensed
+        load-factor derivatives ``(f_rate, Z)``: the nodal rows
+        ``dg_x/dlam - J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
         """
+        locked = closure_rank_loss(self.geometry, state.curvatures.T)
         r, q = state.positions, state.quaternions
         ea, eb = self.ea, self.eb
-        g, J = element_equations(
+        loads = None
+        if self.dl_elem.size:
+            loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
+        out = fast_kernels.element_system(
             self.geometry, self.C_N, self.C_M,
             r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
             state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-            tangent=tangent,
+            locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
+            out=getattr(self, "_kernel_buffers", None),
         )
-        g_rate = np.zeros_like(g) if load_rate else None
-        if self.dl_elem.size and (lam != 0.0 or load_rate):
-            e = self.dl_elem
-            kin = interior_point_kinematics(
-                self.geometry, e, self.dl_xi, np.zeros((e.size, 3)),
-                r[:, ea[e]].T, q[:, ea[e]].T, state.strains[:, e].T, state.curvatures[:, e].T,
-            )
-            # linear in the load: the share at load factor 1 is the rate
-            gl, Jl = interior_point_load(kin, self.dl_force, self.dl_moment, tangent)
-            np.add.at(g, e, lam * gl)
-            if tangent:
-                np.add.at(J, e, lam * Jl)
-            if load_rate:
-                np.add.at(g_rate, e, gl)
-        if load_rate:
-            return g, J, g_rate
-        return g, J
-
-    # --- compiled element kernel (fast_kernels) -----------------------------
-    def use_fast_kernel(self, kernel: str = "auto") -> bool:
-        """Whether :meth:`element_system` takes the compiled path."""
-        if kernel not in ("auto", "numpy", "numba"):
-            raise ValueError(f"kernel must be 'auto', 'numpy' or 'numba', got {kernel!r}")
-        if kernel == "numpy":
-            return False
-        if kernel == "numba":
-            if not fast_kernels.available:
-                raise RuntimeError("kernel='numba' needs numba (pip install numba)")
-            if self.dl_elem.size or np.any(self.geometry.global_strain):
-                raise ValueError("kernel='numba' does not support distributed loads "
-                                 "or global-basis strains")
-            return True
-        return (fast_kernels.available and self.dl_elem.size == 0
-                and not np.any(self.geometry.global_strain))
-
-    def element_system(self, state: State, lam: float, kernel: str = "auto"):
-        """Residual and condensed element system ``(g, K, f, X)`` at a state.
-
-        The compiled kernel (one fused pass) when :meth:`use_fast_kernel`,
-        else :meth:`equations` followed by :func:`condense`.
-        """
-        locked = closure_rank_loss(self.geometry, state.curvatures.T)
-        if self.use_fast_kernel(kernel):
-            r, q = state.positions, state.quaternions
-            ea, eb = self.ea, self.eb
-            out = fast_kernels.element_system(
-                self.geometry, self.C_N, self.C_M,
-                r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-                state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-                locked, self.compliance, out=getattr(self, "_kernel_buffers", None),
-            )
-            # the next iteration writes into the same arrays: callers use a
-            # linearisation before they ask for the next one
-            self._kernel_buffers = out
-            return out
-        g, J = self.equations(state, lam)
-        K, f, X = condense(g, J, locked, self.compliance)
-        return g, K, f, X
+        # the next iteration writes into the same arrays: callers use a
+        # linearisation before they ask for the next one
+        self._kernel_buffers = out
+        return out
     # --- end compiled element kernel ----------------------------------------
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -1084,8 +1049,8 @@ class _Linearization:
     rate_interior: np.ndarray | None = None
 
 
-def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
-               kernel: str = "auto", load_rates: bool = False) -> _Linearization:
+def _linearize(comp: _Compiled, state: State, lam: float,
+               load_rates: bool = False) -> _Linearization:
     """Element equations, condensation, loads and interfaces at a state.
 
     ``load_rates`` (path following of a model with distributed loads) adds
@@ -1093,22 +1058,14 @@ def _linearize(comp: _Compiled, state: State, lam: float, fast: bool,
     """
     load_rates = load_rates and comp.dl_elem.size > 0
     rate_nodal = rate_interior = None
-    if fast:
-        g, K, f, X = comp.element_system(state, lam, kernel)
-        J = None  # only the interfaces need it, and they take the numpy path
-    elif load_rates:
-        g, J, g_rate = comp.equations(state, lam, load_rate=True)
+    # the interfaces form the closure blocks they need themselves (J = None)
+    J = None
+    if load_rates:
+        # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
+        # dg_y/dlam and J_yy^-1 dg_y/dlam
+        g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, rate=True)
     else:
-        g, J = comp.equations(state, lam)
-    if not fast:
-        locked = closure_rank_loss(comp.geometry, state.curvatures.T)
-        if load_rates:
-            # the rate condensed in the same solve: dg_x/dlam - J_xy J_yy^-1
-            # dg_y/dlam and J_yy^-1 dg_y/dlam
-            K, f, X, rate_nodal, rate_interior = condense(g, J, locked, comp.compliance,
-                                                          rate=g_rate)
-        else:
-            K, f, X = condense(g, J, locked, comp.compliance)
+        g, K, f, X = comp.element_system(state, lam)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
@@ -1322,10 +1279,9 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
     history: list[float] = []
     dprev = None
     lin = None
-    fast = comp.use_fast_kernel(settings.kernel)
     for it in range(settings.max_iterations + 1):
         try:
-            lin = _linearize(comp, state, lam, fast, settings.kernel)
+            lin = _linearize(comp, state, lam)
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
@@ -1594,8 +1550,7 @@ def solve(
     if msg:
         raise MechanismError(msg)
     if resume is None:
-        lin0 = _linearize(comp, state, 0.0, comp.use_fast_kernel(settings.kernel),
-                          settings.kernel)
+        lin0 = _linearize(comp, state, 0.0)
         result = Result(model, progress=progress, observer=observer)
         result._compiled = comp
         _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)

@@ -284,8 +284,8 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
 
     Station order: node 0, then for each element ``e`` its interior stations
     ``xi[1:-1]`` followed by node ``e + 1``. Inside an element the exact
-    constant-curvature kinematics (that of
-    :func:`skfem_reissner.beam_kernels.interior_point_kinematics` at zero
+    constant-curvature kinematics (the compiled
+    :func:`skfem_reissner.interface_kernels.point_kinematics` at zero
     offset, without its derivatives): ``p(x) = r_a + x R_a T(x Omega)
     (E1 + c + Gamma)`` and ``R(x) = R_a exp(x Omega)``. Returns ``(p (ns,
     3), R (ns, 3, 3))``.
@@ -309,20 +309,17 @@ def _station_kinematics(result: Result, beam: Beam, step: int, xi: np.ndarray):
     p[node_ids] = r[:, chain].T
     R[node_ids] = Rn[chain]
     if m:
-        geom = beam.geometry
+        from .interface_kernels import point_kinematics
+        from .solver import State
+
+        c = np.ascontiguousarray  # the compiled pass's array layout
+        beam_state = State(c(r), c(q), c(s.strains[:, es]), c(s.curvatures[:, es]), None, None)
         elems = np.repeat(np.arange(ne), m)
-        ea = t[0, elems]
-        x = np.tile(inner, ne) * geom.length[elems]
-        Omega = s.curvatures[:, es][:, elems] + geom.curvature[elems].T  # (3, k)
-        phix = x * Omega
-        gl = geom.strain_is_global(elems)
-        strain = s.strains[:, es][:, elems]
-        a = (_E1 + geom.chord_offset[elems]).T + np.where(gl, 0.0, strain)
-        Ra = Rn[ea]  # (k, 3, 3)
-        w = np.einsum("nij,jn->ni", Ra, rot.tangent_map_apply(phix, a))
+        kin = point_kinematics(beam.geometry, c(t[0], dtype=np.int64), beam_state, elems,
+                               np.tile(inner, ne), np.zeros((elems.size, 3)), jacobian=False)
         ids = (np.arange(ne)[:, None] * (m + 1) + 1 + np.arange(m)[None, :]).ravel()
-        p[ids] = r[:, ea].T + x[:, None] * w + np.where(gl[:, None], x[:, None] * strain.T, 0.0)
-        R[ids] = Ra @ np.moveaxis(rot.exp_matrix(phix), -1, 0)
+        p[ids] = kin["p"]
+        R[ids] = kin["Rx"]
     return p, R
 
 
@@ -539,7 +536,7 @@ def centerline_mesh(result: Result, beam: Beam, step: int = -1, *,
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, np.pi])
-    >>> result = sr.solve(model, kernel="numpy")
+    >>> result = sr.solve(model)
     >>> mesh = centerline_mesh(result, beam)
     >>> mesh.points.shape, mesh.cells[0].type, mesh.point_data["G2"].shape
     ((5, 3), 'line', (5, 3))
@@ -572,7 +569,7 @@ def solid_mesh(
     Each element is cut into ``segments`` slices. At a station ``xi`` in
     ``[0, 1]`` of an element the section is placed with the element's exact
     interior kinematics (constant curvature, see
-    :func:`skfem_reissner.beam_kernels.interior_point_kinematics`): a section
+    :func:`skfem_reissner.interface_kernels.point_kinematics`): a section
     point with offset ``s`` (material basis) is at ``p(xi) + R(xi) s``, which
     is the kinematics evaluated at that offset. At the nodes the nodal
     position and frame are used, so neighbouring elements share their end
@@ -625,7 +622,7 @@ def solid_mesh(
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sec)
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, np.pi * sec.EI3])
-    >>> result = sr.solve(model, kernel="numpy")
+    >>> result = sr.solve(model)
     >>> mesh = solid_mesh(result, beam, segments=3)
     >>> mesh.cells[0].type, mesh.cells[0].data.shape, mesh.points.shape
     ('hexahedron', (6, 8), (28, 3))
@@ -692,7 +689,7 @@ def interface_mesh(
     >>> model = sr.Model([beam]); model.foundation(beam, Linear(10.0))
     0
     >>> model.fix(beam, 0, ["theta^1"]); model.force(beam, "end", [0, -0.01, 0])
-    >>> mesh = interface_mesh(sr.solve(model, kernel="numpy"), 0, ribbon=True)
+    >>> mesh = interface_mesh(sr.solve(model), 0, ribbon=True)
     >>> [c.type for c in mesh.cells], mesh.point_data["gap"].shape
     (['vertex', 'quad'], (16, 3))
     """
@@ -987,7 +984,7 @@ class VtkSeries:
     ...                name="strip")
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, 1.0])
-    >>> result = sr.solve(model, steps=2, kernel="numpy")
+    >>> result = sr.solve(model, steps=2)
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     series = VtkSeries(model, tmp, prefix="run", solid=False)
     ...     for s in range(len(result.states)):
@@ -1286,7 +1283,7 @@ def write_vtu(
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.moment(beam, "end", [0, 0, 1.0])
-    >>> result = sr.solve(model, steps=2, kernel="numpy")
+    >>> result = sr.solve(model, steps=2)
     >>> with tempfile.TemporaryDirectory() as tmp:
     ...     out = write_vtu(result, tmp)
     ...     sorted(f.name for f in out.iterdir())[:3]

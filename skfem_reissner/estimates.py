@@ -43,6 +43,7 @@ import numpy as np
 
 from . import _checks
 from . import rotations as rot
+from ._threads import with_single_threaded_blas
 from .interface_kernels import point_kinematics
 from .interfaces import CompiledInterface
 from .meshes import _carry, chain_nodes, curve_geometry
@@ -758,6 +759,7 @@ def _coarse_result(coarse: CoarseModel, comp_c, state_c, lam: float, R_c):
     return r
 
 
+@with_single_threaded_blas
 def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
                    check_order: bool = True) -> ErrorEstimate:
     """Estimate the discretisation error of a result (see the module docstring).

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from . import _checks
+from ._threads import with_single_threaded_blas
 from .assembly import SingularMatrixError, block_matvec
 from .model import Model
 from .solver import (
@@ -892,6 +893,7 @@ def _repeated_limit(found, seen, monitor, scale_lam, scale_mon):
     return None
 
 
+@with_single_threaded_blas
 def solve_path(
     model: Model,
     *,

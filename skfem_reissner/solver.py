@@ -21,6 +21,7 @@ import numpy as np
 
 from . import _checks, fast_kernels
 from . import rotations as rot
+from ._threads import with_single_threaded_blas
 from .assembly import Assembler, SingularMatrixError, block_matvec
 from .beam_kernels import (
     closure_rank_loss,
@@ -1465,6 +1466,7 @@ def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> 
     return replace(settings or NewtonSettings(), **overrides)
 
 
+@with_single_threaded_blas
 def solve(
     model: Model,
     steps: int = 1,

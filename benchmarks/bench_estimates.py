@@ -34,14 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import bench_precision as bp  # the verification cases' model builders
 
-
-def _median(fn, repeats):
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)), out
+_median = bp._timed  # median wall time of repeated calls, and the last result
 
 
 def _winkler_model(n):

@@ -27,6 +27,7 @@ from skfem_reissner.beam_kernels import (
     lock_weight,
     skew_b,
 )
+from skfem_reissner.testing import _perturb_local  # the same perturbation as the compiled check
 
 __all__ = ["condense", "element_equations", "fd_element_tangent", "interior_point_kinematics",
            "interior_point_load"]
@@ -518,20 +519,6 @@ def interior_point_load(
         + xm * (TxT @ RaT @ dnu_ta)
     )
     return g, J
-
-
-def _perturb_local(state: dict, k: int, h: float) -> dict:
-    names = ["r_a", "q_a", "r_b", "q_b", "strain", "curvature", "force", "moment"]
-    out = {key: v.copy() for key, v in state.items()}
-    blk, c = divmod(k, 3)
-    name = names[blk]
-    if name.startswith("q"):
-        d = np.zeros_like(out["r_a"])
-        d[:, c] = h
-        out[name] = rot.multiply(rot.from_rotation_vector(d.T), out[name].T).T
-    else:
-        out[name][:, c] += h
-    return out
 
 
 def fd_element_tangent(geometry: ElementGeometry, C_N, C_M, state: dict,

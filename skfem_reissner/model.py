@@ -364,7 +364,8 @@ class Model:
                 f"({type(beam).__name__})")
         if id(beam) not in self._node_offset:
             raise _checks.InputError(
-                f"{method}: {what} {beam.label()} is not part of this model (Model(beams) "
+                f"{method}: {'' if what == 'beam' else what + ', '}{beam.label()} is not "
+                "part of this model (Model(beams) "
                 "lists its beams)")
 
     def _node(self, beam: Beam, where: Where, method: str) -> int:

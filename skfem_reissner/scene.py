@@ -1210,9 +1210,6 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
     if not _moves_something(model):
         raise rd.fail("loads", "the scene has no loads and no prescribed displacements or "
                                "rotations other than zero: nothing to solve")
-    if method == "arc-length" and model.distributed_loads:
-        raise rd.fail("solver.method", "arc-length path following does not take distributed "
-                                       "loads; use method = \"newton\"")
     # compile: pairs the interfaces, checks regions and mechanisms before solving
     from .solver import MechanismError, _Compiled, _mechanism_message
 

@@ -413,7 +413,7 @@ CASES = [
      _with_model(lambda m, b: m.interface(b, b, Linear(1.0))), VE, "same beam 'upper'"),
     ("interface beam not in the model",
      _with_model(lambda m, b: m.interface(b, _beam(name="stray"), Linear(1.0))), VE,
-     "beam_b beam 'stray' is not part of this model"),
+     "beam_b, beam 'stray' is not part of this model"),
     ("interface cutoff negative", _two_layers(cutoff=-1.0), VE, "cutoff"),
     ("interface cutoff zero", _two_layers(cutoff=0), VE, "cutoff"),
     ("interface cutoff nan", _two_layers(cutoff=NAN), VE, "cutoff"),

@@ -506,3 +506,27 @@ def test_mesh_driven_shear_scene_equals_generated_geometry(tmp_path):
                               for k in range(len(result.load_factors))])
     a, b = out.values()
     assert a.shape == b.shape == (31,) and np.abs(a - b).max() < 1e-8 * np.abs(a).max()
+
+
+def test_arc_length_scene_takes_distributed_loads(tmp_path):
+    # self-weight along the layer plus the tip force, followed by arc length: the
+    # path ends where Newton's load control ends (the same equilibrium)
+    path = _cantilever(tmp_path, fy=0.5, extra="")
+    path.write_text(path.read_text().replace("steps = 2", "") + """
+[[loads]]
+layer = "beam"
+distributed_force = [0, 1.0, 0]
+""")
+    arc = load_scene(path, ['solver.method="arc-length"', "solver.max_load_factor=1",
+                            "solver.initial_increment=0.2"])
+    assert len(arc.model.distributed_loads) == 1
+    path_result = _solve(arc)
+    assert path_result.converged, path_result.message
+    assert path_result.load_factors[-1] == pytest.approx(1.0)
+    newton = _solve(load_scene(path))
+    beam = newton.model.beams[0]
+    # both stop at the Newton tolerance on the same 8-element model: 1e-9 of the
+    # unit length is well above it and far below the tip deflection (~0.3)
+    gap = np.abs(path_result.positions(arc.model.beams[0]) - newton.positions(beam))
+    assert gap.max() < 1e-9
+    assert np.abs(newton.displacements(beam)[1, -1]) > 0.1

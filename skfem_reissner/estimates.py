@@ -57,11 +57,7 @@ def _interior_points(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
                      offsets: np.ndarray) -> dict[str, np.ndarray]:
     """Positions ``p`` (m, 3) and section rotations ``Rx`` (m, 3, 3) of interior
     points from their elements' own kinematics (the compiled point pass)."""
-    c = np.ascontiguousarray
-    st = type(state)(c(state.positions), c(state.quaternions), c(state.strains),
-                     c(state.curvatures), state.forces, state.moments)
-    return point_kinematics(geometry, c(ea, dtype=np.int64), st, c(elems, dtype=np.int64),
-                            c(xi, dtype=float), c(offsets, dtype=float), jacobian=False)
+    return point_kinematics(geometry, ea, state, elems, xi, offsets, jacobian=False)
 
 
 class EstimateNotAvailable(ValueError):

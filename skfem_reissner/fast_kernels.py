@@ -61,8 +61,12 @@ numba is a core dependency: without it the package does not import (an
 
 from __future__ import annotations
 
+import sys
+from functools import partial
+
 import numpy as np
 
+from ._parallel import run_chunks, run_tasks
 from .rotations import _SERIES
 
 __all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_solve",
@@ -70,7 +74,7 @@ __all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_
 
 try:
     import numba
-    from numba import njit, prange
+    from numba import njit
 except ImportError as err:  # pragma: no cover - depends on the environment
     raise ImportError(
         "skfem_reissner needs numba, a core dependency (its kernels are compiled): "
@@ -79,6 +83,43 @@ except ImportError as err:  # pragma: no cover - depends on the environment
 #: Kept for callers of earlier versions: numba is a core dependency, so the
 #: compiled kernels are always there.
 available = True
+
+#: The line printed (to stderr, once per process) when a kernel of the package
+#: starts compiling, that is when numba's on-disk cache does not have it yet.
+COMPILE_NOTICE = ("skfem_reissner: compiling its kernels for this machine and numba version "
+                  "(about a minute, once: later runs load them from numba's cache)")
+
+
+class _CompileNotice(numba.core.event.Listener):
+    """Prints :data:`COMPILE_NOTICE` at the first compilation of a kernel of
+    the package (numba's ``numba:compile`` event, which a cache hit does not
+    raise). ``enabled = False`` silences it."""
+
+    enabled = True
+    said = False
+
+    def on_start(self, event) -> None:
+        if self.said and _typed_done:
+            return
+        disp = event.data.get("dispatcher")
+        func = getattr(disp, "py_func", None)
+        if not getattr(func, "__module__", "").startswith(__name__.rpartition(".")[0]):
+            return
+        if any(disp is d for d, _ in _typed_pending):
+            # a helper typed from a caller outside the package (which raises
+            # no event first): it compiles for that caller's types, as numba
+            # would; compiling the helpers now would recurse into it
+            return
+        if not self.said and self.enabled:
+            type(self).said = True
+            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+        _compile_typed()
+
+    def on_end(self, event) -> None:
+        pass
+
+
+numba.core.event.register("numba:compile", _CompileNotice())
 
 
 # ---------------------------------------------------------------------------
@@ -106,6 +147,65 @@ def _tables():
 
 _JIT = {"cache": True, "fastmath": False, "nogil": True}
 _ZERO33 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+# The block helpers below take row and column offsets that their callers
+# write as constants. Called from compiled code, numba would compile one
+# version per combination of constants (it types them as literals): 20 of
+# ``_put`` and 18 of ``_get``, 15 s of a first run's compilation. Each is
+# compiled for its one signature instead, after which numba converts the
+# constants to int64. Lazily: when the first kernel of the package starts to
+# compile (see _CompileNotice), not at import, so that a run whose kernels all
+# come from numba's cache does not load the helpers as well.
+_f8 = numba.float64
+_MAT = _f8[:, ::1]
+_T3 = numba.types.UniTuple(_f8, 3)
+_T9 = numba.types.UniTuple(_f8, 9)
+_i8 = numba.int64
+_SIGNATURES = {
+    "_put": (_MAT, _i8, _i8, _T9),
+    "_put_col": (_MAT, _i8, _i8, _T3),
+    "_get_col": (_MAT, _i8, _i8),
+    "_get": (_MAT, _i8, _i8),
+    "_put_x": (_MAT, _i8, _T9, _T9, _T9, _T9),
+    "_lock_block": (_MAT, _i8, _T9, _T9),
+    "_lu_solve": (_MAT, _MAT, _MAT, _i8, _i8),
+}
+_typed_pending: list = []  # (dispatcher, signature) to compile before any kernel
+_typed_done = False
+
+
+def _compile_pending() -> None:
+    # in the order of definition: a helper's callees are fixed to their
+    # signatures before it compiles
+    while _typed_pending:
+        disp, sig = _typed_pending.pop(0)
+        disp.compile(sig)
+        disp.disable_compile()
+
+
+def _compile_typed() -> None:
+    """Compile the helpers of :func:`typed` for their signatures, once."""
+    global _typed_done
+    if not _typed_done:
+        _typed_done = True  # first: these compilations raise the compile event too
+        _compile_pending()
+
+
+def typed(signature: tuple, **options):
+    """``njit`` for one ``signature`` only, compiled when the first kernel of
+    the package compiles (later calls convert their arguments to it)."""
+    def decorate(func):
+        disp = njit(**options)(func)
+        _typed_pending.append((disp, signature))
+        if _typed_done:
+            _compile_pending()
+        return disp
+    return decorate
+
+
+def _typed(name: str, **options):
+    """:func:`typed` with the signature of block helper ``name``."""
+    return typed(_SIGNATURES[name], **options)
 
 
 # ---------------------------------------------------------------------------
@@ -356,7 +456,7 @@ def _tangent_second_derivative(phi, a, y, x, beta, a1, b1, a2, b2):
 # ---------------------------------------------------------------------------
 
 
-@njit(**_JIT)
+@_typed("_lu_solve", **_JIT)
 def _lu_solve(A, B, out, n, m):
     """Solve ``A X = B`` (n x n, n x m) by LU with partial pivoting.
 
@@ -390,7 +490,7 @@ def _lu_solve(A, B, out, n, m):
             out[i, j] = s / A[i, i]
 
 
-@njit(**_JIT)
+@_typed("_put", **_JIT)
 def _put(A, r0, c0, B):
     """``A[r0:r0+3, c0:c0+3] = B`` (B a 3x3 tuple)."""
     for i in range(3):
@@ -398,19 +498,19 @@ def _put(A, r0, c0, B):
             A[r0 + i, c0 + j] = B[3 * i + j]
 
 
-@njit(**_JIT)
+@_typed("_put_col", **_JIT)
 def _put_col(A, r0, j, v):
     A[r0, j] = v[0]
     A[r0 + 1, j] = v[1]
     A[r0 + 2, j] = v[2]
 
 
-@njit(**_JIT)
+@_typed("_get_col", **_JIT)
 def _get_col(A, r0, j):
     return (A[r0, j], A[r0 + 1, j], A[r0 + 2, j])
 
 
-@njit(**_JIT)
+@_typed("_get", **_JIT)
 def _get(A, r0, c0):
     """The 3x3 block ``A[r0:r0+3, c0:c0+3]`` as a tuple."""
     return (A[r0, c0], A[r0, c0 + 1], A[r0, c0 + 2],
@@ -418,7 +518,7 @@ def _get(A, r0, c0):
             A[r0 + 2, c0], A[r0 + 2, c0 + 1], A[r0 + 2, c0 + 2])
 
 
-@njit(**_JIT)
+@_typed("_put_x", **_JIT)
 def _put_x(X, c0, XG, Xk, XN, XM):
     """Column block ``c0`` of ``X`` from its four 3x3 row blocks."""
     _put(X, 0, c0, XG)
@@ -451,7 +551,7 @@ def _solve_col(RG, Rk, RN, RM, E1, E2, C12, AGG, AGK, AKG, AKK):
     return XG, Xk, XN, XM
 
 
-@njit(**_JIT)
+@_typed("_lock_block", **_JIT)
 def _lock_block(A, c0, S, P):
     """Rows 3:6 of column block ``c0`` of ``A``: ``W + P (S - W)`` (``W`` the block)."""
     W = _get(A, 3, c0)
@@ -964,19 +1064,6 @@ def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, 
                  fr, Z, Xw)
 
 
-@njit(parallel=True, **_JIT)
-def _element_loop_parallel(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                           compliance, g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f,
-                           dl_m, lam, rate, fr, Z, nchunks):
-    n = L.shape[0]
-    for c in prange(nchunks):
-        start = (n * c) // nchunks
-        stop = (n * (c + 1)) // nchunks
-        _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked,
-                      compliance, g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m,
-                      lam, rate, fr, Z, start, stop)
-
-
 _COEF, _XS = _tables()
 
 
@@ -1112,10 +1199,8 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
         parallel = n >= 256 and nthreads > 1
     tail = (g, K, f, X, _COEF, _XS, _band(), glob, *loads, lam, bool(rate), fr, Z)
     try:
-        if parallel and n > 0:
-            _element_loop_parallel(*args, locked, compliance, *tail, nthreads)
-        else:
-            _element_loop(*args, locked, compliance, *tail, 0, n)
+        run_chunks(_element_loop, n, nthreads if parallel else 1, *args, locked,
+                   compliance, *tail)
     except ZeroDivisionError as err:
         # a zero pivot (the dense solve of a locked element) or a half-turn
         # closure mismatch: reported like numpy.linalg.solve of the reference
@@ -1257,19 +1342,6 @@ def _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, le
         out[s] = 0.0
 
 
-@njit(parallel=True, **_JIT)
-def _band_assemble(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
-                   rights, mmax, k, ldab, nfree, out, nchunks):  # pragma: no cover - compiled
-    # chunk c owns the columns [c0, c1): it visits the elements that reach them
-    # (first column >= c0 - k, as no element spans more than k columns) and
-    # adds only the entries of its own columns, so the chunks never write to
-    # the same place
-    for c in prange(nchunks):
-        _band_chunk(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
-                    rights, mmax, k, ldab, out, (nfree * c) // nchunks,
-                    (nfree * (c + 1)) // nchunks)
-
-
 def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray],
                   locs: tuple, mats: tuple, k: int, ldab: int, out: np.ndarray,
                   parallel: bool | None = None, factors: tuple | None = None) -> np.ndarray:
@@ -1329,8 +1401,12 @@ def band_assemble(schedule: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray
     nthreads = numba.get_num_threads()
     if parallel is None:
         parallel = nthreads > 1 and nfree >= 2000
-    _band_assemble(*schedule, locs, mats, kinds, lefts, rights, mmax, k, ldab, nfree, out,
-                   nthreads if parallel else 1)
+    # chunk c owns the columns [c0, c1): it visits the elements that reach them
+    # (first column >= c0 - k, as no element spans more than k columns) and
+    # adds only the entries of its own columns, so the chunks never write to
+    # the same place
+    run_chunks(_band_chunk, nfree, nthreads if parallel else 1, *schedule, locs, mats, kinds,
+               lefts, rights, mmax, k, ldab, out)
     return out
 
 
@@ -1894,30 +1970,6 @@ def _sweep_back(k, nsteps, nlim, b, W, nw, U, uptr, uext):  # pragma: no cover -
                 xs[i] -= uc[i] * xj
 
 
-@njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
-def _sweep_factor_two(sa, sb, locs_a, locs_b, mats, kinds, lefts, rights, mmax, k, nsteps,
-                      nlim, ba, bb, tau, W, nw, U, uptr, uext, env_a, env_b, g0, absorbs,
-                      absorb, info):  # pragma: no cover
-    for c in prange(2):
-        if c == 0:
-            info[0] = _sweep_factor(sa[0], sa[1], sa[2], sa[3], locs_a, mats, kinds, lefts,
-                                    rights, mmax, k, nsteps[0], nlim[0], True, ba, tau, W[0],
-                                    nw, U[0], uptr[0], uext[0], env_a, g0, absorbs, absorb)
-        else:
-            info[1] = _sweep_factor(sb[0], sb[1], sb[2], sb[3], locs_b, mats, kinds, lefts,
-                                    rights, mmax, k, nsteps[1], nlim[1], False, bb, tau, W[1],
-                                    nw, U[1], uptr[1], uext[1], env_b, g0, absorbs, absorb)
-
-
-@njit(parallel=True, cache=True, nogil=True, boundscheck=False, error_model="numpy")
-def _sweep_back_two(k, nsteps, nlim, ba, bb, W, nw, U, uptr, uext):  # pragma: no cover
-    for c in prange(2):
-        if c == 0:
-            _sweep_back(k, nsteps[0], nlim[0], ba, W[0], nw, U[0], uptr[0], uext[0])
-        else:
-            _sweep_back(k, nsteps[1], nlim[1], bb, W[1], nw, U[1], uptr[1], uext[1])
-
-
 def _absorb_arguments(absorb: tuple | None, locs: tuple, kinds: np.ndarray):
     """``(g0, absorbs, arrays)`` of the kernels for ``absorb`` of
     :func:`band_sweep_solve` (checked), or the arguments that absorb nothing."""
@@ -2130,12 +2182,15 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
         U = _work(work, "u2", (2, (2 * k + 1) * int(nsteps.max())))
         uptr = _work(work, "uptr2", (2, int(nsteps.max()) + 1), np.int64)
         uext = _work(work, "uext2", (2, int(nlim.max())), np.int64)
-        info = np.zeros(2, dtype=np.int64)
-        _sweep_factor_two(tuple(schedule), tuple(sched_b), tuple(locs), tuple(locs_b), mats,
-                          kinds, lefts, rights, mmax, k, nsteps, nlim, ba, bb, float(tau), W,
-                          nw, U, uptr, uext, _envelope(schedule, n, work, "env"),
-                          _envelope(sched_b, n, work, "env_reverse"), g0, absorbs,
-                          absorb_arrays, info)
+        env_a = _envelope(schedule, n, work, "env")
+        env_b = _envelope(sched_b, n, work, "env_reverse")
+        ends = ((schedule, locs, ba, env_a), (sched_b, locs_b, bb, env_b))
+        # both ends at once, on two threads (the kernels release the GIL)
+        info = np.array(run_tasks(*(
+            partial(_sweep_factor, *sched, tuple(lc), mats, kinds, lefts, rights, mmax, k,
+                    int(nsteps[e]), int(nlim[e]), e == 0, b, float(tau), W[e], nw, U[e],
+                    uptr[e], uext[e], env, g0, absorbs, absorb_arrays)
+            for e, (sched, lc, b, env) in enumerate(ends))), dtype=np.int64)
         if np.all(info <= 0):  # else an exactly zero pivot: the one-ended sweep reports it
             # the columns each end eliminated; the rest [lo, hi) is solved densely:
             # the separator, and the columns where an end stopped before it
@@ -2164,7 +2219,9 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
             if xs is not None and np.all(np.isfinite(xs)):
                 ba[:, lo:] = xs[:, : s + w - lo]
                 bb[:, n - 1 - d[s - lo :]] = xs[:, s - lo :]
-                _sweep_back_two(k, done, nlim, ba, bb, W, nw, U, uptr, uext)
+                run_tasks(*(partial(_sweep_back, k, int(done[e]), int(nlim[e]), b, W[e], nw,
+                                    U[e], uptr[e], uext[e])
+                            for e, b in enumerate((ba, bb))))
                 out = np.empty((nrhs, n))
                 out[:, :lo] = ba[:, :lo]
                 out[:, lo:hi] = xs

@@ -20,12 +20,13 @@ The bond points move with the end points of their elements (see
 (with the points' forces spread on them), and :func:`interpolate_rows`
 forms the points' rows of the pair blocks from those of the end points.
 
-Each pass is one compiled loop, split into chunks over the two threads, that
-writes into arrays kept between iterations. They compute what the numpy
+Each pass is one compiled loop, run in chunks on threads
+(:func:`~skfem_reissner._parallel.run_chunks`), that writes into arrays kept
+between iterations. They compute what the numpy
 oracle of the tests (``tests/numpy_interfaces.py``) computes, to round-off
 (the tests compare both). The derivatives of a point are formed where they
 are used, from its kinematics, not read from a stored ``Jp``. The 3 x 3 helpers are those of
-:mod:`~skfem_reissner.fast_kernels`, inlined so that they compile with fused
+:mod:`~skfem_reissner.fast_kernels`, copied so that they compile with fused
 multiply-adds; the per-element projection works on 3 x 3 blocks.
 """
 
@@ -33,9 +34,11 @@ from __future__ import annotations
 
 import types
 
+import numba
 import numpy as np
 
 from . import fast_kernels
+from ._parallel import run_chunks, threads
 from .assembly import FactoredBlocks
 from .fast_kernels import (
     _COEF,
@@ -44,7 +47,6 @@ from .fast_kernels import (
     _ZERO33,
     _coefficients,
     njit,
-    prange,
 )
 
 __all__ = ["element_terms", "interpolate_rows", "pair_rows", "pair_terms", "point_kinematics"]
@@ -57,34 +59,39 @@ __all__ = ["element_terms", "interpolate_rows", "pair_rows", "pair_terms", "poin
 # (see _finite), which the solver takes as a failed iteration (it cuts the step)
 _JITC = dict(_JIT, fastmath={"contract"}, error_model="numpy")
 
-# The 3-vector and 3 x 3 tuple helpers of fast_kernels, inlined into the
-# passes (numba IR) so that they are compiled with the passes' flags: called
-# as compiled functions they keep their own (no contraction), and their
+# The 3-vector and 3 x 3 tuple helpers of fast_kernels, copied to compile
+# with the passes' flags: with the element kernel's (no contraction) their
 # products and sums stay apart (measured: the per-element projection takes
-# twice as long). Each is rebuilt on a namespace where the helpers it calls
-# are the inlined ones too. The element kernel keeps its own flags. The larger
-# routines of the per-element pass (_sub_load_tangent, _end_force, _pair_rows,
-# _project) are functions of their own: inlined as well into the parallel
-# loop, they made the first compilation of a bonded model take 2.5 times as
-# long (93 s against 40 s) for no measurable gain.
+# twice as long). Each copy is rebuilt on a namespace where the helpers it
+# calls are the copies too. The copies are functions of their own, which LLVM
+# inlines into the passes with their flags; inlined into numba's IR instead
+# (``inline="always"``), they were typed again at every call, and the
+# interface passes of a first run compiled 2.5 times as long (the shear test:
+# 26 s against 10 s for the per-element pass with its callees).
 _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
             "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
             "_tangent_derivative", "_tangent_second_derivative", "_get")
 
 
-def _inlined(names: tuple[str, ...], inline: str = "always") -> dict:
+def _copies(names: tuple[str, ...]) -> dict:
     """Copies of the helpers ``names`` of fast_kernels compiled with the
-    passes' flags (contracting, numpy's error model), inlined by default."""
+    passes' flags (contracting, numpy's error model)."""
     ns = dict(vars(fast_kernels))
     out = {}
     for name in names:
         f = getattr(fast_kernels, name).py_func
         g = types.FunctionType(f.__code__, ns, name, f.__defaults__, f.__closure__)
-        out[name] = ns[name] = njit(inline=inline, **_JITC)(g)
+        # a name of its own for numba's on-disk cache, which keys a function by
+        # file, name and line, not by its flags: under the original's name each
+        # copy would load the other's compiled code
+        g.__qualname__ = f"{name}_contracting"
+        sig = fast_kernels._SIGNATURES.get(name)
+        jit = fast_kernels.typed(sig, **_JITC) if sig else njit(**_JITC)
+        out[name] = ns[name] = jit(g)
     return out
 
 
-_h = _inlined(_HELPERS)
+_h = _copies(_HELPERS)
 _closure_mismatch, _cross, _get, _madd, _mm = (_h["_closure_mismatch"], _h["_cross"],
                                                _h["_get"], _h["_madd"], _h["_mm"])
 _msc, _msub, _mtv, _mv, _skew, _spin = (_h["_msc"], _h["_msub"], _h["_mtv"], _h["_mv"],
@@ -94,20 +101,17 @@ _tangent_second_derivative = _h["_tangent_second_derivative"]
 _to_matrix, _tr, _vadd, _vneg, _vsub = (_h["_to_matrix"], _h["_tr"], _h["_vadd"],
                                         _h["_vneg"], _h["_vsub"])
 # the dense solve of the end-force correction (a zero pivot gives inf / nan)
-_lu_solve = _inlined(("_lu_solve",), inline="never")["_lu_solve"]
+_lu_solve = _copies(("_lu_solve",))["_lu_solve"]
 del _h
 
 # smallest singular value of T(phi) below which the closure blocks are solved
 # by LU instead of their closed-form inverses (beam_kernels.closure_rank_loss)
 _RANK_TOL = 1e-6
 
-def _threads() -> int:
-    return fast_kernels.numba.get_num_threads()
-
 
 def _chunks(n: int) -> int:
     """Number of chunks for a loop of ``n`` items (one when small)."""
-    return _threads() if n >= 500 else 1
+    return threads() if n >= 500 else 1
 
 
 def _finite(what: str, *arrays: np.ndarray) -> None:
@@ -167,69 +171,67 @@ def _put3(A, B):
             A[i, j] = B[3 * i + j]
 
 
-@njit(parallel=True, **_JITC)
+@njit(**_JITC)
 def _kinematics_loop(elems, xi, offsets, L, K0, cho, glob, ea, r, q, strains, curvatures, coef,
                      xs, p, Rx, Jp, x_out, phix_out, a_out, Ra_out, Dx_out, ps_out, RTx_out,
-                     cf_out, with_jp, frames, nchunks):  # pragma: no cover - compiled
-    m = elems.shape[0]
-    for c in prange(nchunks):
-        for n in range((m * c) // nchunks, (m * (c + 1)) // nchunks):
-            e = elems[n]
-            node = ea[e]
-            x = xi[n] * L[e]
-            phix, a = _rotation_and_chord(e, x, K0, cho, strains, curvatures)
-            if glob[e]:
-                # global-basis strain: p = r_a + x gamma + x R_a T_x (E1 + c) + R_x s
-                a = (1.0 + cho[e, 0], cho[e, 1], cho[e, 2])
-            th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
-            sinc, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
-            cf = cf_out[n]
-            cf[0], cf[1], cf[2], cf[3], cf[4], cf[5] = alpha, beta, a1, b1, a2, b2
-            cf[6] = sinc
-            Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
-            Tx = _spin(sinc, alpha, beta, phix)
-            # D_x only where it is kept or used (the interfaces form it again)
-            Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1) if frames or with_jp \
-                else _ZERO33
-            Ex = _spin(1.0 - alpha * th2, sinc, alpha, phix)
-            R = _mm(Ra, Ex)
-            s = (offsets[n, 0], offsets[n, 1], offsets[n, 2])
-            ps = _mv(R, s)
-            RTx = _mm(Ra, Tx)
-            wx = _mv(RTx, a)
-            arm = (x * wx[0] + ps[0], x * wx[1] + ps[1], x * wx[2] + ps[2])
+                     cf_out, with_jp, frames, start, stop):  # pragma: no cover - compiled
+    for n in range(start, stop):
+        e = elems[n]
+        node = ea[e]
+        x = xi[n] * L[e]
+        phix, a = _rotation_and_chord(e, x, K0, cho, strains, curvatures)
+        if glob[e]:
+            # global-basis strain: p = r_a + x gamma + x R_a T_x (E1 + c) + R_x s
+            a = (1.0 + cho[e, 0], cho[e, 1], cho[e, 2])
+        th2 = phix[0] * phix[0] + phix[1] * phix[1] + phix[2] * phix[2]
+        sinc, _h, alpha, beta, a1, b1, a2, b2, _g = _coefficients(th2, coef, xs)
+        cf = cf_out[n]
+        cf[0], cf[1], cf[2], cf[3], cf[4], cf[5] = alpha, beta, a1, b1, a2, b2
+        cf[6] = sinc
+        Ra = _to_matrix((q[0, node], q[1, node], q[2, node], q[3, node]))
+        Tx = _spin(sinc, alpha, beta, phix)
+        # D_x only where it is kept or used (the interfaces form it again)
+        Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1) if frames or with_jp \
+            else _ZERO33
+        Ex = _spin(1.0 - alpha * th2, sinc, alpha, phix)
+        R = _mm(Ra, Ex)
+        s = (offsets[n, 0], offsets[n, 1], offsets[n, 2])
+        ps = _mv(R, s)
+        RTx = _mm(Ra, Tx)
+        wx = _mv(RTx, a)
+        arm = (x * wx[0] + ps[0], x * wx[1] + ps[1], x * wx[2] + ps[2])
+        for i in range(3):
+            p[n, i] = r[i, node] + arm[i]
+        if glob[e]:
             for i in range(3):
-                p[n, i] = r[i, node] + arm[i]
-            if glob[e]:
-                for i in range(3):
-                    p[n, i] += x * strains[i, e]
-            x_out[n] = x
-            for i in range(3):
-                phix_out[n, i] = phix[i]
-                a_out[n, i] = a[i]
-                ps_out[n, i] = ps[i]
-            if frames:
-                _put3(Rx[n], R)
-                _put3(Ra_out[n], Ra)
-                _put3(Dx_out[n], Dx)
-                _put3(RTx_out[n], RTx)
-            if not with_jp:
-                continue
-            # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
-            J = Jp[n]  # its columns r_a (I) and r_b, theta_b (0) are set once
-            Sarm = _skew(arm)
-            RaD = _mm(Ra, Dx)
-            Sps_RTx = _mm(_skew(ps), RTx)
-            x2 = x * x
+                p[n, i] += x * strains[i, e]
+        x_out[n] = x
+        for i in range(3):
+            phix_out[n, i] = phix[i]
+            a_out[n, i] = a[i]
+            ps_out[n, i] = ps[i]
+        if frames:
+            _put3(Rx[n], R)
+            _put3(Ra_out[n], Ra)
+            _put3(Dx_out[n], Dx)
+            _put3(RTx_out[n], RTx)
+        if not with_jp:
+            continue
+        # dp / d(r_a, theta_a, r_b, theta_b, Gamma, kappa)
+        J = Jp[n]  # its columns r_a (I) and r_b, theta_b (0) are set once
+        Sarm = _skew(arm)
+        RaD = _mm(Ra, Dx)
+        Sps_RTx = _mm(_skew(ps), RTx)
+        x2 = x * x
+        for i in range(3):
+            for j in range(3):
+                J[i, 3 + j] = -Sarm[3 * i + j]
+                J[i, 12 + j] = x * RTx[3 * i + j]
+                J[i, 15 + j] = x2 * RaD[3 * i + j] - x * Sps_RTx[3 * i + j]
+        if glob[e]:
             for i in range(3):
                 for j in range(3):
-                    J[i, 3 + j] = -Sarm[3 * i + j]
-                    J[i, 12 + j] = x * RTx[3 * i + j]
-                    J[i, 15 + j] = x2 * RaD[3 * i + j] - x * Sps_RTx[3 * i + j]
-            if glob[e]:
-                for i in range(3):
-                    for j in range(3):
-                        J[i, 12 + j] = x if i == j else 0.0
+                    J[i, 12 + j] = x if i == j else 0.0
 
 
 def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
@@ -304,11 +306,16 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     mats = [out[name] if frames else np.zeros((1, 3, 3)) for name in names]
     Jp = _jp_buffer(store, m) if jacobian else np.zeros((1, 3, 18))
     glob = np.ascontiguousarray(geometry.strain_is_global(), dtype=np.bool_)
-    _kinematics_loop(
-        elems, xi, offsets, geometry.length, geometry.curvature, geometry.chord_offset, glob, ea,
-        state.positions, state.quaternions, state.strains, state.curvatures, _COEF, _XS,
+    # one type per argument whoever calls (numba compiles a version per
+    # combination of dtypes and memory layouts: 13 s for each one more)
+    c = np.ascontiguousarray
+    run_chunks(
+        _kinematics_loop, m, _chunks(m), c(elems, dtype=np.int64), c(xi, dtype=float), c(offsets, dtype=float),
+        geometry.length, geometry.curvature, geometry.chord_offset, glob, c(ea, dtype=np.int64),
+        c(state.positions, dtype=float), c(state.quaternions, dtype=float),
+        c(state.strains, dtype=float), c(state.curvatures, dtype=float), _COEF, _XS,
         out["p"], mats[0], Jp, out["x"], out["phix"], out["a"], mats[1], mats[2], out["ps"],
-        mats[3], out["coefficients"], jacobian, frames, _chunks(m))
+        mats[3], out["coefficients"], jacobian, frames)
     _finite("point kinematics", out["p"], out["coefficients"])
     if jacobian:
         out["Jp"] = Jp
@@ -385,7 +392,8 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force,
         v[3 + i] += x2 * vk[i] + xn * vn[i]
 
 
-@njit(inline="always", **_JITC)
+@fast_kernels.typed((fast_kernels._MAT, numba.int64, numba.int64, numba.float64,
+                     fast_kernels._T9), **_JITC)
 def _add3(Q, r0, c0, s, B):
     """``Q[r0:r0+3, c0:c0+3] += s * B`` (B a 3x3 tuple)."""
     for i in range(3):
@@ -609,45 +617,43 @@ def _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
         cp[n, i] = -c[i]
 
 
-@njit(parallel=True, **_JITC)
+@njit(**_JITC)
 def _element_loop(uel, ptr, order, x, phix, a, ps, cf, force, L, K0, cho, ea, eb, q, strains,
                   curvatures, X, coef, xs, K, cel, mu_out, rows, left, cp, point_pair,
-                  point_slot, m, nchunks):  # pragma: no cover - compiled
-    k = uel.shape[0]
-    for c in prange(nchunks):
-        Q = np.empty((12, 12))
-        Bs = np.empty((6, 6))
-        rhs = np.empty((6, 1))
-        mu = np.empty((6, 1))
-        v = np.empty(6)
-        for kk in range((k * c) // nchunks, (k * (c + 1)) // nchunks):
-            e = uel[kk]
-            Xe = X[e]
-            for i in range(12):
-                for j in range(12):
-                    Q[i, j] = 0.0
-            for i in range(6):
-                v[i] = 0.0
-            na = ea[e]
-            Ran = _to_matrix((q[0, na], q[1, na], q[2, na], q[3, na]))
-            for t in range(ptr[kk], ptr[kk + 1]):
-                n = order[t]
-                # T_x and D_x of the point (what point_kinematics forms) from its
-                # phix, a and coefficients
-                phi = (phix[n, 0], phix[n, 1], phix[n, 2])
-                alpha, beta = cf[n, 0], cf[n, 1]
-                RTn = _mm(Ran, _spin(cf[n, 6], alpha, beta, phi))
-                RD = _mm(Ran, _tangent_derivative(phi, (a[n, 0], a[n, 1], a[n, 2]), alpha,
-                                                  beta, cf[n, 2], cf[n, 3]))
-                arm = _point_arm(n, x, a, ps, RTn)
-                _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force, cf)
-                if rows:
-                    _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
-                               m)
-            # Q = -d(P^T f) - G(mu): the element's share of the point forces
-            _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
-                       rhs, mu, mu_out[kk])
-            _project(Q, Xe, K[e], cel[kk])
+                  point_slot, m, start, stop):  # pragma: no cover - compiled
+    Q = np.empty((12, 12))
+    Bs = np.empty((6, 6))
+    rhs = np.empty((6, 1))
+    mu = np.empty((6, 1))
+    v = np.empty(6)
+    for kk in range(start, stop):
+        e = uel[kk]
+        Xe = X[e]
+        for i in range(12):
+            for j in range(12):
+                Q[i, j] = 0.0
+        for i in range(6):
+            v[i] = 0.0
+        na = ea[e]
+        Ran = _to_matrix((q[0, na], q[1, na], q[2, na], q[3, na]))
+        for t in range(ptr[kk], ptr[kk + 1]):
+            n = order[t]
+            # T_x and D_x of the point (what point_kinematics forms) from its
+            # phix, a and coefficients
+            phi = (phix[n, 0], phix[n, 1], phix[n, 2])
+            alpha, beta = cf[n, 0], cf[n, 1]
+            RTn = _mm(Ran, _spin(cf[n, 6], alpha, beta, phi))
+            RD = _mm(Ran, _tangent_derivative(phi, (a[n, 0], a[n, 1], a[n, 2]), alpha,
+                                              beta, cf[n, 2], cf[n, 3]))
+            arm = _point_arm(n, x, a, ps, RTn)
+            _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force, cf)
+            if rows:
+                _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
+                           m)
+        # Q = -d(P^T f) - G(mu): the element's share of the point forces
+        _end_force(Q, e, L, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs, Bs,
+                   rhs, mu, mu_out[kk])
+        _project(Q, Xe, K[e], cel[kk])
 
 
 def pair_rows(ptr: np.ndarray, order: np.ndarray, two_sided: bool,
@@ -703,21 +709,19 @@ def pair_rows(ptr: np.ndarray, order: np.ndarray, two_sided: bool,
             "point_pair": store["point_pair"], "point_slot": store["point_slot"]}
 
 
-@njit(parallel=True, **_JITC)
+@njit(**_JITC)
 def _interpolate_rows_loop(end_left, end_cp, first, c, m, point_pair, point_slot, left, cp,
-                           nchunks):  # pragma: no cover - compiled
-    npts = first.shape[0]
-    for ch in prange(nchunks):
-        for n in range((npts * ch) // nchunks, (npts * (ch + 1)) // nchunks):
-            v = first[n]
-            t = c[n]
-            s = 1.0 - t
-            k, r0, c0, sg = _pair_slot(n, m, point_pair, point_slot)
-            row = left[k]
-            for i in range(3):
-                for j in range(12):
-                    row[r0 + i, c0 + j] = sg * (s * end_left[v, i, j] + t * end_left[v + 1, i, j])
-                cp[n, i] = s * end_cp[v, i] + t * end_cp[v + 1, i]
+                           start, stop):  # pragma: no cover - compiled
+    for n in range(start, stop):
+        v = first[n]
+        t = c[n]
+        s = 1.0 - t
+        k, r0, c0, sg = _pair_slot(n, m, point_pair, point_slot)
+        row = left[k]
+        for i in range(3):
+            for j in range(12):
+                row[r0 + i, c0 + j] = sg * (s * end_left[v, i, j] + t * end_left[v + 1, i, j])
+            cp[n, i] = s * end_cp[v, i] + t * end_cp[v + 1, i]
 
 
 def interpolate_rows(ends: dict, rows: dict, first: np.ndarray, c: np.ndarray, m: int) -> None:
@@ -755,9 +759,10 @@ def interpolate_rows(ends: dict, rows: dict, first: np.ndarray, c: np.ndarray, m
     >>> float(rows["left"][0, 0, 0]), float(rows["cp"][0, 0])
     (1.5, 1.5)
     """
-    _interpolate_rows_loop(ends["left"], ends["cp"], np.ascontiguousarray(first, dtype=np.int64),
-                           np.ascontiguousarray(c, dtype=float), m, rows["point_pair"],
-                           rows["point_slot"], rows["left"], rows["cp"], _chunks(first.shape[0]))
+    npts = first.shape[0]
+    run_chunks(_interpolate_rows_loop, npts, _chunks(npts), ends["left"], ends["cp"],
+               np.ascontiguousarray(first, dtype=np.int64), np.ascontiguousarray(c, dtype=float),
+               m, rows["point_pair"], rows["point_slot"], rows["left"], rows["cp"])
 
 
 def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarray,
@@ -828,11 +833,11 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
     else:
         left, cp, pp, sl = rows["left"], rows["cp"], rows["point_pair"], rows["point_slot"]
         m = pp.shape[0]
-    _element_loop(uel, ptr, order, kin["x"], kin["phix"], kin["a"], kin["ps"],
-                  kin["coefficients"], np.ascontiguousarray(force),
-                  geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
-                  state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
-                  K, cel, mu, rows is not None, left, cp, pp, sl, m, _chunks(k))
+    run_chunks(_element_loop, k, _chunks(k), uel, ptr, order, kin["x"], kin["phix"], kin["a"],
+               kin["ps"], kin["coefficients"], np.ascontiguousarray(force),
+               geometry.length, geometry.curvature, geometry.chord_offset, ea, eb,
+               state.quaternions, state.strains, state.curvatures, X, _COEF, _XS,
+               K, cel, mu, rows is not None, left, cp, pp, sl, m)
     _finite("end-force correction", cel, mu)
     return cel, mu
 
@@ -842,65 +847,63 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 # ---------------------------------------------------------------------------
 
 
-@njit(parallel=True, **_JITC)
+@njit(**_JITC)
 def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left, cp,
-               right, middle, res, const, nchunks):  # pragma: no cover - compiled
+               right, middle, res, const, start, stop):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
-    npairs = ptr.shape[0] - 1
-    for c in prange(nchunks):
-        dd = np.empty(3)
-        rhs = np.empty(3)
-        for q in range((npairs * c) // nchunks, (npairs * (c + 1)) // nchunks):
-            # the rows Pc of the pair's points (from the per-element pass), and
-            # D of each point (global frame: the block is Pc^T D Pc) or DP
-            # (interface frame: D Pc - [Cth St, 0]; the block is left^T right)
-            PcS = left[q]
-            for i in range(nc):
-                res[q, i] = 0.0
-                const[q, i] = 0.0
-            for t in range(ptr[q], ptr[q + 1]):
-                n = order[t]
-                Pc = PcS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
-                for i in range(3):  # Delta varies by -Pc dx + dd
-                    dd[i] = cp[n + m, i] - cp[n, i] if two_sided else -cp[n, i]
+    dd = np.empty(3)
+    rhs = np.empty(3)
+    for q in range(start, stop):
+        # the rows Pc of the pair's points (from the per-element pass), and
+        # D of each point (global frame: the block is Pc^T D Pc) or DP
+        # (interface frame: D Pc - [Cth St, 0]; the block is left^T right)
+        PcS = left[q]
+        for i in range(nc):
+            res[q, i] = 0.0
+            const[q, i] = 0.0
+        for t in range(ptr[q], ptr[q + 1]):
+            n = order[t]
+            Pc = PcS[3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
+            for i in range(3):  # Delta varies by -Pc dx + dd
+                dd[i] = cp[n + m, i] - cp[n, i] if two_sided else -cp[n, i]
+            for i in range(3):
+                rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
+            if not local:
+                Mq = middle[q, t - ptr[q]]
                 for i in range(3):
-                    rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
-                if not local:
-                    Mq = middle[q, t - ptr[q]]
-                    for i in range(3):
-                        for j in range(3):
-                            Mq[i, j] = D[n, i, j]
-                else:
-                    DP = right[q, 3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
-                    for i in range(3):
-                        for j in range(nc):
-                            DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
-                                + D[n, i, 2] * Pc[2, j]
-                    e = elems[n]
-                    for i in range(3):
-                        # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
-                        for j in range(12):
-                            acc = 0.0
-                            for r in range(3):
-                                st = 0.0
-                                for s in range(3):
-                                    st -= RxT[n, r, s] * X[e, 3 + s, j]
-                                if j == 3 + r:
-                                    st += 1.0
-                                acc += Cth[n, i, r] * st
-                            DP[i, j] -= acc
+                    for j in range(3):
+                        Mq[i, j] = D[n, i, j]
+            else:
+                DP = right[q, 3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
+                for i in range(3):
+                    for j in range(nc):
+                        DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
+                            + D[n, i, 2] * Pc[2, j]
+                e = elems[n]
+                for i in range(3):
+                    # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
+                    for j in range(12):
                         acc = 0.0
                         for r in range(3):
-                            ct = 0.0
+                            st = 0.0
                             for s in range(3):
-                                ct -= RxT[n, r, s] * X[e, 3 + s, 12]
-                            acc += Cth[n, i, r] * ct
-                        rhs[i] += acc
-                f0, f1, f2 = fA[n, 0], fA[n, 1], fA[n, 2]
-                for i in range(nc):
-                    p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
-                    res[q, i] -= p0 * f0 + p1 * f1 + p2 * f2
-                    const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
+                                st -= RxT[n, r, s] * X[e, 3 + s, j]
+                            if j == 3 + r:
+                                st += 1.0
+                            acc += Cth[n, i, r] * st
+                        DP[i, j] -= acc
+                    acc = 0.0
+                    for r in range(3):
+                        ct = 0.0
+                        for s in range(3):
+                            ct -= RxT[n, r, s] * X[e, 3 + s, 12]
+                        acc += Cth[n, i, r] * ct
+                    rhs[i] += acc
+            f0, f1, f2 = fA[n, 0], fA[n, 1], fA[n, 2]
+            for i in range(nc):
+                p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
+                res[q, i] -= p0 * f0 + p1 * f1 + p2 * f2
+                const[q, i] -= p0 * rhs[0] + p1 * rhs[1] + p2 * rhs[2]
 
 
 def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
@@ -992,9 +995,10 @@ def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: 
     const = _buffer(store, "const", (npairs, nc))
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
-    _pair_loop(X, elems, m, two_sided, np.ascontiguousarray(D), np.ascontiguousarray(fA),
-               local, np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left,
-               rows["cp"], right, middle, res, const, _chunks(npairs))
+    run_chunks(_pair_loop, npairs, _chunks(npairs), X, elems, m, two_sided,
+               np.ascontiguousarray(D), np.ascontiguousarray(fA), local,
+               np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left,
+               rows["cp"], right, middle, res, const)
     _finite("pair residual", res, const)
     if local:
         return FactoredBlocks(left, right), res, const

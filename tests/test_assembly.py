@@ -111,6 +111,7 @@ def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
     band, bit for bit, as one sweep: every entry gets the same additions in
     the same order."""
     from skfem_reissner import fast_kernels
+    from skfem_reissner._parallel import run_chunks
 
     if not fast_kernels.available:
         pytest.skip("numba is not installed")
@@ -123,9 +124,8 @@ def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
                                      np.full(asm._nslots + 1, np.nan), parallel=False)
     split = np.full(asm._nslots + 1, np.nan)
     dummy = np.zeros((1, 1, 1))
-    fast_kernels._band_assemble(*asm._schedule, asm._locs, mats, np.zeros(2, dtype=np.int64),
-                                (dummy, dummy), (dummy, dummy), 24, k, ldab, asm.nfree, split,
-                                nchunks)
+    run_chunks(fast_kernels._band_chunk, asm.nfree, nchunks, *asm._schedule, asm._locs, mats,
+               np.zeros(2, dtype=np.int64), (dummy, dummy), (dummy, dummy), 24, k, ldab, split)
     assert np.array_equal(one[:-1], split[:-1])
 
 

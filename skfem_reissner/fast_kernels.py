@@ -61,7 +61,6 @@ numba is a core dependency: without it the package does not import (an
 
 from __future__ import annotations
 
-import sys
 from functools import partial
 
 import numpy as np
@@ -84,36 +83,27 @@ except ImportError as err:  # pragma: no cover - depends on the environment
 #: compiled kernels are always there.
 available = True
 
-#: The line printed (to stderr, once per process) when a kernel of the package
-#: starts compiling, that is when numba's on-disk cache does not have it yet.
-COMPILE_NOTICE = ("skfem_reissner: compiling its kernels for this machine and numba version "
-                  "(about a minute, once: later runs load them from numba's cache)")
-
-
 class _CompileNotice(numba.core.event.Listener):
-    """Prints :data:`COMPILE_NOTICE` at the first compilation of a kernel of
-    the package (numba's ``numba:compile`` event, which a cache hit does not
-    raise). ``enabled = False`` silences it."""
-
-    enabled = True
-    said = False
+    """At the first compilation of a kernel of the package (numba's
+    ``numba:compile`` event, which a cache hit does not raise): the notice of
+    :func:`skfem_reissner.progress.announce_compilation`, unless that said it
+    already; and at the first of each module, its helpers of :func:`typed`."""
 
     def on_start(self, event) -> None:
-        if self.said and _typed_done:
-            return
         disp = event.data.get("dispatcher")
         func = getattr(disp, "py_func", None)
         if not getattr(func, "__module__", "").startswith(__name__.rpartition(".")[0]):
             return
-        if any(disp is d for d, _ in _typed_pending):
+        if any(disp is d for pending in _typed_pending.values() for d, _ in pending):
             # a helper typed from a caller outside the package (which raises
             # no event first): it compiles for that caller's types, as numba
             # would; compiling the helpers now would recurse into it
             return
-        if not self.said and self.enabled:
-            type(self).said = True
-            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
-        _compile_typed()
+        from .progress import _compiling
+
+        _compiling()
+        if func.__module__ not in _typed_started:
+            _compile_typed(func.__module__)
 
     def on_end(self, event) -> None:
         pass
@@ -153,9 +143,10 @@ _ZERO33 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 # version per combination of constants (it types them as literals): 20 of
 # ``_put`` and 18 of ``_get``, 15 s of a first run's compilation. Each is
 # compiled for its one signature instead, after which numba converts the
-# constants to int64. Lazily: when the first kernel of the package starts to
+# constants to int64. Lazily: when the first kernel of their module starts to
 # compile (see _CompileNotice), not at import, so that a run whose kernels all
-# come from numba's cache does not load the helpers as well.
+# come from numba's cache does not load the helpers as well, and a model
+# without interfaces does not compile the interface passes' copies.
 _f8 = numba.float64
 _MAT = _f8[:, ::1]
 _T3 = numba.types.UniTuple(_f8, 3)
@@ -170,35 +161,34 @@ _SIGNATURES = {
     "_lock_block": (_MAT, _i8, _T9, _T9),
     "_lu_solve": (_MAT, _MAT, _MAT, _i8, _i8),
 }
-_typed_pending: list = []  # (dispatcher, signature) to compile before any kernel
-_typed_done = False
+# per module of the package: (dispatcher, signature) to compile before the
+# first kernel of that module (or of a module that uses it) compiles
+_typed_pending: dict[str, list] = {}
+_typed_started: set[str] = set()
 
 
-def _compile_pending() -> None:
-    # in the order of definition: a helper's callees are fixed to their
-    # signatures before it compiles
-    while _typed_pending:
-        disp, sig = _typed_pending.pop(0)
-        disp.compile(sig)
-        disp.disable_compile()
-
-
-def _compile_typed() -> None:
-    """Compile the helpers of :func:`typed` for their signatures, once."""
-    global _typed_done
-    if not _typed_done:
-        _typed_done = True  # first: these compilations raise the compile event too
-        _compile_pending()
+def _compile_typed(module: str) -> None:
+    """Compile the pending helpers of :func:`typed` of ``module`` and of this
+    one (whose helpers every module uses), in the order of definition: a
+    helper's callees are fixed to their signatures before it compiles."""
+    for name in dict.fromkeys((__name__, module)):
+        _typed_started.add(name)  # first: these compilations raise the event too
+        pending = _typed_pending.get(name, [])
+        while pending:
+            disp, sig = pending.pop(0)
+            disp.compile(sig)
+            disp.disable_compile()
 
 
 def typed(signature: tuple, **options):
     """``njit`` for one ``signature`` only, compiled when the first kernel of
-    the package compiles (later calls convert their arguments to it)."""
+    the function's module compiles (later calls convert their arguments to
+    it). The function's ``__module__`` names the module."""
     def decorate(func):
         disp = njit(**options)(func)
-        _typed_pending.append((disp, signature))
-        if _typed_done:
-            _compile_pending()
+        _typed_pending.setdefault(func.__module__, []).append((disp, signature))
+        if func.__module__ in _typed_started:
+            _compile_typed(func.__module__)
         return disp
     return decorate
 

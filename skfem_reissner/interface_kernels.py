@@ -85,6 +85,7 @@ def _copies(names: tuple[str, ...]) -> dict:
         # file, name and line, not by its flags: under the original's name each
         # copy would load the other's compiled code
         g.__qualname__ = f"{name}_contracting"
+        g.__module__ = __name__  # compiled with the interface passes (fast_kernels.typed)
         sig = fast_kernels._SIGNATURES.get(name)
         jit = fast_kernels.typed(sig, **_JITC) if sig else njit(**_JITC)
         out[name] = ns[name] = jit(g)

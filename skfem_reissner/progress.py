@@ -27,7 +27,10 @@ The compiled kernels (:mod:`~skfem_reissner.fast_kernels`,
 first use and kept in numba's on-disk cache. :func:`kernels_compiled` tells,
 without importing or compiling them, whether that cache looks populated, and
 :func:`announce_compilation` says that a compilation is about to happen when
-it is not.
+it is not. Whoever runs the kernels, the first compilation of one (numba's
+compile event, which a kernel loaded from the cache does not raise) prints
+:data:`COMPILATION_NOTICE` on stderr, once per process, unless
+:func:`announce_compilation` said it already.
 """
 
 from __future__ import annotations
@@ -51,7 +54,8 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["COMPILATION_NOTICE", "THROTTLE", "Progress", "announce_compilation",
            "kernels_compiled"]
 
-#: The line :func:`announce_compilation` prints.
+#: The line :func:`announce_compilation` prints, and stderr gets when the first
+#: kernel compiles in a process that was not told (numba's compile event).
 COMPILATION_NOTICE = "compiling the kernels (first run only, about a minute) ..."
 
 #: Least time (seconds) between two plain progress lines of the same kind
@@ -591,6 +595,17 @@ def kernels_compiled(*, interfaces: bool = False) -> bool:
         if _module_compiled(os.path.join(here, name + ".py"), version) is False:
             return False
     return True
+
+
+def _compiling() -> None:
+    """The first kernel is compiling now (numba's compile event, see
+    :mod:`~skfem_reissner.fast_kernels`): the notice on stderr unless
+    :func:`announce_compilation` gave it already."""
+    global _announced
+    if not _announced:
+        _announced = True
+        sys.stderr.write(COMPILATION_NOTICE + "\n")
+        sys.stderr.flush()
 
 
 def announce_compilation(progress_or_stream: Progress | IO[str] | None = None, *,

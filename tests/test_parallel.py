@@ -1,6 +1,7 @@
 """The threaded chunks of the compiled loops, the block helpers' single
 signatures and the compile notice."""
 
+import subprocess
 import sys
 import threading
 import types
@@ -9,8 +10,15 @@ import numba
 import numpy as np
 import pytest
 
-from skfem_reissner import fast_kernels
+from skfem_reissner import fast_kernels, progress
 from skfem_reissner._parallel import run_chunks, run_tasks
+from skfem_reissner.fast_kernels import _get, _put
+
+
+def _fill(A, B):
+    _put(A, 3, 0, B)
+    _put(A, 0, 3, B)
+    return _get(A, 3, 0)
 
 
 def test_chunks_cover_the_range_once_and_run_on_several_threads():
@@ -54,15 +62,9 @@ def test_block_helpers_compile_once_and_take_constant_offsets():
     # a new kernel calls the helpers with constant offsets, which numba types
     # as literals: each helper keeps its one int64 signature (without it,
     # every combination of constants compiles a version of its own)
-    def fill(A, B):
-        put(A, 3, 0, B)
-        put(A, 0, 3, B)
-        return get(A, 3, 0)
-
     # a kernel of the package, as numba sees it (the kernels' first
     # compilation compiles the helpers first)
-    fill = types.FunctionType(fill.__code__, {"put": fast_kernels._put,
-                                              "get": fast_kernels._get}, "fill")
+    fill = types.FunctionType(_fill.__code__, {"_put": _put, "_get": _get}, "fill")
     fill.__module__ = "skfem_reissner._probe"
     fill = numba.njit(fill)
     A = np.zeros((6, 6))
@@ -76,7 +78,7 @@ def test_block_helpers_compile_once_and_take_constant_offsets():
 
 
 def test_the_first_compilation_of_a_kernel_prints_one_line(capsys, monkeypatch):
-    monkeypatch.setattr(fast_kernels._CompileNotice, "said", False)
+    monkeypatch.setattr(progress, "_announced", False)
 
     def probe(x):
         return x + 1
@@ -87,11 +89,36 @@ def test_the_first_compilation_of_a_kernel_prints_one_line(capsys, monkeypatch):
     assert numba.njit(probe)(1) == 2
     assert numba.njit(probe)(2) == 3  # a second compilation says nothing more
     err = capsys.readouterr().err
-    assert err.count(fast_kernels.COMPILE_NOTICE) == 1
+    assert err.count(progress.COMPILATION_NOTICE) == 1
     # functions of other packages do not raise it
-    monkeypatch.setattr(fast_kernels._CompileNotice, "said", False)
+    monkeypatch.setattr(progress, "_announced", False)
     other = types.FunctionType(probe.__code__, {}, "other")
     other.__module__ = "someone_else"
     numba.njit(other)(1)
-    assert fast_kernels.COMPILE_NOTICE not in capsys.readouterr().err
+    assert progress.COMPILATION_NOTICE not in capsys.readouterr().err
     assert "skfem_reissner" in sys.modules
+
+
+def test_a_free_beam_neither_compiles_nor_loads_the_interface_passes():
+    # in a process of its own (this one ran interfaces already): the element
+    # kernel and the solver run; the interface passes and their copies of the
+    # 3 x 3 helpers stay untouched (a dispatcher lists what it compiled or
+    # loaded from the cache), also when the kernels compile (on a fresh cache)
+    code = (
+        "import skfem_reissner as sr\n"
+        "from skfem_reissner import interface_kernels as ik\n"
+        "from numba.core.registry import CPUDispatcher\n"
+        "beam = sr.Beam(sr.arc_mesh(1.0, 1.0, 6), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))\n"
+        "model = sr.Model([beam])\n"
+        "model.clamp(beam, 'start')\n"
+        "model.force(beam, 'end', [0, 0, 1.0])\n"
+        "assert sr.solve(model).converged\n"
+        "used = [n for n, d in vars(ik).items() if isinstance(d, CPUDispatcher)\n"
+        "        and d.py_func.__module__ == ik.__name__ and d.overloads]\n"
+        "from skfem_reissner import fast_kernels as fk\n"
+        "assert fk._element_loop.overloads\n"
+        "print(used)\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=False, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "[]"

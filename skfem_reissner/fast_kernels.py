@@ -733,6 +733,64 @@ def _global_terms(L, phi, x, Ra, CN, G, coef, xs):
 
 
 @njit(**_JIT)
+def _closure_inverses(L, phi, x, gam, qa, Ra, Re, we, ve):  # pragma: no cover - compiled
+    """``E1 = C11^-1`` and ``E2 = C22^-1`` of a material-basis element in
+    closed form: ``C11 = -L Ra T`` and ``C22 = -L P Re Ra T``, so
+    ``C11^-1 = -T^-1 Ra^-1 / L`` and ``C22^-1 = C11^-1 Re^-1 P^-1`` with
+    ``P^-1 = (we^2 I + we [ve] + ve ve^T) / (we |eq|^2)`` (the element kernel
+    and the end-force correction of the interfaces)."""
+    Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
+    na = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
+    ne = we * we + ve[0] * ve[0] + ve[1] * ve[1] + ve[2] * ve[2]
+    Rai = _msc(1.0 / (na * na), _tr(Ra))
+    Rei = _msc(1.0 / (ne * ne), _tr(Re))
+    Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
+    E1 = _msc(-1.0 / L, _mm(Tinv, Rai))
+    return E1, _mm(E1, _mm(Rei, Pi))
+
+
+@njit(**_JIT)
+def _force_blocks(L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, N, M,
+                  w, ybar, u, z, mbar):  # pragma: no cover - compiled
+    """The blocks of the tangent of a material-basis element that its end
+    force ``N`` and moment ``M`` (global basis) carry: ``G(N, M)``.
+
+    The element kernel adds them to its constitutive and linear blocks; the
+    interfaces subtract them, at the end-force correction ``mu``, from the
+    tangent of their point forces. Returned: ``Z`` (theta_b theta_b),
+    ``K_tata, K_tatb, K_tbta``, ``J_tak, J_tbk, J_taG``, ``A_GK``,
+    ``R_G,ta``, ``A_KK - L C_M``, ``R_k,ta``, ``R_k,tb`` (the names of
+    :func:`_element`).
+    """
+    L2 = L * L
+    SN = _skew(N)
+    Sw = _skew(w)
+    Mv = (M[0] * ve[0], M[0] * ve[1], M[0] * ve[2], M[1] * ve[0], M[1] * ve[1], M[1] * ve[2],
+          M[2] * ve[0], M[2] * ve[1], M[2] * ve[2])
+    Z = _msc(-0.5, _madd(Mv, _mm(_skew(M), P)))
+    Y = _mm(_tr(Re), _madd(_skew(u), Z))
+    mphi = _vneg(phi)
+    Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
+    Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
+    H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
+    TtRaT = _tr(RaT)
+    TtRaTY = _mm(TtRaT, Y)
+    AKKf = _madd(_msc(-L2 * L, H), _madd(_msc(L2, Dmm), _msc(L, _mm(TtRaTY, Qk))))
+    Rk_ta = _madd(_madd(_msc(-L2, _mm(_tr(RaD), SN)), _msc(-L, _mm(TtRaT, _skew(z)))),
+                  _msc(L, _mm(TtRaTY, Re)))
+    Rk_tb = _msc(-L, TtRaTY)
+    Jtak = _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk))
+    Jtbk = _msc(-1.0, _mm(Z, Qk))
+    JtaG = _msc(L, _mm(SN, RaT))
+    Ktata = _madd(_msc(-L, _mm(SN, Sw)), _mm(Y, Re))
+    Ktatb = _msc(-1.0, Y)
+    Ktbta = _msc(-1.0, _mm(Z, Re))
+    AGK = _msc(L2, Dmy)
+    RG_ta = _msc(-L, _mm(TtRaT, SN))
+    return Z, Ktata, Ktatb, Ktbta, Jtak, Jtbk, JtaG, AGK, RG_ta, AKKf, Rk_ta, Rk_tb
+
+
+@njit(**_JIT)
 def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
              M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy,
              glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr_out, Z_out, Xw):
@@ -806,46 +864,27 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     # ---- tangent blocks
     P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]
     PT = _tr(P)
-    SN = _skew(N)
     Sw = _skew(w)
     RaD = _mm(Ra, D)
     Qk = _msc(L, _mm(Re, RaT))
-    Mv = (M[0] * ve[0], M[0] * ve[1], M[0] * ve[2], M[1] * ve[0], M[1] * ve[1], M[1] * ve[2],
-          M[2] * ve[0], M[2] * ve[1], M[2] * ve[2])
-    Z = _msc(-0.5, _madd(Mv, _mm(_skew(M), P)))
-    Y = _mm(_tr(Re), _madd(_skew(u), Z))
-    mphi = _vneg(phi)
-    Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
-    H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
-    TtRaT = _tr(RaT)
-    TtRaTY = _mm(TtRaT, Y)
+    # the blocks its end forces carry (shared with the interfaces' end-force pass)
+    Z, Ktata, Ktatb, Ktbta, Jtak, Jtbk, JtaG, AGK, RG_ta, AKKf, Rk_ta, Rk_tb = _force_blocks(
+        L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, N, M, w, ybar,
+        u, z, mbar)
     # element block [[A, C^T], [C, -S]]
-    AKK = _madd(_madd(_msc(L, CM), _msc(-L2 * L, H)),
-                _madd(_msc(L2, Dmm), _msc(L, _mm(TtRaTY, Qk))))
+    AKK = _madd(_msc(L, CM), AKKf)
     C12 = _msc(-L2, RaD)
     # right-hand side blocks (J_yx) of the theta_a and theta_b columns
-    Rk_ta = _madd(_madd(_msc(-L2, _mm(_tr(RaD), SN)), _msc(-L, _mm(TtRaT, _skew(z)))),
-                  _msc(L, _mm(TtRaTY, Re)))
-    Rk_tb = _msc(-L, TtRaTY)
     RN_ta = _msc(L, Sw)
     RM_ta = _msc(-1.0, _mm(P, Re))
     # nodal rows: J_xy (theta rows) and J_xx
-    Jtak = _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk))
     JtaN = _msc(-L, Sw)
     JtaM = _msc(-1.0, _mm(_tr(Re), PT))
-    Jtbk = _msc(-1.0, _mm(Z, Qk))
     JtbM = PT
-    Ktata = _madd(_msc(-L, _mm(SN, Sw)), _mm(Y, Re))
-    Ktatb = _msc(-1.0, Y)
-    Ktbta = _msc(-1.0, _mm(Z, Re))
     if material:
-        Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
         AGG = _msc(L, CN)
-        AGK = _msc(L2, Dmy)
         AKG = _tr(AGK)
         C11 = _msc(-L, RaT)
-        RG_ta = _msc(-L, _mm(TtRaT, SN))
-        JtaG = _msc(L, _mm(SN, RaT))
     else:
         AGG, AGK, AKG, RG_ta, JtaG = GAGG, GAGK, GAKG, GRG_ta, GJtaG
         C11 = (-L, 0.0, 0.0, 0.0, -L, 0.0, 0.0, 0.0, -L)
@@ -947,16 +986,7 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
             if rate:
                 Zr[i] = Xw[i, 13]
     else:
-        Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
-        na = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
-        ne = we * we + ve[0] * ve[0] + ve[1] * ve[1] + ve[2] * ve[2]
-        Rai = _msc(1.0 / (na * na), _tr(Ra))
-        Rei = _msc(1.0 / (ne * ne), _tr(Re))
-        # (we I - [ve])^-1 = (we^2 I + we [ve] + ve ve^T) / (we |eq|^2)
-        Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
-        # C11^-1 = (-L Ra T)^-1;  C22^-1 = (-L P Re Ra T)^-1 = (-L Ra T)^-1 Re^-1 P^-1
-        E1 = _msc(-1.0 / L, _mm(Tinv, Rai))
-        E2 = _mm(E1, _mm(Rei, Pi))
+        E1, E2 = _closure_inverses(L, phi, x, gam, qa, Ra, Re, we, ve)
         if not material:  # C11 = -L I
             E1 = (-1.0 / L, 0.0, 0.0, 0.0, -1.0 / L, 0.0, 0.0, 0.0, -1.0 / L)
         # columns r_b (R_N = I, the other blocks zero); columns r_a are minus these

@@ -70,7 +70,8 @@ _JITC = dict(_JIT, fastmath={"contract"}, error_model="numpy")
 # 26 s against 10 s for the per-element pass with its callees).
 _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
             "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
-            "_tangent_derivative", "_tangent_second_derivative", "_get")
+            "_tangent_derivative", "_tangent_second_derivative", "_get", "_closure_inverses",
+            "_force_blocks")
 
 
 def _copies(names: tuple[str, ...]) -> dict:
@@ -98,6 +99,7 @@ _closure_mismatch, _cross, _get, _madd, _mm = (_h["_closure_mismatch"], _h["_cro
 _msc, _msub, _mtv, _mv, _skew, _spin = (_h["_msc"], _h["_msub"], _h["_mtv"], _h["_mv"],
                                         _h["_skew"], _h["_spin"])
 _tangent_derivative = _h["_tangent_derivative"]
+_closure_inverses, _force_blocks = _h["_closure_inverses"], _h["_force_blocks"]
 _tangent_second_derivative = _h["_tangent_second_derivative"]
 _to_matrix, _tr, _vadd, _vneg, _vsub = (_h["_to_matrix"], _h["_tr"], _h["_vadd"],
                                         _h["_vneg"], _h["_vsub"])
@@ -433,13 +435,8 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
     t = np.sqrt(x)
     if t == 0.0 or abs(np.sin(0.5 * t) / (0.5 * t)) >= _RANK_TOL:
         # block back substitution with the closed-form inverses of the element
-        # kernel: C11^-1 = -T^-1 Ra^-1 / L, C22^-1 = C11^-1 Re^-1 P^-1
-        Tinv = _spin(1.0 - gam * x, -0.5, gam, phi)
-        nqa = qa[0] * qa[0] + qa[1] * qa[1] + qa[2] * qa[2] + qa[3] * qa[3]
-        ne = we * we + ve[0] * ve[0] + ve[1] * ve[1] + ve[2] * ve[2]
-        E1 = _msc(-1.0 / (L * nqa * nqa), _mm(Tinv, _tr(Ra)))
-        Pi = _msc(1.0 / (we * ne), _spin(we * we, we, 1.0, ve))
-        E2 = _mm(E1, _mm(_msc(1.0 / (ne * ne), _tr(Re)), Pi))
+        # kernel
+        E1, E2 = _closure_inverses(L, phi, x, gam, qa, Ra, Re, we, ve)
         mf = _mtv(E1, (v[0], v[1], v[2]))
         c = _mtv(C12, mf)
         mm = _mtv(E2, (v[3] - c[0], v[4] - c[1], v[5] - c[2]))
@@ -463,42 +460,29 @@ def _end_force(Q, e, L_all, K0, cho, ea, eb, q, strains, curvatures, v, coef, xs
         mu_out[i] = mu[i, 0]
     force = (mu[0, 0], mu[1, 0], mu[2, 0])
     moment = (mu[3, 0], mu[4, 0], mu[5, 0])
-    # G(mu): derivative of the nodal and constitutive rows at end forces mu
+    # Q -= G(mu): the blocks the end forces mu carry in the element's tangent
     w = _mv(RaT, a)
     ybar = _mtv(Ra, force)
-    u = (we * moment[0] + ve[1] * moment[2] - ve[2] * moment[1],
-         we * moment[1] + ve[2] * moment[0] - ve[0] * moment[2],
-         we * moment[2] + ve[0] * moment[1] - ve[1] * moment[0])
+    u = _vadd((we * moment[0], we * moment[1], we * moment[2]), _cross(ve, moment))
     z = _mtv(Re, u)
     mbar = _mtv(Ra, z)
-    SN = _skew(force)
-    Mv = (moment[0] * ve[0], moment[0] * ve[1], moment[0] * ve[2],
-          moment[1] * ve[0], moment[1] * ve[1], moment[1] * ve[2],
-          moment[2] * ve[0], moment[2] * ve[1], moment[2] * ve[2])
-    Z = _msc(-0.5, _madd(Mv, _mm(_skew(moment), P)))
-    Y = _mm(_tr(Re), _madd(_skew(u), Z))
-    mphi = (-phi[0], -phi[1], -phi[2])
-    Dmy = _tangent_derivative(mphi, ybar, alpha, beta, a1, b1)
-    Dmm = _tangent_derivative(mphi, mbar, alpha, beta, a1, b1)
-    H = _tangent_second_derivative(phi, a, ybar, x, beta, a1, b1, a2, b2)
-    TtRaT = _tr(RaT)
-    TtRaTY = _mm(TtRaT, Y)
+    Z, Ktata, Ktatb, Ktbta, Jtak, Jtbk, JtaG, AGK, RG_ta, AKKf, Rk_ta, Rk_tb = _force_blocks(
+        L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, force, moment,
+        w, ybar, u, z, mbar)
     ta, tb, sG, sk = 0, 3, 6, 9  # compact indices of Q
     _add3(Q, tb, tb, -1.0, Z)
-    _add3(Q, tb, ta, 1.0, _mm(Z, Re))
-    _add3(Q, tb, sk, 1.0, _mm(Z, Qk))
-    _add3(Q, ta, ta, -1.0, _madd(_msc(-L, _mm(SN, _skew(w))), _mm(Y, Re)))
-    _add3(Q, ta, sk, -1.0, _madd(_msc(L2, _mm(SN, RaD)), _mm(Y, Qk)))
-    _add3(Q, ta, sG, -L, _mm(SN, RaT))
-    _add3(Q, ta, tb, 1.0, Y)
-    _add3(Q, sG, sk, -L2, Dmy)
-    _add3(Q, sG, ta, L, _mm(TtRaT, SN))
-    _add3(Q, sk, sk, -1.0, _madd(_madd(_msc(-L2 * L, H), _msc(L2, Dmm)),
-                                 _msc(L, _mm(TtRaTY, Qk))))
-    _add3(Q, sk, sG, -L2, _tr(Dmy))
-    _add3(Q, sk, ta, 1.0, _madd(_msc(L2, _mm(_tr(RaD), SN)),
-                                _msc(L, _msub(_mm(TtRaT, _skew(z)), _mm(TtRaTY, Re)))))
-    _add3(Q, sk, tb, L, TtRaTY)
+    _add3(Q, tb, ta, -1.0, Ktbta)
+    _add3(Q, tb, sk, -1.0, Jtbk)
+    _add3(Q, ta, ta, -1.0, Ktata)
+    _add3(Q, ta, sk, -1.0, Jtak)
+    _add3(Q, ta, sG, -1.0, JtaG)
+    _add3(Q, ta, tb, -1.0, Ktatb)
+    _add3(Q, sG, sk, -1.0, AGK)
+    _add3(Q, sG, ta, -1.0, RG_ta)
+    _add3(Q, sk, sk, -1.0, AKKf)
+    _add3(Q, sk, sG, -1.0, _tr(AGK))
+    _add3(Q, sk, ta, -1.0, Rk_ta)
+    _add3(Q, sk, tb, -1.0, Rk_tb)
 
 
 @njit(**_JITC)

@@ -269,9 +269,13 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
            "met with the free iteration as it is, not with a faster one."),
           ""]
     text = path.read_text() if path.exists() else "# Performance\n"
+    rest = ""
     if SECTION in text:
-        text = text[: text.index(SECTION)]
-    path.write_text(text.rstrip("\n") + "\n\n" + "\n".join(L))
+        i = text.index(SECTION)
+        j = text.find("\n## ", i + len(SECTION))  # the sections after it stay
+        rest = "" if j < 0 else "\n" + text[j + 1:]
+        text = text[:i]
+    path.write_text(text.rstrip("\n") + "\n\n" + "\n".join(L).rstrip("\n") + "\n" + rest)
 
 
 def main(argv=None):

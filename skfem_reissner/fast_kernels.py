@@ -630,6 +630,16 @@ def _point_load(x, Om, a, Ra, f, mu, material, coef, xs):
     Dx = _tangent_derivative(phix, a, alpha, beta, a1, b1)
     RTx = _mm(Ra, Tx)
     RD = _mm(Ra, Dx)
+    return _point_load_terms(x, a, Ra, RTx, RD, phix, th2, alpha, beta, a1, b1, a2, b2, f, mu,
+                             material)
+
+
+@njit(inline="always", **_JIT)
+def _point_load_terms(x, a, Ra, RTx, RD, phix, th2, alpha, beta, a1, b1, a2, b2, f, mu,
+                      material):  # pragma: no cover - compiled
+    """:func:`_point_load` from the point's kinematics: ``R_a T_x`` (``RTx``),
+    ``R_a D_x`` (``RD``), ``phix = x Omega`` with ``th2 = |phix|^2`` and its
+    coefficients (the interfaces, which have them, call this directly)."""
     wx = _mv(RTx, a)
     arm = (x * wx[0], x * wx[1], x * wx[2])  # p - r_a, the part turning with theta_a
     x2 = x * x
@@ -732,7 +742,7 @@ def _global_terms(L, phi, x, Ra, CN, G, coef, xs):
             _msc(L, _madd(dSv_ta, _mm(SmkT, GA))), _msc(L, _madd(dSv_k, _mm(SmkT, GAS))))
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _closure_inverses(L, phi, x, gam, qa, Ra, Re, we, ve):  # pragma: no cover - compiled
     """``E1 = C11^-1`` and ``E2 = C22^-1`` of a material-basis element in
     closed form: ``C11 = -L Ra T`` and ``C22 = -L P Re Ra T``, so
@@ -749,7 +759,7 @@ def _closure_inverses(L, phi, x, gam, qa, Ra, Re, we, ve):  # pragma: no cover -
     return E1, _mm(E1, _mm(Rei, Pi))
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)
 def _force_blocks(L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, N, M,
                   w, ybar, u, z, mbar):  # pragma: no cover - compiled
     """The blocks of the tangent of a material-basis element that its end

@@ -71,7 +71,7 @@ _JITC = dict(_JIT, fastmath={"contract"}, error_model="numpy")
 _HELPERS = ("_cross", "_dot", "_vadd", "_vsub", "_vneg", "_mv", "_mtv", "_mm", "_tr", "_madd",
             "_msub", "_msc", "_skew", "_spin", "_to_matrix", "_qmul", "_closure_mismatch",
             "_tangent_derivative", "_tangent_second_derivative", "_get", "_closure_inverses",
-            "_force_blocks")
+            "_force_blocks", "_point_load_terms")
 
 
 def _copies(names: tuple[str, ...]) -> dict:
@@ -88,7 +88,8 @@ def _copies(names: tuple[str, ...]) -> dict:
         g.__qualname__ = f"{name}_contracting"
         g.__module__ = __name__  # compiled with the interface passes (fast_kernels.typed)
         sig = fast_kernels._SIGNATURES.get(name)
-        jit = fast_kernels.typed(sig, **_JITC) if sig else njit(**_JITC)
+        inline = getattr(fast_kernels, name).targetoptions.get("inline", "never")
+        jit = fast_kernels.typed(sig, **_JITC) if sig else njit(inline=inline, **_JITC)
         out[name] = ns[name] = jit(g)
     return out
 
@@ -100,6 +101,7 @@ _msc, _msub, _mtv, _mv, _skew, _spin = (_h["_msc"], _h["_msub"], _h["_mtv"], _h[
                                         _h["_skew"], _h["_spin"])
 _tangent_derivative = _h["_tangent_derivative"]
 _closure_inverses, _force_blocks = _h["_closure_inverses"], _h["_force_blocks"]
+_point_load_terms = _h["_point_load_terms"]
 _tangent_second_derivative = _h["_tangent_second_derivative"]
 _to_matrix, _tr, _vadd, _vneg, _vsub = (_h["_to_matrix"], _h["_tr"], _h["_vadd"],
                                         _h["_vneg"], _h["_vsub"])
@@ -339,7 +341,7 @@ def _point_arm(n, x, a, ps, RTn):  # pragma: no cover - compiled
 
 
 @njit(**_JITC)
-def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force,
+def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force,
                       cf):  # pragma: no cover - compiled
     """Subtract the tangent of the dead force ``force[n]`` at point ``n`` from
     ``Q`` and add ``P_s^T force[n]`` to ``v``.
@@ -351,48 +353,41 @@ def _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force,
     formed from its kinematics (what :func:`point_kinematics` writes into
     ``Jp``): ``dp/dtheta_a = -[arm]``, ``dp/dGamma = x R_a T_x`` and
     ``dp/dkappa = x^2 R_a D_x - x [p_s] R_a T_x``, ``arm = x R_a T_x a +
-    p_s``; ``Ran``, ``RTn``, ``RD`` and ``arm`` are ``R_a``, ``R_a T_x``, ``R_a
-    D_x`` and ``arm`` of the point (:func:`_point_arm`).
+    p_s``; ``Ran``, ``RTn`` and ``RD`` are ``R_a``, ``R_a T_x`` and ``R_a
+    D_x`` of the point. The terms are those of the element's point load
+    (:func:`~skfem_reissner.fast_kernels._point_load_terms`, the force at the
+    centroid with its moment ``p_s x f``) plus the turn of that moment with
+    the section.
     """
     xn = x[n]
-    x2 = xn * xn
     f = (force[n, 0], force[n, 1], force[n, 2])
     psn = (ps[n, 0], ps[n, 1], ps[n, 2])
-    Sf = _skew(f)
-    Sp = _skew(psn)
     nu = _cross(psn, f)
-    yf = _mtv(Ran, f)
-    ynu = _mtv(Ran, nu)
     phi = (phix[n, 0], phix[n, 1], phix[n, 2])
-    mphi = (-phi[0], -phi[1], -phi[2])
     av = (a[n, 0], a[n, 1], a[n, 2])
     th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2]
     alpha, beta, a1, b1, a2, b2 = cf[n, 0], cf[n, 1], cf[n, 2], cf[n, 3], cf[n, 4], cf[n, 5]
-    Dmf = _tangent_derivative(mphi, yf, alpha, beta, a1, b1)
-    Dmn = _tangent_derivative(mphi, ynu, alpha, beta, a1, b1)
-    H = _tangent_second_derivative(phi, av, yf, th2, beta, a1, b1, a2, b2)
-    B = _mm(Sf, Sp)
+    # the dead force at the centroid with the moment ps x f it has about it
+    # (the element's point load), ...
+    _, gG, gk, Qtata, QtaG, Qtak, QGta, QGk, Qkta, QkG, Qkk = _point_load_terms(
+        xn, av, Ran, RTn, RD, phi, th2, alpha, beta, a1, b1, a2, b2, f, nu, True)
+    # ... and the turn of that moment with the section: J^T [f][ps] J with
+    # J = [I, x R_a T_x] the rotation of the section by theta_a and kappa
+    B = _mm(_skew(f), _skew(psn))
     BRT = _mm(B, RTn)
-    SfRT = _mm(Sf, RTn)
-    # theta_a row: -[f] dp/d(theta_a, Gamma, kappa) (dp/dtheta_b is zero)
-    _add3(Q, 0, 0, 1.0, _mm(Sf, _skew(arm)))
-    _add3(Q, 0, 6, -xn, SfRT)
-    _add3(Q, 0, 9, -1.0, _msub(_msc(x2, _mm(Sf, RD)), _msc(xn, BRT)))
     RTt = _tr(RTn)
-    _add3(Q, 6, 9, -x2, Dmf)
-    _add3(Q, 6, 0, xn, _mm(RTt, Sf))
-    _add3(Q, 9, 9, 1.0, _madd(_msc(xn * x2, H), _msc(x2, _msub(_mm(RTt, BRT), Dmn))))
-    _add3(Q, 9, 6, -x2, _tr(Dmf))
-    _add3(Q, 9, 0, 1.0, _madd(_msc(x2, _mm(_tr(RD), Sf)),
-                              _msc(xn, _mm(RTt, _madd(B, _skew(nu))))))
-    # P_s^T f: dp/dGamma^T f = x (R_a T_x)^T f, dp/dkappa^T f = x^2 (R_a D_x)^T f
-    # + x (R_a T_x)^T (p_s x f)
-    vG = _mtv(RTn, f)
-    vk = _mtv(RD, f)
-    vn = _mtv(RTn, nu)
+    _add3(Q, 0, 0, 1.0, _msub(B, Qtata))
+    _add3(Q, 0, 6, -1.0, QtaG)
+    _add3(Q, 0, 9, 1.0, _msub(_msc(xn, BRT), Qtak))
+    _add3(Q, 6, 0, -1.0, QGta)
+    _add3(Q, 6, 9, -1.0, QGk)
+    _add3(Q, 9, 0, 1.0, _msub(_msc(xn, _mm(RTt, B)), Qkta))
+    _add3(Q, 9, 6, -1.0, QkG)
+    _add3(Q, 9, 9, 1.0, _msub(_msc(xn * xn, _mm(RTt, BRT)), Qkk))
+    # P_s^T f: minus the point load's Gamma and kappa rows
     for i in range(3):
-        v[i] += xn * vG[i]
-        v[3 + i] += x2 * vk[i] + xn * vn[i]
+        v[i] -= gG[i]
+        v[3 + i] -= gk[i]
 
 
 @fast_kernels.typed((fast_kernels._MAT, numba.int64, numba.int64, numba.float64,
@@ -631,7 +626,7 @@ def _element_loop(uel, ptr, order, x, phix, a, ps, cf, force, L, K0, cho, ea, eb
             RD = _mm(Ran, _tangent_derivative(phi, (a[n, 0], a[n, 1], a[n, 2]), alpha,
                                               beta, cf[n, 2], cf[n, 3]))
             arm = _point_arm(n, x, a, ps, RTn)
-            _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, arm, ps, force, cf)
+            _sub_load_tangent(Q, v, n, x, phix, a, Ran, RTn, RD, ps, force, cf)
             if rows:
                 _pair_rows(n, Xe, x, RTn, RD, arm, ps, left, cp, point_pair, point_slot,
                            m)

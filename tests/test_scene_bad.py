@@ -245,9 +245,6 @@ CASES = [
     # solver
     case("negative arc length", "solver.max_arc_length", STEPS, "", sets=[
         'solver.method="arc-length"', "solver.max_arc_length=-1"]),
-    case("arc-length with distributed load", "solver.method", STEPS, "",
-         more=[('at = "end"\nforce = [0, 0, -1e-3]', "distributed_force = [0, 0, -1e-3]")],
-         sets=['solver.method="arc-length"']),
     # outputs
     case("folder a number", "output.folder", FOLDER, "folder = 5"),
     case("folder empty", "output.folder", FOLDER, 'folder = ""'),

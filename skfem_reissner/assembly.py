@@ -18,6 +18,8 @@ once (:class:`Assembler`) and every iteration only sums values into slots with
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -238,6 +240,7 @@ class Assembler:
             self._buffer = None  # band storage of the dgbsv path, reused
             self._work = {}  # arrays of the compiled band solve, reused
             self._reverse = None  # plan of the two-ended solve, on first use
+            self._plan_kept = None  # (blocks, planned sweep) of _planned_sweep
             self._absorb = self._absorb_plan()
             return
         rows, cols = [], []
@@ -398,8 +401,8 @@ class Assembler:
         free unknowns, else None."""
         from . import fast_kernels
 
-        if not (fast_kernels.available and fast_kernels.numba.get_num_threads() > 1
-                and self.nfree >= self.TWO_ENDED_MIN):
+        if not (self.nfree >= self.TWO_ENDED_MIN and fast_kernels.available
+                and fast_kernels.numba.get_num_threads() > 1):
             return None
         return self._two_ended_plan()
 
@@ -446,6 +449,36 @@ class Assembler:
             plan = (sched, locs, int(starts[i]), int(w[i]))
         return plan
 
+    def _planned_sweep(self, element_matrices):
+        """The one-ended sweep of one group of dense element blocks planned once
+        (:func:`~skfem_reissner.fast_kernels.band_sweep_plan`), kept while the
+        Newton iteration passes the same array (the element kernel's buffer,
+        refilled every iteration); None for several groups (their arrays are
+        new at every iteration: a plan would only hold them longer), factored
+        blocks, an array that needs a copy, or the two-ended sweep."""
+        if isinstance(element_matrices, (list, tuple)):
+            if len(element_matrices) != 1:
+                return None
+            element_matrices = element_matrices[0]
+        kept = self._plan_kept
+        if kept is not None and kept[0] is element_matrices:
+            return kept[1]
+        m = element_matrices
+        if not (isinstance(m, np.ndarray) and m.dtype == np.float64 and m.flags.c_contiguous
+                and len(self._locs) == 1):
+            return None
+        if self._two_ended() is not None:
+            return None
+        from . import fast_kernels
+
+        checked, factors = self._groups(m)
+        schedule, _, absorb = self._sweep_plan(factors)
+        plan = fast_kernels.band_sweep_plan(schedule, self._locs, checked,
+                                            self.half_bandwidth, self.nfree, factors=factors,
+                                            work=self._work, absorb=absorb)
+        self._plan_kept = (m, plan)  # the array is held: its id stays its own
+        return plan
+
     def solve(self, element_matrices: np.ndarray, rhs_free: np.ndarray) -> np.ndarray:
         """Assemble the free-dof matrix and solve ``K x = rhs``.
 
@@ -472,7 +505,10 @@ class Assembler:
             from . import fast_kernels
 
             k = self.half_bandwidth
-            if fast_kernels.available:
+            planned = self._planned_sweep(element_matrices)
+            if planned is not None:
+                x, info = planned(rhs_free)
+            elif fast_kernels.available:
                 mats, factors = self._groups(element_matrices)
                 schedule, reverse, absorb = self._sweep_plan(factors)
                 x, info = fast_kernels.band_sweep_solve(
@@ -491,7 +527,8 @@ class Assembler:
                 raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
             if info < 0:  # pragma: no cover - argument error
                 raise ValueError(f"dgbsv argument {-info} invalid")
-            if not np.all(np.isfinite(x)):
+            # the sum is finite when every entry is (the full test only otherwise)
+            if not math.isfinite(float(x.sum())) and not np.all(np.isfinite(x)):
                 raise SingularMatrixError("non-finite solution")
             return x
         data = np.bincount(self._slots, self._values(element_matrices), self._nslots)

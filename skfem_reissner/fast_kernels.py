@@ -68,8 +68,8 @@ import numpy as np
 from ._parallel import run_chunks, run_tasks
 from .rotations import _SERIES
 
-__all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_solve",
-           "element_system"]
+__all__ = ["add_at", "available", "band_assemble", "band_lu_solve", "band_sweep_plan",
+           "band_sweep_solve", "element_system"]
 
 try:
     import numba
@@ -1238,6 +1238,159 @@ def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, fo
     return bufs
 
 
+# ---------------------------------------------------------------------------
+# the rest of a Newton iteration: gathers, sums, norms and the update, each
+# one compiled pass over preallocated arrays (solver._Compiled calls them)
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, tol,
+                 r_a, q_a, r_b, q_b, G, kap, N, M, locked):  # pragma: no cover - compiled
+    """The element kernel's inputs from a state (component-first arrays):
+    the end nodes' positions and quaternions and the element unknowns,
+    element-first, and the elements whose closure map loses rank (what
+    ``beam_kernels.closure_rank_loss`` computes: ``|sinc(|phi| / 2 pi)| < tol``)."""
+    for e in range(ea.shape[0]):
+        a, b = ea[e], eb[e]
+        for i in range(3):
+            r_a[e, i] = r[i, a]
+            r_b[e, i] = r[i, b]
+            G[e, i] = strain[i, e]
+            kap[e, i] = curvature[i, e]
+            N[e, i] = force[i, e]
+            M[e, i] = moment[i, e]
+        for i in range(4):
+            q_a[e, i] = q[i, a]
+            q_b[e, i] = q[i, b]
+        t2 = 0.0
+        for i in range(3):
+            p = L[e] * (curvature[i, e] + K0[e, i])
+            t2 += p * p
+        y = np.pi * (np.sqrt(t2) / (2.0 * np.pi))
+        if y == 0.0:
+            y = np.pi * 1e-20  # numpy.sinc's substitute at 0
+        locked[e] = abs(np.sin(y) / y) < tol
+
+
+@njit(**_JIT)
+def _scatter_rows(out, dofs, a, b, subtract):  # pragma: no cover - compiled
+    """``out[dofs[e, j]] += a[e, j]`` (``- b[e, j]`` with ``subtract``) over the
+    first ``dofs.shape[1]`` columns of ``a`` and ``b``, in place."""
+    for e in range(dofs.shape[0]):
+        for j in range(dofs.shape[1]):
+            if subtract:
+                out[dofs[e, j]] += a[e, j] - b[e, j]
+            else:
+                out[dofs[e, j]] += a[e, j]
+
+
+@njit(**_JIT)
+def _max_abs_at(v, best, at, i):  # pragma: no cover - compiled
+    """Running largest ``|v|`` and its index; the first NaN sticks."""
+    a = abs(v)
+    if a > best or (np.isnan(a) and not np.isnan(best)):
+        return a, i
+    return best, at
+
+
+@njit(**_JIT)
+def _residual_norms(F, R, free, force, moment, g, L, targets, out, where):
+    # pragma: no cover - compiled
+    """Largest entries for the convergence test of ``solver._residual_check``.
+
+    ``out``: external force and moment, reaction force and moment (held
+    dofs), element end force and moment, free-dof force and moment
+    residuals, the element force, moment, position closure (over ``L``)
+    rows and the rotation closure rows, the targets' translations and
+    rotations; ``where`` the index of the six residuals (node or element
+    times 3 plus the component, -1 if there is none). NaN propagates.
+    """
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for i in range(where.shape[0]):
+        where[i] = -1
+    for k in range(6):
+        out[6 + k] = -1.0
+    nn = F.shape[0] // 6
+    for n in range(nn):
+        for c in range(6):
+            d = 6 * n + c
+            h = c // 3  # 0 translation, 1 rotation
+            out[h], _ = _max_abs_at(F[d], out[h], 0, 0)
+            out[10 + h], _ = _max_abs_at(targets[d], out[10 + h], 0, 0)
+            # free dofs: the residual; held dofs: the reaction (0 in the other)
+            rf = R[d] if free[d] else 0.0
+            out[6 + h], where[h] = _max_abs_at(rf, out[6 + h], where[h], 3 * n + c - 3 * h)
+            out[2 + h], _ = _max_abs_at(R[d] - rf, out[2 + h], 0, 0)
+    ne = g.shape[0]
+    for e in range(ne):
+        for c in range(3):
+            out[4], _ = _max_abs_at(force[c, e], out[4], 0, 0)
+            out[5], _ = _max_abs_at(moment[c, e], out[5], 0, 0)
+            i = 3 * e + c
+            out[8], where[2] = _max_abs_at(g[e, 12 + c] / L[e], out[8], where[2], i)
+            out[9], where[3] = _max_abs_at(g[e, 15 + c] / L[e], out[9], where[3], i)
+            out[12], where[4] = _max_abs_at(g[e, 18 + c] / L[e], out[12], where[4], i)
+            out[13], where[5] = _max_abs_at(g[e, 21 + c], out[13], where[5], i)
+    for k in (6, 7, 8, 9, 12, 13):
+        if out[k] < 0.0:  # noqa: PLR1730 - nothing there (a NaN stays)
+            out[k] = 0.0
+
+
+@njit(**_JIT)
+def _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, dlam, coef, xs,
+                  r1, q1, strain1, curvature1, force1, moment1):  # pragma: no cover - compiled
+    """Recovery of the element increments and the update of ``solver.apply_increment``.
+
+    ``dy = -(X[:, :, 12] + X[:, :, :12] dx[dofs]) - dlam rate`` (``rate``
+    (n, 12) or empty), positions and element unknowns added, the
+    quaternions ``exp(dtheta / 2) o q`` renormalised, into the ``*1``
+    arrays. Returns the largest position and rotation increments.
+    """
+    nn = r.shape[1]
+    dr = 0.0
+    dt = 0.0
+    for n in range(nn):
+        for i in range(3):
+            v = dx[6 * n + i]
+            r1[i, n] = r[i, n] + v
+            a = abs(v)
+            if a > dr or np.isnan(a):
+                dr = a
+        t = (dx[6 * n + 3], dx[6 * n + 4], dx[6 * n + 5])
+        for i in range(3):
+            a = abs(t[i])
+            if a > dt or np.isnan(a):
+                dt = a
+        x = t[0] * t[0] + t[1] * t[1] + t[2] * t[2]
+        hs = _coefficients(x, coef, xs)[1]
+        p = _qmul((np.cos(0.5 * np.sqrt(x)), hs * t[0], hs * t[1], hs * t[2]),
+                  (q[0, n], q[1, n], q[2, n], q[3, n]))
+        s = np.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
+        for i in range(4):
+            q1[i, n] = p[i] / s
+    with_rate = rate.shape[0] == dofs.shape[0] and dlam != 0.0
+    for e in range(dofs.shape[0]):
+        for i in range(12):
+            v = X[e, i, 12]
+            for j in range(12):
+                v += X[e, i, j] * dx[dofs[e, j]]
+            v = -v
+            if with_rate:
+                v -= dlam * rate[e, i]
+            c = i % 3
+            if i < 3:
+                strain1[c, e] = strain[c, e] + v
+            elif i < 6:
+                curvature1[c, e] = curvature[c, e] + v
+            elif i < 9:
+                force1[c, e] = force[c, e] + v
+            else:
+                moment1[c, e] = moment[c, e] + v
+    return dr, dt
+
+
 @njit(inline="always", **_JIT)
 def _scan_runs(le, m, rs, rd):  # pragma: no cover - compiled
     """Node blocks of ``le`` (rows ``6 b`` to ``6 b + 5``) that are runs of six
@@ -2187,14 +2340,14 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
     rhs = np.asarray(rhs, dtype=float)
     if rhs.shape[0] != n or rhs.ndim not in (1, 2):
         raise ValueError(f"rhs must have shape ({n},) or ({n}, nrhs), got {rhs.shape}")
+    if reverse is None:
+        return band_sweep_plan(schedule, locs, mats, k, n, factors, tau, work, absorb)(rhs)
     kinds, lefts, rights, mats = _split_factors(mats, factors)
     mmax = max([loc.shape[1] for loc in locs] + [1])
     g0, absorbs, absorb_arrays = _absorb_arguments(absorb, locs, kinds)
     k = int(k)
     ldw = 3 * k + 1
-    # ring slots: a power of two, at least 3 k + 1 (what a stopped end keeps,
-    # see _sweep_factor) and 2 k + 2 (the columns the sweep has open)
-    nw = 1 << (max(3 * k + 1, 2 * k + 2) - 1).bit_length()
+    nw = _ring_slots(k)
     xt = np.array(rhs.reshape(n, -1).T, order="C")  # one right-hand side per row
     nrhs = xt.shape[0]
     if reverse is not None:
@@ -2258,13 +2411,63 @@ def band_sweep_solve(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: i
                 out[:, hi:] = bb[:, : n - hi][:, ::-1]
                 return out.T.reshape(rhs.shape), 0
     # one sweep from the first column (also the fallback of the two-ended one)
-    W = _work(work, "ring", (nw * ldw,))
+    return band_sweep_plan(schedule, locs, mats, k, n, factors, tau, work, absorb)(rhs)
+
+
+def _ring_slots(k: int) -> int:
+    """Columns of the sweep's ring: a power of two, at least 3 k + 1 (what a
+    stopped end keeps, see _sweep_factor) and 2 k + 2 (the columns the sweep
+    has open)."""
+    return 1 << (max(3 * k + 1, 2 * k + 2) - 1).bit_length()
+
+
+def band_sweep_plan(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: int,
+                    factors: tuple | None = None, tau: float = 0.1,
+                    work: dict | None = None, absorb: tuple | None = None):
+    """The one-ended :func:`band_sweep_solve` with its arguments checked and laid
+    out once: a function ``solve(rhs) -> (x, info)``.
+
+    The function reads the values of ``mats`` (and of the factors) when it
+    is called, so a caller that writes each iteration's element matrices
+    into the same arrays plans once (:class:`~skfem_reissner.Assembler`
+    does so for dense blocks). Arguments as for :func:`band_sweep_solve`;
+    ``rhs`` is not checked by the function returned.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> loc = np.array([[0, 1], [1, 2]])
+    >>> sched = (np.array([0, 0]), np.array([0, 1]), np.array([0, 1]), np.array([1, 2]))
+    >>> K = np.array([[[2.0, -1.0], [-1.0, 2.0]]] * 2)
+    >>> solve = band_sweep_plan(sched, (loc,), (K,), 1, 3)
+    >>> x, info = solve(np.array([1.0, 0.0, 1.0]))
+    >>> K *= 2.0  # the same arrays, new values: read on the next call
+    >>> y, _ = solve(np.array([1.0, 0.0, 1.0]))
+    >>> info, np.round(x, 12).tolist(), bool(np.allclose(2.0 * y, x))
+    (0, [0.666666666667, 0.333333333333, 0.666666666667], True)
+    """
+    if not 0.0 < tau <= 1.0:
+        raise ValueError(f"tau must be in (0, 1], got {tau}")
+    work = {} if work is None else work
+    n = int(nfree)
+    kinds, lefts, rights, mats = _split_factors(mats, factors)
+    mmax = max([loc.shape[1] for loc in locs] + [1])
+    g0, absorbs, absorb_arrays = _absorb_arguments(absorb, locs, kinds)
+    k = int(k)
+    nw = _ring_slots(k)
+    W = _work(work, "ring", (nw * (3 * k + 1),))
     U = _work(work, "u", ((2 * k + 1) * n,))
     uptr = _work(work, "uptr", (n + 1,), np.int64)
     uext = _work(work, "uext", (n,), np.int64)
-    info = _sweep_factor(*schedule, tuple(locs), mats, kinds, lefts, rights, mmax, k, n, n,
-                         True, xt, float(tau), W, nw, U, uptr, uext,
-                         _envelope(schedule, n, work, "env"), g0, absorbs, absorb_arrays)
-    if info == 0:
-        _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
-    return xt.T.reshape(rhs.shape), int(info)
+    head = (*schedule, tuple(locs), mats, kinds, lefts, rights, mmax, k, n, n, True)
+    tail = (float(tau), W, nw, U, uptr, uext, _envelope(schedule, n, work, "env"), g0,
+            absorbs, absorb_arrays)
+
+    def solve(rhs: np.ndarray) -> tuple[np.ndarray, int]:
+        xt = np.array(rhs.reshape(n, -1).T, order="C")  # one right-hand side per row
+        info = _sweep_factor(*head, xt, *tail)
+        if info == 0:
+            _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
+        return xt.T.reshape(rhs.shape), int(info)
+
+    return solve

@@ -23,9 +23,6 @@ from . import _checks, fast_kernels
 from . import rotations as rot
 from ._threads import with_single_threaded_blas
 from .assembly import Assembler, SingularMatrixError, block_matvec
-from .beam_kernels import (
-    closure_rank_loss,
-)
 from .model import DOF_NAMES, Beam, Model, Where
 
 __all__ = ["Checkpoint", "MechanismError", "NewtonSettings", "Result", "State", "StepObserver",
@@ -758,6 +755,11 @@ class _Compiled:
         return d
 
     @cached_property
+    def shortest_element(self) -> float:
+        """Length of the shortest element."""
+        return float(self.geometry.length.min())
+
+    @cached_property
     def coordinate_scale(self) -> float:
         """Largest absolute coordinate of the initial nodes (sets the round-off of positions)."""
         return max(float(np.abs(self.initial.positions).max(initial=0.0)), self.size)
@@ -836,35 +838,94 @@ class _Compiled:
         return self.load_vector(1.0, state, rate=True)
 
     # --- compiled element kernel (fast_kernels) -----------------------------
+    @cached_property
+    def _kernel_arrays(self) -> dict:
+        """What the element kernel and the compiled glue of the Newton iteration take
+        that does not change between iterations (checked and laid out once), and
+        the buffers they write into."""
+        n = self.model.nelems
+        geom = self.geometry
+        c = np.ascontiguousarray
+        v3 = (n, 3)
+        from .beam_kernels import LOCK_BAND
+
+        return {
+            "static": (c(geom.length, dtype=float),
+                       c(np.broadcast_to(geom.curvature, v3), dtype=float),
+                       c(np.broadcast_to(geom.chord_offset, v3), dtype=float),
+                       c(self.C_N, dtype=float), c(self.C_M, dtype=float)),
+            "compliance": c(np.broadcast_to(self.compliance, (n, 2)), dtype=float),
+            "tables": (fast_kernels._COEF, fast_kernels._XS, fast_kernels._band()),
+            "global": c(geom.strain_is_global(), dtype=np.bool_),
+            "loads": (c(self.dl_ptr, dtype=np.int64), c(self.dl_xi, dtype=float),
+                      c(self.dl_force, dtype=float), c(self.dl_moment, dtype=float)),
+            "lock_band": float(LOCK_BAND),
+            # element-first inputs of the kernel: ends (r_a, q_a, r_b, q_b), the
+            # element unknowns (Gamma, kappa, N, M) and the locked elements
+            "ends": (np.empty(v3), np.empty((n, 4)), np.empty(v3), np.empty((n, 4)),
+                     np.empty(v3), np.empty(v3), np.empty(v3), np.empty(v3),
+                     np.empty(n, dtype=np.bool_)),
+            "out": {},  # (g, K, f, X[, f_rate, Z]) by ``rate``
+            "no_rate": np.empty((1, 12)),
+            "no_rates": np.zeros((0, 12)),  # of the update, without a load-factor step
+            "norms": (np.empty(14), np.empty(6, dtype=np.int64)),
+            "dofs": c(self.edofs, dtype=np.int64),
+            "free": c(self.free, dtype=np.bool_),
+        }
+
     def element_system(self, state: State, lam: float, rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        One fused compiled pass (:func:`fast_kernels.element_system`), the
-        distributed loads included. With ``rate`` also the condensed
-        load-factor derivatives ``(f_rate, Z)``: the nodal rows
-        ``dg_x/dlam - J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
+        One fused compiled pass (the loop of :func:`fast_kernels.element_system`),
+        the distributed loads included, on arrays laid out once per model
+        (:attr:`_kernel_arrays`); the state's end values and the locked
+        elements (:func:`~skfem_reissner.beam_kernels.closure_rank_loss`) are
+        gathered by one compiled pass. With ``rate`` also the condensed
+        load-factor derivatives ``(f_rate, Z)``: the nodal rows ``dg_x/dlam -
+        J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
+
+        The arrays returned are the same on every call with the same
+        ``rate``: callers use a linearisation before they ask for the next one.
         """
-        locked = closure_rank_loss(self.geometry, state.curvatures.T)
-        r, q = state.positions, state.quaternions
-        ea, eb = self.ea, self.eb
-        loads = None
-        if self.dl_elem.size:
-            loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
-        out = fast_kernels.element_system(
-            self.geometry, self.C_N, self.C_M,
-            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-            locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
-            out=getattr(self, "_kernel_buffers", None),
-        )
-        # the next iteration writes into the same arrays: callers use a
-        # linearisation before they ask for the next one
-        self._kernel_buffers = out
-        return out
+        ka = self._kernel_arrays
+        n = self.model.nelems
+        c = np.ascontiguousarray
+        ends = ka["ends"]
+        L, K0 = ka["static"][0], ka["static"][1]
+        fast_kernels._gather_ends(
+            c(state.positions, dtype=float), c(state.quaternions, dtype=float),
+            c(state.strains, dtype=float), c(state.curvatures, dtype=float),
+            c(state.forces, dtype=float), c(state.moments, dtype=float),
+            self.ea, self.eb, L, K0, ka["lock_band"], *ends)
+        rate = bool(rate)
+        bufs = ka["out"].get(rate)
+        if bufs is None:
+            bufs = (np.empty((n, 24)), np.empty((n, 12, 12)), np.empty((n, 12)),
+                    np.empty((n, 12, 13)))
+            if rate:
+                bufs += (np.empty((n, 12)), np.empty((n, 12)))
+            ka["out"][rate] = bufs
+        fr, Z = bufs[4:] if rate else (ka["no_rate"], ka["no_rate"])
+        head = (*ka["static"], *ends[:8], ends[8], ka["compliance"])
+        tail = (*bufs[:4], *ka["tables"], ka["global"], *ka["loads"], float(lam), rate, fr, Z)
+        nthreads = fast_kernels.numba.get_num_threads() if n >= 256 else 1
+        try:
+            if nthreads > 1:
+                fast_kernels._element_loop_parallel(*head, *tail, nthreads)
+            else:
+                fast_kernels._element_loop(*head, *tail, 0, n)
+        except ZeroDivisionError as err:
+            # a zero pivot (the dense solve of a locked element) or a half-turn
+            # closure mismatch: reported like numpy.linalg.solve of the reference
+            raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
+        return bufs
     # --- end compiled element kernel ----------------------------------------
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
-        return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
+        """Nodal residual: the element rows summed at their dofs minus the loads, (ndofs,)."""
+        R = np.negative(F)
+        fast_kernels._scatter_rows(R, self._kernel_arrays["dofs"], g, g, False)
+        return R
 
     def follower_tangent(self, state: State, lam: float) -> np.ndarray:
         """Tangent of minus the follower forces, (nfollower, 6, 6)."""
@@ -1042,12 +1103,22 @@ class _Linearization:
     groups: list
     const: np.ndarray
     mu: np.ndarray | None
-    worst: str = ""
+    #: the largest residual as (kind, index, ratio) of
+    #: :meth:`_Compiled.describe_residual`, put into words when asked (:attr:`worst`)
+    worst_at: tuple | None = None
     #: with distributed loads on a path: the condensed element residuals'
     #: derivative with respect to the load factor, (nelems, 12), and the
     #: element unknowns' increment per unit load factor at fixed nodes, (nelems, 12)
     rate_nodal: np.ndarray | None = None
     rate_interior: np.ndarray | None = None
+    comp: Any = field(default=None, repr=False)
+
+    @property
+    def worst(self) -> str:
+        """The largest residual in words (empty before the residual check)."""
+        if self.worst_at is None or self.comp is None:
+            return ""
+        return self.comp.describe_residual(*self.worst_at)
 
 
 def _linearize(comp: _Compiled, state: State, lam: float,
@@ -1075,7 +1146,7 @@ def _linearize(comp: _Compiled, state: State, lam: float,
     if comp.form_loads:
         groups += comp.form_load_groups(state, lam)
     return _Linearization(g, K, f, X, F, R, groups, const, mu,
-                          rate_nodal=rate_nodal, rate_interior=rate_interior)
+                          rate_nodal=rate_nodal, rate_interior=rate_interior, comp=comp)
 
 
 #: Round-off allowance: a residual counts as at the floor of double precision
@@ -1129,32 +1200,24 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     Returns (scaled, at_floor, targets, tgt_ok).
     """
     g, F, R, groups = lin.g, lin.F, lin.R, lin.groups
-    free = comp.free
-    F6 = F.reshape(-1, 6)
-    R6 = R.reshape(-1, 6)
-    fr = free.reshape(-1, 6)
-    reac_f = np.abs(np.where(fr[:, :3], 0.0, R6[:, :3])).max(initial=0.0)
-    reac_m = np.abs(np.where(fr[:, 3:], 0.0, R6[:, 3:])).max(initial=0.0)
-    fscale = max(np.abs(F6[:, :3]).max(initial=0.0), reac_f,
-                 np.abs(state.forces).max(initial=0.0), abs(lam) * comp.dl_force_scale)
-    mscale = max(np.abs(F6[:, 3:]).max(initial=0.0), reac_m,
-                 np.abs(state.moments).max(initial=0.0), abs(lam) * comp.dl_moment_scale)
+    targets = comp.targets(lam, state, lam_state)
+    ka = comp._kernel_arrays
+    v, at = ka["norms"]
+    # one compiled pass for every largest entry (fast_kernels._residual_norms)
+    fast_kernels._residual_norms(
+        np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(R, dtype=float), ka["free"],
+        np.ascontiguousarray(state.forces, dtype=float),
+        np.ascontiguousarray(state.moments, dtype=float), g, ka["static"][0],
+        np.ascontiguousarray(targets, dtype=float), v, at)
+    (ext_f, ext_m, reac_f, reac_m, end_f, end_m, rf, rm, rcf, rcm, tgt_r, tgt_q, res_kr,
+     res_kq) = v.tolist()
+    i_rf, i_rm, i_cf, i_cm, i_kr, i_kq = at.tolist()
+    fscale = max(ext_f, reac_f, end_f, abs(lam) * comp.dl_force_scale)
+    mscale = max(ext_m, reac_m, end_m, abs(lam) * comp.dl_moment_scale)
     size = comp.size
     fscale = max(fscale, mscale / size, 1e-300)
     mscale = max(mscale, fscale * size)
-    Rfree = np.where(free, R, 0.0)
-    Rfree6 = Rfree.reshape(-1, 6)
-    rf, i_rf = _max_abs(Rfree6[:, :3].ravel())
-    rm, i_rm = _max_abs(Rfree6[:, 3:].ravel())
-    Lc = comp.geometry.length[:, None]
-    rcf, i_cf = _max_abs((g[:, 12:15] / Lc).ravel())
-    rcm, i_cm = _max_abs((g[:, 15:18] / Lc).ravel())
-    res_kr, i_kr = _max_abs((g[:, 18:21] / Lc).ravel())
-    res_kq, i_kq = _max_abs(g[:, 21:24].ravel())
-    targets = comp.targets(lam, state, lam_state)
-    t6 = np.abs(targets).reshape(-1, 6)
-    tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * size
-              and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
+    tgt_ok = tgt_r <= settings.displacement_tol * size and tgt_q <= settings.rotation_tol
     tol_f = settings.force_tol * fscale
     tol_m = settings.moment_tol * mscale
     parts = [
@@ -1177,13 +1240,14 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
                 kitf = max(kitf, float(d[trans].max(initial=0.0)))
         floor_f = _ROUNDOFF * (fscale + kitf * xmax)
         floor_m = _ROUNDOFF * (mscale + (fscale + kitf * xmax) * xmax)
-        Lmin = float(comp.geometry.length.min())
+        Lmin = comp.shortest_element
         floors = [floor_f, floor_m, floor_f, floor_m, _ROUNDOFF * xmax / Lmin, _ROUNDOFF]
         at_floor = all(p[0] * tol <= max(tol, fl) for p, tol, fl in zip(
             parts, [tol_f, tol_m, tol_f, tol_m, settings.displacement_tol,
                     settings.rotation_tol], floors))
     worst = max(parts, key=lambda p: p[0])
-    lin.worst = comp.describe_residual(worst[1], worst[2], worst[0])
+    lin.worst_at = (worst[1], worst[2], worst[0])
+    lin.comp = comp
     return scaled, at_floor, targets, tgt_ok
 
 
@@ -1238,7 +1302,11 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     same factorisation and its free-dof solution returned (arc length).
     """
     nd = comp.model.ndofs
-    rhs = -lin.R + np.bincount(comp.edofs.ravel(), (lin.g[:, :12] - lin.f).ravel(), nd) - lin.const
+    ka = comp._kernel_arrays
+    rhs = np.negative(lin.R)
+    if comp.interfaces:
+        rhs -= lin.const
+    fast_kernels._scatter_rows(rhs, ka["dofs"], lin.g, lin.f, True)
     if np.any(dx):
         for dofs, mats in lin.groups:
             rhs -= np.bincount(dofs.ravel(), block_matvec(mats, dx[dofs]).ravel(), nd)
@@ -1257,12 +1325,21 @@ def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
              dlam: float = 0.0):
     """Element increments from the nodal ones (and the load factor's step
     ``dlam`` where the element unknowns depend on it) and the updated state."""
-    dloc = dx[comp.edofs]
-    dy = -(lin.X[:, :, 12] + np.einsum("nij,nj->ni", lin.X[:, :, :12], dloc))
-    if dlam and lin.rate_interior is not None:
-        dy -= dlam * lin.rate_interior
-    d6 = dx.reshape(-1, 6)
-    return apply_increment(state, d6.T, dy.T), (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
+    ka = comp._kernel_arrays
+    rate = lin.rate_interior if dlam and lin.rate_interior is not None else ka["no_rates"]
+    new = tuple(np.empty_like(a, dtype=float) for a in (
+        state.positions, state.quaternions, state.strains, state.curvatures, state.forces,
+        state.moments))
+    c = np.ascontiguousarray
+    # one compiled pass: dy = -(X[:, :, 12] + X[:, :, :12] dx[dofs]) - dlam rate and
+    # the update of apply_increment (quaternions multiplicatively)
+    dr, dt = fast_kernels._update_state(
+        c(state.positions, dtype=float), c(state.quaternions, dtype=float),
+        c(state.strains, dtype=float), c(state.curvatures, dtype=float),
+        c(state.forces, dtype=float), c(state.moments, dtype=float), c(dx, dtype=float),
+        lin.X, ka["dofs"], c(rate, dtype=float), float(dlam), fast_kernels._COEF,
+        fast_kernels._XS, *new)
+    return State(*new), (dr, dt)
 
 
 def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,

@@ -1307,7 +1307,7 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     if comp.interfaces:
         rhs -= lin.const
     fast_kernels._scatter_rows(rhs, ka["dofs"], lin.g, lin.f, True)
-    if np.any(dx):
+    if dx.any():
         for dofs, mats in lin.groups:
             rhs -= np.bincount(dofs.ravel(), block_matvec(mats, dx[dofs]).ravel(), nd)
     mats = [m for _, m in lin.groups]
@@ -1540,7 +1540,8 @@ def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> 
     if unknown:
         raise _checks.InputTypeError(
             f"solve: unknown settings {unknown}; NewtonSettings has {sorted(fields)}")
-    return replace(settings or NewtonSettings(), **overrides)
+    base = settings or NewtonSettings()
+    return replace(base, **overrides) if overrides else base
 
 
 @with_single_threaded_blas

@@ -1,0 +1,192 @@
+"""Invariants of the compiled Newton iteration (solver._Compiled and its glue).
+
+The Newton loop gathers, sums, tests and updates in compiled passes over
+arrays laid out once per model and reused between iterations and solves
+(``_Compiled._kernel_arrays``, the planned band sweep of ``Assembler``).
+These tests hold each pass against the numpy formula it replaced and check
+that reused buffers never leak from one model or solve into another.
+"""
+
+import numpy as np
+import pytest
+
+import skfem_reissner as sr
+from skfem_reissner import rotations as rot
+from skfem_reissner.beam_kernels import closure_rank_loss
+from skfem_reissner.solver import (
+    State,
+    _Compiled,
+    _linearize,
+    _recover,
+    _residual_check,
+    apply_increment,
+)
+
+BEND_SECTION = sr.Section(1e7, 5e6, 5e6, 5e6 / 6, 1e7 / 12, 1e7 / 12)
+
+
+def _bend(n, force=600.0):
+    beam = sr.Beam(sr.arc_mesh(100.0, np.pi / 4, n), BEND_SECTION)
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, 0.0, force])
+    return beam, model
+
+
+def _random_state(comp, rng, scale=1e-2):
+    """A state near the initial one: every unknown perturbed, quaternions unit."""
+    s = comp.initial
+    q = rot.multiply(rot.from_rotation_vector(scale * rng.standard_normal(s.positions.shape)),
+                     s.quaternions)
+    return State(s.positions + scale * rng.standard_normal(s.positions.shape), q,
+                 *(scale * rng.standard_normal(s.strains.shape) for _ in range(4)))
+
+
+def test_locked_elements_as_closure_rank_loss():
+    # |phi| at, near and away from multiples of 2 pi, and zero: the gathered
+    # flags are closure_rank_loss's (the same formula, so exactly equal)
+    _, model = _bend(6)
+    comp = _Compiled(model)
+    L = comp.geometry.length
+    K0 = comp.geometry.curvature
+    turns = np.array([0.0, 1.0, 1.0 + 1e-3, 2.0 - 1e-4, 0.5, 3.0])
+    axis = np.array([0.0, 0.6, 0.8])
+    kappa = (2 * np.pi * turns / L)[:, None] * axis - K0
+    state = State(comp.initial.positions, comp.initial.quaternions, np.zeros((3, 6)),
+                  np.ascontiguousarray(kappa.T), np.zeros((3, 6)), np.zeros((3, 6)))
+    comp.element_system(state, 0.0)
+    locked = comp._kernel_arrays["ends"][8]
+    assert locked.tolist() == closure_rank_loss(comp.geometry, kappa).tolist()
+    assert locked.tolist() == [False, True, True, True, False, True]
+
+
+@pytest.mark.parametrize("dlam", [0.0, 0.3])
+def test_update_as_apply_increment(dlam):
+    # the compiled recovery and update against the numpy formulas of
+    # _recover before it was compiled: dy = -(X[:, :, 12] + X[:, :, :12] dx_e)
+    # - dlam Z and apply_increment; both sum the same products in other
+    # orders, so they agree to a few ulps of the entries (1e-13 relative)
+    rng = np.random.default_rng(3)
+    beam, model = _bend(5)
+    model.distributed_force(beam, [0.0, 1.0, 2.0])
+    comp = _Compiled(model)
+    state = _random_state(comp, rng)
+    lin = _linearize(comp, state, 0.5, load_rates=True)
+    dx = 1e-2 * rng.standard_normal(model.ndofs)
+    new, (dr, dt) = _recover(comp, state, lin, dx, dlam)
+    dy = -(lin.X[:, :, 12] + np.einsum("nij,nj->ni", lin.X[:, :, :12], dx[comp.edofs]))
+    dy -= dlam * lin.rate_interior
+    ref = apply_increment(state, dx.reshape(-1, 6).T, dy.T)
+    for name in State.__dataclass_fields__:
+        a, b = getattr(new, name), getattr(ref, name)
+        assert a.shape == b.shape
+        assert np.allclose(a, b, rtol=1e-13, atol=1e-13 * np.abs(b).max()), name
+    d6 = dx.reshape(-1, 6)
+    assert (dr, dt) == (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
+    # the update writes new arrays: the state it started from is unchanged
+    assert new.positions is not state.positions
+    assert np.array_equal(state.positions,
+                          _recover(comp, state, lin, np.zeros(model.ndofs))[0].positions)
+
+
+def _reference_maxima(comp, state, lin, targets):
+    """The largest entries of _residual_check as numpy computed them."""
+    F6, R6, fr = lin.F.reshape(-1, 6), lin.R.reshape(-1, 6), comp.free.reshape(-1, 6)
+    Rfree6 = np.where(comp.free, lin.R, 0.0).reshape(-1, 6)
+    Lc = comp.geometry.length[:, None]
+    t6 = np.abs(targets).reshape(-1, 6)
+
+    def arg(a):
+        a = np.abs(a).ravel()
+        return float(a.max()), int(np.argmax(a))
+
+    return {
+        "scales": [np.abs(F6[:, :3]).max(), np.abs(F6[:, 3:]).max(),
+                   np.abs(np.where(fr[:, :3], 0.0, R6[:, :3])).max(),
+                   np.abs(np.where(fr[:, 3:], 0.0, R6[:, 3:])).max(),
+                   np.abs(state.forces).max(), np.abs(state.moments).max(),
+                   t6[:, :3].max(), t6[:, 3:].max()],
+        "rows": [arg(Rfree6[:, :3]), arg(Rfree6[:, 3:]), arg(lin.g[:, 12:15] / Lc),
+                 arg(lin.g[:, 15:18] / Lc), arg(lin.g[:, 18:21] / Lc), arg(lin.g[:, 21:24])],
+    }
+
+
+def test_residual_norms_as_numpy():
+    # every maximum and its index exactly as numpy's max / argmax (the same
+    # numbers compared, no arithmetic), with a prescribed displacement and
+    # rotation so that reactions and targets are not zero
+    rng = np.random.default_rng(5)
+    beam, model = _bend(7)
+    model.prescribe(beam, "end", displacement=[np.nan, 2.0, np.nan])
+    comp = _Compiled(model)
+    state = _random_state(comp, rng)
+    lin = _linearize(comp, state, 0.4)
+    settings = sr.NewtonSettings()
+    _, _, targets, _ = _residual_check(comp, state, 0.4, lin, settings, 0.0)
+    ref = _reference_maxima(comp, state, lin, targets)
+    v, at = comp._kernel_arrays["norms"]
+    assert v[[0, 1, 2, 3, 4, 5, 10, 11]].tolist() == ref["scales"]
+    assert v[[6, 7, 8, 9, 12, 13]].tolist() == [r[0] for r in ref["rows"]]
+    assert at.tolist() == [r[1] for r in ref["rows"]]
+    assert ref["scales"][2] > 0 and ref["scales"][6] > 0  # a reaction and a target
+    # the worst residual, put into words on demand, names a beam's element or node
+    assert "times its tolerance" in lin.worst
+
+
+def test_residual_norms_nan_propagates():
+    _, model = _bend(3)
+    comp = _Compiled(model)
+    state = comp.initial
+    lin = _linearize(comp, state, 0.5)
+    lin.R[6 * 2 + 1] = np.nan  # node 2, a free force row: the first part of the test
+    scaled, *_ = _residual_check(comp, state, 0.5, lin, sr.NewtonSettings(), 0.0)
+    assert np.isnan(scaled)
+    assert "force residual at" in lin.worst and "node 2 (r^2)" in lin.worst
+
+
+def test_buffers_do_not_leak_between_models_and_solves():
+    # the kernel buffers and the planned sweep are reused inside a solve;
+    # solves of other models in between, and repeated solves, must give
+    # bit-identical results
+    beam_a, model_a = _bend(4)
+    first = sr.solve(model_a, steps=4)
+    _, model_b = _bend(9, force=300.0)
+    other = sr.solve(model_b, steps=2)
+    again = sr.solve(model_a, steps=4)
+    assert first.converged and other.converged and again.converged
+    assert first.iterations == again.iterations
+    for s1, s2 in zip(first.states, again.states):
+        for name in State.__dataclass_fields__:
+            assert np.array_equal(getattr(s1, name), getattr(s2, name))
+    assert np.array_equal(first.reactions_list[-1], again.reactions_list[-1])
+    # the stored states are their own arrays, not the iteration's buffers
+    ends = first._compiled._kernel_arrays["ends"]
+    for st in first.states:
+        for name in State.__dataclass_fields__:
+            assert not any(np.shares_memory(getattr(st, name), e) for e in ends)
+    # Bathe-Bolourchi tip at P = 600 on 4 elements: the coarse mesh's value
+    # (about 0.6 % from the converged (47.15, 15.68, 53.47)), as on main
+    tip = first.positions(beam_a)[:, -1]
+    assert np.allclose(tip, [47.479, 15.791, 52.905], atol=2e-3)
+
+
+def test_planned_sweep_reads_the_current_values():
+    # Assembler.solve plans the sweep for the kernel's buffer once; refilled
+    # with other values, the same array must give the new solution
+    from skfem_reissner.assembly import Assembler
+
+    _, model = _bend(6)
+    comp = _Compiled(model)
+    K = comp.element_system(comp.initial, 0.0)[1]
+    asm = comp.assembler
+    rhs = np.linspace(1.0, 2.0, asm.nfree)
+    x1 = asm.solve(K, rhs)
+    assert asm._plan_kept[0] is K
+    K *= 2.0
+    x2 = asm.solve(K, rhs)
+    fresh = Assembler([comp.edofs], model.ndofs, comp.free)
+    x3 = fresh.solve(K.copy(), rhs)  # another array: the plan is not used
+    # the same LU on values scaled by 2: halved to round-off (1e-12 relative,
+    # the condition number of the bend's tangent is about 1e4)
+    assert np.allclose(x2, 0.5 * x1, rtol=1e-12, atol=0.0)
+    assert np.array_equal(x2, x3)

@@ -10,6 +10,7 @@ and element unknowns additively, quaternions multiplicatively
 from __future__ import annotations
 
 import logging
+import math
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -755,6 +756,12 @@ class _Compiled:
         return d
 
     @cached_property
+    def beams_only(self) -> bool:
+        """No interfaces, follower loads or configuration-dependent form loads: the
+        tangent is the element group alone and the loads are ``lam * F_dead``."""
+        return not (self.interfaces or self.follower_nodes.size or self.form_loads)
+
+    @cached_property
     def shortest_element(self) -> float:
         """Length of the shortest element."""
         return float(self.geometry.length.min())
@@ -889,14 +896,10 @@ class _Compiled:
         """
         ka = self._kernel_arrays
         n = self.model.nelems
-        c = np.ascontiguousarray
         ends = ka["ends"]
         L, K0 = ka["static"][0], ka["static"][1]
-        fast_kernels._gather_ends(
-            c(state.positions, dtype=float), c(state.quaternions, dtype=float),
-            c(state.strains, dtype=float), c(state.curvatures, dtype=float),
-            c(state.forces, dtype=float), c(state.moments, dtype=float),
-            self.ea, self.eb, L, K0, ka["lock_band"], *ends)
+        fast_kernels._gather_ends(*_state_arrays(state), self.ea, self.eb, L, K0,
+                                  ka["lock_band"], *ends)
         rate = bool(rate)
         bufs = ka["out"].get(rate)
         if bufs is None:
@@ -1138,6 +1141,12 @@ def _linearize(comp: _Compiled, state: State, lam: float,
         g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, rate=True)
     else:
         g, K, f, X = comp.element_system(state, lam)
+    if comp.beams_only:  # dead loads only: what load_vector and interface_terms give
+        F = lam * comp.F_dead
+        R = comp.nodal_residual(g, F)
+        return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(F.shape[0]),
+                              None, rate_nodal=rate_nodal, rate_interior=rate_interior,
+                              comp=comp)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
@@ -1321,24 +1330,32 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     return x[:, 1]
 
 
+def _state_arrays(state: State) -> tuple:
+    """The arrays of a state as the compiled passes take them (C-ordered float64;
+    those of the solver's states already are, and are passed as they are)."""
+    out = (state.positions, state.quaternions, state.strains, state.curvatures,
+           state.forces, state.moments)
+    if all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
+           for a in out):
+        return out
+    return tuple(np.ascontiguousarray(a, dtype=float) for a in out)
+
+
 def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
              dlam: float = 0.0):
     """Element increments from the nodal ones (and the load factor's step
     ``dlam`` where the element unknowns depend on it) and the updated state."""
     ka = comp._kernel_arrays
     rate = lin.rate_interior if dlam and lin.rate_interior is not None else ka["no_rates"]
-    new = tuple(np.empty_like(a, dtype=float) for a in (
+    new = tuple(np.empty(a.shape) for a in (
         state.positions, state.quaternions, state.strains, state.curvatures, state.forces,
         state.moments))
     c = np.ascontiguousarray
     # one compiled pass: dy = -(X[:, :, 12] + X[:, :, :12] dx[dofs]) - dlam rate and
     # the update of apply_increment (quaternions multiplicatively)
     dr, dt = fast_kernels._update_state(
-        c(state.positions, dtype=float), c(state.quaternions, dtype=float),
-        c(state.strains, dtype=float), c(state.curvatures, dtype=float),
-        c(state.forces, dtype=float), c(state.moments, dtype=float), c(dx, dtype=float),
-        lin.X, ka["dofs"], c(rate, dtype=float), float(dlam), fast_kernels._COEF,
-        fast_kernels._XS, *new)
+        *_state_arrays(state), c(dx, dtype=float), lin.X, ka["dofs"], c(rate, dtype=float),
+        float(dlam), fast_kernels._COEF, fast_kernels._XS, *new)
     return State(*new), (dr, dt)
 
 
@@ -1369,7 +1386,7 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
         scaled, at_floor, targets, tgt_ok = _residual_check(
             comp, state, lam, lin, settings, lam_from if it == 0 else None)
         history.append(float(scaled))
-        if not np.isfinite(scaled):
+        if not math.isfinite(scaled):
             return state, it, False, None, history, (
                 f"non-finite residual ({lin.worst})" + comp.conditioning_hint()), None
         if it > 0 and tgt_ok and _accept(comp, scaled, at_floor, dprev, settings):

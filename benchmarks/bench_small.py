@@ -125,7 +125,8 @@ def small(rounds: int) -> dict:
 
 def child(n: int, repeats: int) -> None:
     """One size in this process (``--child``): prints a JSON line."""
-    ours_once("rollup", 2)  # compile / load the cache
+    ours_once("rollup", 2)  # compile / load the cache: the serial element loop
+    ours_once("rollup", 300)  # and the parallel one (256 elements and more)
     runs = [ours_once("rollup", n) for _ in range(repeats)]
     its = runs[-1]["iterations"]
     print(json.dumps({"n": n, "iterations": its,

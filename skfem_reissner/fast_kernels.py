@@ -1391,6 +1391,62 @@ def _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, dla
     return dr, dt
 
 
+@njit(**_JIT)
+def _beam_linearize(r, q, strain, curvature, force, moment, ea, eb, lock_band, L, K0, cho, CN,
+                    CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance, g, K, f, X, coef,
+                    xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, fr, Z, F_dead, dofs, free,
+                    targets, F, R, norms, where):  # pragma: no cover - compiled
+    """One linearisation of a model of beams alone (dead loads), in one call: the
+    passes of ``solver._Compiled.element_system``, ``nodal_residual`` (``F = lam
+    F_dead``, ``R = sum g - F``) and the norms of ``_residual_check``, the same
+    functions in the same order (so the same numbers to the bit)."""
+    _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, lock_band,
+                 r_a, q_a, r_b, q_b, G, kap, N, M, locked)
+    _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
+                  g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, False, fr, Z,
+                  0, L.shape[0])
+    for i in range(F.shape[0]):
+        F[i] = lam * F_dead[i]
+        R[i] = -F[i]
+    _scatter_rows(R, dofs, g, g, False)
+    _residual_norms(F, R, free, force, moment, g, L, targets, norms, where)
+
+
+@njit(**_JIT)
+def _beam_step(R, g, f, dofs, fd, sched_g, sched_e, sched_first, sched_last, locs, mats,
+               kinds, lefts, rights, mmax, k, nsteps, nlim, own_ss, tau, W, nw, U, uptr, uext,
+               env, g0, absorbs, absorb, rhs, xt, dx, r, q, strain, curvature, force, moment,
+               X, rate, coef, xs, r1, q1, strain1, curvature1, force1, moment1):
+    # pragma: no cover - compiled
+    """The Newton step of a model of beams alone without prescribed motions, in one
+    call: the right-hand side of ``solver._increment``, the planned sweep of
+    ``Assembler.solve`` and the update of ``solver._recover`` (the same functions
+    in the same order). Returns ``(info, finite, dr, dt)``: the sweep's info,
+    whether the solution is finite, and the increment norms (0 unless both hold;
+    the ``*1`` arrays are then written)."""
+    for i in range(R.shape[0]):
+        rhs[i] = -R[i]
+    _scatter_rows(rhs, dofs, g, f, True)
+    for i in range(fd.shape[0]):
+        xt[0, i] = rhs[fd[i]]
+    info = _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
+                         rights, mmax, k, nsteps, nlim, own_ss, xt, tau, W, nw, U, uptr, uext,
+                         env, g0, absorbs, absorb)
+    if info != 0:
+        return info, True, 0.0, 0.0
+    _sweep_back(k, nsteps, nlim, xt, W, nw, U, uptr, uext)
+    for i in range(fd.shape[0]):
+        if not np.isfinite(xt[0, i]):
+            return 0, False, 0.0, 0.0
+    for i in range(dx.shape[0]):
+        dx[i] = 0.0
+    for i in range(fd.shape[0]):
+        dx[fd[i]] = xt[0, i]
+    dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, 0.0,
+                           coef, xs, r1, q1, strain1, curvature1, force1, moment1)
+    return 0, True, dr, dt
+
+
 @njit(inline="always", **_JIT)
 def _scan_runs(le, m, rs, rd):  # pragma: no cover - compiled
     """Node blocks of ``le`` (rows ``6 b`` to ``6 b + 5``) that are runs of six
@@ -2470,4 +2526,7 @@ def band_sweep_plan(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: in
             _sweep_back(k, n, n, xt, W, nw, U, uptr, uext)
         return xt.T.reshape(rhs.shape), int(info)
 
+    # the arguments of _sweep_factor before and after the right-hand sides, for
+    # compiled callers (_beam_step)
+    solve.arguments = (head, tail)
     return solve

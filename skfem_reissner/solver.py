@@ -880,6 +880,31 @@ class _Compiled:
             "free": c(self.free, dtype=np.bool_),
         }
 
+    def _kernel_outputs(self, rate: bool) -> tuple:
+        """The element kernel's output arrays ``(g, K, f, X[, f_rate, Z])``, made once."""
+        out = self._kernel_arrays["out"]
+        bufs = out.get(rate)
+        if bufs is None:
+            n = self.model.nelems
+            bufs = (np.empty((n, 24)), np.empty((n, 12, 12)), np.empty((n, 12)),
+                    np.empty((n, 12, 13)))
+            if rate:
+                bufs += (np.empty((n, 12)), np.empty((n, 12)))
+            out[rate] = bufs
+        return bufs
+
+    @cached_property
+    def _fused(self) -> _FusedIteration | None:
+        """The Newton iteration in two compiled calls (:class:`_FusedIteration`) when
+        the model allows it: beams alone (dead loads, distributed ones included),
+        no prescribed displacements or rotations, fewer than 256 elements (the
+        serial element loop) and a planned band sweep; else None."""
+        if not (self.beams_only and not self.disp_dofs and not self.rot_nodes
+                and 0 < self.model.nelems < 256 and self.assembler.banded):
+            return None
+        fused = _FusedIteration(self)
+        return fused if fused.plan is not None else None
+
     def element_system(self, state: State, lam: float, rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
@@ -901,13 +926,7 @@ class _Compiled:
         fast_kernels._gather_ends(*_state_arrays(state), self.ea, self.eb, L, K0,
                                   ka["lock_band"], *ends)
         rate = bool(rate)
-        bufs = ka["out"].get(rate)
-        if bufs is None:
-            bufs = (np.empty((n, 24)), np.empty((n, 12, 12)), np.empty((n, 12)),
-                    np.empty((n, 12, 13)))
-            if rate:
-                bufs += (np.empty((n, 12)), np.empty((n, 12)))
-            ka["out"][rate] = bufs
+        bufs = self._kernel_outputs(rate)
         fr, Z = bufs[4:] if rate else (ka["no_rate"], ka["no_rate"])
         head = (*ka["static"], *ends[:8], ends[8], ka["compliance"])
         tail = (*bufs[:4], *ka["tables"], ka["global"], *ka["loads"], float(lam), rate, fr, Z)
@@ -938,6 +957,70 @@ class _Compiled:
         K = np.zeros((self.follower_nodes.size, 6, 6))
         K[:, 0:3, 3:6] = lam * skew_b(Fg)
         return K
+
+
+class _FusedIteration:
+    """The Newton iteration of a small model of beams alone in two compiled calls.
+
+    :meth:`linearize` is :func:`_linearize` with the norms of
+    :func:`_residual_check` (``fast_kernels._beam_linearize``), :meth:`step` is
+    :func:`_increment` followed by :func:`_recover` (``fast_kernels._beam_step``):
+    the same compiled passes in the same order on the same arrays, so the
+    iterates are those of the general path to the bit, without the Python work
+    between the passes (what a model of a few elements spends most of its
+    iteration on). See :attr:`_Compiled._fused` for the models it takes.
+    """
+
+    def __init__(self, comp: _Compiled) -> None:
+        self.comp = comp
+        ka = comp._kernel_arrays
+        nd = comp.model.ndofs
+        g, K, f, X = self.outputs = comp._kernel_outputs(False)
+        self.plan = comp.assembler._planned_sweep(K)
+        if self.plan is None:
+            return
+        self.sweep = self.plan.arguments
+        self.linearize_arrays = (
+            comp.ea, comp.eb, ka["lock_band"], *ka["static"], *ka["ends"], ka["compliance"],
+            g, K, f, X, *ka["tables"], ka["global"], *ka["loads"])
+        self.load_arrays = (ka["no_rate"], ka["no_rate"], np.ascontiguousarray(comp.F_dead),
+                            ka["dofs"], ka["free"], np.zeros(nd))
+        self.norms = ka["norms"]
+        self.fd = np.ascontiguousarray(comp.assembler.free_dofs, dtype=np.int64)
+        self.rhs, self.dx = np.empty(nd), np.empty(nd)
+        self.xt = np.empty((1, self.fd.size))
+        self.update_arrays = (ka["no_rates"], fast_kernels._COEF, fast_kernels._XS)
+
+    def linearize(self, state: State, lam: float) -> _Linearization:
+        """:func:`_linearize` at ``state`` and the norms of :func:`_residual_check`."""
+        comp = self.comp
+        nd = comp.model.ndofs
+        F, R = np.empty(nd), np.empty(nd)
+        try:
+            fast_kernels._beam_linearize(*_state_arrays(state), *self.linearize_arrays,
+                                         float(lam), *self.load_arrays, F, R, *self.norms)
+        except ZeroDivisionError as err:  # as in _Compiled.element_system
+            raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
+        g, K, f, X = self.outputs
+        return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(nd), None,
+                              comp=comp, norms_ready=True)
+
+    def step(self, state: State, lin: _Linearization):
+        """:func:`_increment` (no prescribed increments) and :func:`_recover`."""
+        new = tuple(np.empty(a.shape) for a in (
+            state.positions, state.quaternions, state.strains, state.curvatures,
+            state.forces, state.moments))
+        head, tail = self.sweep
+        info, finite, dr, dt = fast_kernels._beam_step(
+            lin.R, lin.g, lin.f, self.load_arrays[3], self.fd, *head, *tail, self.rhs,
+            self.xt, self.dx, *_state_arrays(state), lin.X, *self.update_arrays, *new)
+        if info > 0:  # the messages of Assembler.solve
+            raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
+        if info < 0:  # pragma: no cover - argument error
+            raise ValueError(f"band sweep argument {-info} invalid")
+        if not finite:
+            raise SingularMatrixError("non-finite solution")
+        return State(*new), (dr, dt)
 
 
 def _rigid_modes(model: Model, comp: _Compiled):
@@ -1115,6 +1198,9 @@ class _Linearization:
     rate_nodal: np.ndarray | None = None
     rate_interior: np.ndarray | None = None
     comp: Any = field(default=None, repr=False)
+    #: the norms of the residual check are in ``comp._kernel_arrays["norms"]``
+    #: already (:class:`_FusedIteration`)
+    norms_ready: bool = False
 
     @property
     def worst(self) -> str:
@@ -1212,12 +1298,13 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     targets = comp.targets(lam, state, lam_state)
     ka = comp._kernel_arrays
     v, at = ka["norms"]
-    # one compiled pass for every largest entry (fast_kernels._residual_norms)
-    fast_kernels._residual_norms(
-        np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(R, dtype=float), ka["free"],
-        np.ascontiguousarray(state.forces, dtype=float),
-        np.ascontiguousarray(state.moments, dtype=float), g, ka["static"][0],
-        np.ascontiguousarray(targets, dtype=float), v, at)
+    if not lin.norms_ready:
+        # one compiled pass for every largest entry (fast_kernels._residual_norms)
+        fast_kernels._residual_norms(
+            np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(R, dtype=float),
+            ka["free"], np.ascontiguousarray(state.forces, dtype=float),
+            np.ascontiguousarray(state.moments, dtype=float), g, ka["static"][0],
+            np.ascontiguousarray(targets, dtype=float), v, at)
     (ext_f, ext_m, reac_f, reac_m, end_f, end_m, rf, rm, rcf, rcm, tgt_r, tgt_q, res_kr,
      res_kq) = v.tolist()
     i_rf, i_rm, i_cf, i_cm, i_kr, i_kq = at.tolist()
@@ -1374,9 +1461,10 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
     history: list[float] = []
     dprev = None
     lin = None
+    fused = comp._fused
     for it in range(settings.max_iterations + 1):
         try:
-            lin = _linearize(comp, state, lam)
+            lin = _linearize(comp, state, lam) if fused is None else fused.linearize(state, lam)
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
@@ -1393,13 +1481,19 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
             return state, it, True, lin.R, history, "converged", lin.mu
         if it == settings.max_iterations:
             break
-        dx = targets.copy()
         try:
-            _increment(comp, lin, dx)
+            if fused is None:
+                dx = targets.copy()
+                _increment(comp, lin, dx)
+            else:  # no prescribed increments: the targets are zero
+                new_state, dprev = fused.step(state, lin)
         except SingularMatrixError as err:
             return state, it, False, None, history, (
                 f"singular tangent ({err})" + comp.conditioning_hint()), None
-        state, dprev = _recover(comp, state, lin, dx)
+        if fused is None:
+            state, dprev = _recover(comp, state, lin, dx)
+        else:
+            state = new_state
     return state, settings.max_iterations, False, None, history, _no_convergence(
         comp, lin, history, dprev, settings), None
 

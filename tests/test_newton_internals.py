@@ -190,3 +190,41 @@ def test_planned_sweep_reads_the_current_values():
     # the condition number of the bend's tangent is about 1e4)
     assert np.allclose(x2, 0.5 * x1, rtol=1e-12, atol=0.0)
     assert np.array_equal(x2, x3)
+
+
+@pytest.mark.parametrize("max_iterations", [25, 2])
+def test_fused_iteration_as_general_path(max_iterations):
+    # a small model of beams alone runs its Newton iteration in two compiled
+    # calls (_FusedIteration); they call the passes of the general path in the
+    # same order, so iterates, histories and messages are the same to the bit,
+    # converged (25) or not (2 iterations for the whole load in one step)
+    from skfem_reissner.solver import _newton
+
+    _, model = _bend(5)
+    model.distributed_force(model.beams[0], [0.0, 0.0, 1.0])
+    fused, general = _Compiled(model), _Compiled(model)
+    general.__dict__["_fused"] = None  # the cached property, switched off
+    assert fused._fused is not None
+    settings = sr.NewtonSettings(max_iterations=max_iterations)
+    a = _newton(fused, fused.initial, 1.0, settings, 0.0)
+    b = _newton(general, general.initial, 1.0, settings, 0.0)
+    assert a[1:3] == b[1:3] and a[4:6] == b[4:6]  # iterations, converged, history, message
+    assert a[2] == (max_iterations == 25)
+    for name in State.__dataclass_fields__:
+        assert np.array_equal(getattr(a[0], name), getattr(b[0], name))
+    if a[2]:
+        assert np.array_equal(a[3], b[3])  # reactions
+
+
+def test_fused_iteration_only_where_it_applies():
+    # prescribed motions, follower loads or 256 elements and more take the general path
+    _, model = _bend(4)
+    assert _Compiled(model)._fused is not None
+    _, prescribed = _bend(4)
+    prescribed.prescribe(prescribed.beams[0], "end", displacement=[np.nan, 1.0, np.nan])
+    assert _Compiled(prescribed)._fused is None
+    _, follower = _bend(4)
+    follower.force(follower.beams[0], "end", [0.0, 1.0, 0.0], follower=True)
+    assert _Compiled(follower)._fused is None
+    _, large = _bend(256)
+    assert _Compiled(large)._fused is None

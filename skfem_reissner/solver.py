@@ -932,8 +932,8 @@ class _Compiled:
         tail = (*bufs[:4], *ka["tables"], ka["global"], *ka["loads"], float(lam), rate, fr, Z)
         nthreads = fast_kernels.numba.get_num_threads() if n >= 256 else 1
         try:
-            if nthreads > 1:
-                fast_kernels._element_loop_parallel(*head, *tail, nthreads)
+            if nthreads > 1:  # chunks on the package's threads, as fast_kernels.element_system
+                fast_kernels.run_chunks(fast_kernels._element_loop, n, nthreads, *head, *tail)
             else:
                 fast_kernels._element_loop(*head, *tail, 0, n)
         except ZeroDivisionError as err:

@@ -1105,7 +1105,12 @@ def _band():
 
 
 def _as(a, shape):
-    return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
+    """``a`` broadcast to ``shape`` as a writable C-ordered float64 array (copied when
+    needed): the flags of the arrays that solver._Compiled passes, so that the
+    kernels compile one version for both callers (numba types read-only arrays
+    apart)."""
+    out = np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=float), shape))
+    return out if out.flags.writeable else out.copy()
 
 
 def element_system(geometry, C_N, C_M, r_a, q_a, r_b, q_b, strain, curvature, force, moment,
@@ -1392,19 +1397,14 @@ def _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, dla
 
 
 @njit(**_JIT)
-def _beam_linearize(r, q, strain, curvature, force, moment, ea, eb, lock_band, L, K0, cho, CN,
-                    CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance, g, K, f, X, coef,
-                    xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, fr, Z, F_dead, dofs, free,
-                    targets, F, R, norms, where):  # pragma: no cover - compiled
-    """One linearisation of a model of beams alone (dead loads), in one call: the
-    passes of ``solver._Compiled.element_system``, ``nodal_residual`` (``F = lam
-    F_dead``, ``R = sum g - F``) and the norms of ``_residual_check``, the same
-    functions in the same order (so the same numbers to the bit)."""
-    _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, lock_band,
-                 r_a, q_a, r_b, q_b, G, kap, N, M, locked)
-    _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                  g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, False, fr, Z,
-                  0, L.shape[0])
+def _beam_residual(lam, F_dead, dofs, g, free, force, moment, L, targets, F, R, norms,
+                   where):  # pragma: no cover - compiled
+    """The loads, nodal residual and convergence norms of a model of beams alone
+    (dead loads) after the element loop, in one call: ``F = lam F_dead``, ``R =
+    sum g - F`` (``solver._Compiled.nodal_residual``) and the norms of
+    ``_residual_check``, the same passes in the same order (so the same numbers
+    to the bit). The element kernel is called apart: compiled into a caller,
+    numba would optimise its code once more (seconds of a first run)."""
     for i in range(F.shape[0]):
         F[i] = lam * F_dead[i]
         R[i] = -F[i]
@@ -1413,38 +1413,32 @@ def _beam_linearize(r, q, strain, curvature, force, moment, ea, eb, lock_band, L
 
 
 @njit(**_JIT)
-def _beam_step(R, g, f, dofs, fd, sched_g, sched_e, sched_first, sched_last, locs, mats,
-               kinds, lefts, rights, mmax, k, nsteps, nlim, own_ss, tau, W, nw, U, uptr, uext,
-               env, g0, absorbs, absorb, rhs, xt, dx, r, q, strain, curvature, force, moment,
-               X, rate, coef, xs, r1, q1, strain1, curvature1, force1, moment1):
-    # pragma: no cover - compiled
-    """The Newton step of a model of beams alone without prescribed motions, in one
-    call: the right-hand side of ``solver._increment``, the planned sweep of
-    ``Assembler.solve`` and the update of ``solver._recover`` (the same functions
-    in the same order). Returns ``(info, finite, dr, dt)``: the sweep's info,
-    whether the solution is finite, and the increment norms (0 unless both hold;
-    the ``*1`` arrays are then written)."""
+def _beam_rhs(R, g, f, dofs, fd, rhs, xt):  # pragma: no cover - compiled
+    """The right-hand side of ``solver._increment`` without prescribed increments
+    (``-R + sum (g - f)``) and its free rows into ``xt[0]``."""
     for i in range(R.shape[0]):
         rhs[i] = -R[i]
     _scatter_rows(rhs, dofs, g, f, True)
     for i in range(fd.shape[0]):
         xt[0, i] = rhs[fd[i]]
-    info = _sweep_factor(sched_g, sched_e, sched_first, sched_last, locs, mats, kinds, lefts,
-                         rights, mmax, k, nsteps, nlim, own_ss, xt, tau, W, nw, U, uptr, uext,
-                         env, g0, absorbs, absorb)
-    if info != 0:
-        return info, True, 0.0, 0.0
-    _sweep_back(k, nsteps, nlim, xt, W, nw, U, uptr, uext)
+
+
+@njit(**_JIT)
+def _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X, dofs, rate, coef, xs,
+                 r1, q1, strain1, curvature1, force1, moment1):  # pragma: no cover - compiled
+    """After the band sweep: whether its solution ``xt[0]`` (free rows) is finite
+    and, if so, the update of ``solver._recover`` with ``dx`` (zero at the held
+    dofs). Returns ``(finite, dr, dt)``."""
     for i in range(fd.shape[0]):
         if not np.isfinite(xt[0, i]):
-            return 0, False, 0.0, 0.0
+            return False, 0.0, 0.0
     for i in range(dx.shape[0]):
         dx[i] = 0.0
     for i in range(fd.shape[0]):
         dx[fd[i]] = xt[0, i]
     dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, 0.0,
                            coef, xs, r1, q1, strain1, curvature1, force1, moment1)
-    return 0, True, dr, dt
+    return True, dr, dt
 
 
 @njit(inline="always", **_JIT)
@@ -2527,6 +2521,6 @@ def band_sweep_plan(schedule: tuple, locs: tuple, mats: tuple, k: int, nfree: in
         return xt.T.reshape(rhs.shape), int(info)
 
     # the arguments of _sweep_factor before and after the right-hand sides, for
-    # compiled callers (_beam_step)
+    # callers that pass their own (solver._FusedIteration)
     solve.arguments = (head, tail)
     return solve

@@ -852,20 +852,23 @@ class _Compiled:
         the buffers they write into."""
         n = self.model.nelems
         geom = self.geometry
-        c = np.ascontiguousarray
         v3 = (n, 3)
         from .beam_kernels import LOCK_BAND
 
+        def c(a, shape=None, dtype=float):
+            # writable C-ordered copies: one compiled version of each kernel (numba
+            # types read-only arrays, such as broadcast views, apart)
+            a = np.asarray(a, dtype=dtype)
+            return np.array(a if shape is None else np.broadcast_to(a, shape), order="C")
+
         return {
-            "static": (c(geom.length, dtype=float),
-                       c(np.broadcast_to(geom.curvature, v3), dtype=float),
-                       c(np.broadcast_to(geom.chord_offset, v3), dtype=float),
-                       c(self.C_N, dtype=float), c(self.C_M, dtype=float)),
-            "compliance": c(np.broadcast_to(self.compliance, (n, 2)), dtype=float),
+            "static": (c(geom.length), c(geom.curvature, v3), c(geom.chord_offset, v3),
+                       c(self.C_N), c(self.C_M)),
+            "compliance": c(self.compliance, (n, 2)),
             "tables": (fast_kernels._COEF, fast_kernels._XS, fast_kernels._band()),
             "global": c(geom.strain_is_global(), dtype=np.bool_),
-            "loads": (c(self.dl_ptr, dtype=np.int64), c(self.dl_xi, dtype=float),
-                      c(self.dl_force, dtype=float), c(self.dl_moment, dtype=float)),
+            "loads": (c(self.dl_ptr, dtype=np.int64), c(self.dl_xi), c(self.dl_force),
+                      c(self.dl_moment)),
             "lock_band": float(LOCK_BAND),
             # element-first inputs of the kernel: ends (r_a, q_a, r_b, q_b), the
             # element unknowns (Gamma, kappa, N, M) and the locked elements
@@ -895,7 +898,7 @@ class _Compiled:
 
     @cached_property
     def _fused(self) -> _FusedIteration | None:
-        """The Newton iteration in two compiled calls (:class:`_FusedIteration`) when
+        """The Newton iteration's compiled passes back to back (:class:`_FusedIteration`) when
         the model allows it: beams alone (dead loads, distributed ones included),
         no prescribed displacements or rotations, fewer than 256 elements (the
         serial element loop) and a planned band sweep; else None."""
@@ -960,64 +963,79 @@ class _Compiled:
 
 
 class _FusedIteration:
-    """The Newton iteration of a small model of beams alone in two compiled calls.
+    """The Newton iteration of a small model of beams alone, its compiled passes
+    called back to back.
 
     :meth:`linearize` is :func:`_linearize` with the norms of
-    :func:`_residual_check` (``fast_kernels._beam_linearize``), :meth:`step` is
-    :func:`_increment` followed by :func:`_recover` (``fast_kernels._beam_step``):
-    the same compiled passes in the same order on the same arrays, so the
-    iterates are those of the general path to the bit, without the Python work
-    between the passes (what a model of a few elements spends most of its
-    iteration on). See :attr:`_Compiled._fused` for the models it takes.
+    :func:`_residual_check`, :meth:`step` is :func:`_increment` followed by
+    :func:`_recover`: the same compiled passes in the same order on the same
+    arrays (``fast_kernels._gather_ends``, the element loop,
+    ``_beam_residual``; ``_beam_rhs``, the planned band sweep,
+    ``_beam_update``), so the iterates are those of the general path to the
+    bit, without the Python work between the passes (most of the iteration of
+    a model of a few elements). See :attr:`_Compiled._fused` for the models it
+    takes.
     """
 
     def __init__(self, comp: _Compiled) -> None:
         self.comp = comp
         ka = comp._kernel_arrays
-        nd = comp.model.ndofs
+        nd, n = comp.model.ndofs, comp.model.nelems
         g, K, f, X = self.outputs = comp._kernel_outputs(False)
         self.plan = comp.assembler._planned_sweep(K)
         if self.plan is None:
             return
         self.sweep = self.plan.arguments
-        self.linearize_arrays = (
-            comp.ea, comp.eb, ka["lock_band"], *ka["static"], *ka["ends"], ka["compliance"],
-            g, K, f, X, *ka["tables"], ka["global"], *ka["loads"])
-        self.load_arrays = (ka["no_rate"], ka["no_rate"], np.ascontiguousarray(comp.F_dead),
-                            ka["dofs"], ka["free"], np.zeros(nd))
+        head, tail = self.sweep
+        # _sweep_back's arguments: k, n, n, (rhs), W, nw, U, uptr, uext
+        self.back = ((head[10], head[11], head[12]), tail[1:6])
+        L, K0 = ka["static"][0], ka["static"][1]
+        self.gather = (comp.ea, comp.eb, L, K0, ka["lock_band"], *ka["ends"])
+        self.loop = (*ka["static"], *ka["ends"], ka["compliance"], g, K, f, X, *ka["tables"],
+                     ka["global"], *ka["loads"])
+        self.loop_tail = (False, ka["no_rate"], ka["no_rate"], 0, n)
+        self.residual = (np.ascontiguousarray(comp.F_dead), ka["dofs"], g, ka["free"])
+        self.zero_targets = np.zeros(nd)
         self.norms = ka["norms"]
         self.fd = np.ascontiguousarray(comp.assembler.free_dofs, dtype=np.int64)
         self.rhs, self.dx = np.empty(nd), np.empty(nd)
         self.xt = np.empty((1, self.fd.size))
-        self.update_arrays = (ka["no_rates"], fast_kernels._COEF, fast_kernels._XS)
+        self.update = (ka["dofs"], ka["no_rates"], fast_kernels._COEF, fast_kernels._XS)
 
     def linearize(self, state: State, lam: float) -> _Linearization:
         """:func:`_linearize` at ``state`` and the norms of :func:`_residual_check`."""
         comp = self.comp
         nd = comp.model.ndofs
-        F, R = np.empty(nd), np.empty(nd)
+        arrays = _state_arrays(state)
+        lam = float(lam)
+        fast_kernels._gather_ends(*arrays, *self.gather)
         try:
-            fast_kernels._beam_linearize(*_state_arrays(state), *self.linearize_arrays,
-                                         float(lam), *self.load_arrays, F, R, *self.norms)
+            fast_kernels._element_loop(*self.loop, lam, *self.loop_tail)
         except ZeroDivisionError as err:  # as in _Compiled.element_system
             raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
+        F, R = np.empty(nd), np.empty(nd)
+        fast_kernels._beam_residual(lam, *self.residual, arrays[4], arrays[5],
+                                    self.loop[0], self.zero_targets, F, R, *self.norms)
         g, K, f, X = self.outputs
         return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(nd), None,
                               comp=comp, norms_ready=True)
 
     def step(self, state: State, lin: _Linearization):
         """:func:`_increment` (no prescribed increments) and :func:`_recover`."""
-        new = tuple(np.empty(a.shape) for a in (
-            state.positions, state.quaternions, state.strains, state.curvatures,
-            state.forces, state.moments))
+        arrays = _state_arrays(state)
+        new = tuple(np.empty(a.shape) for a in arrays)
+        xt = self.xt
+        fast_kernels._beam_rhs(lin.R, lin.g, lin.f, self.update[0], self.fd, self.rhs, xt)
         head, tail = self.sweep
-        info, finite, dr, dt = fast_kernels._beam_step(
-            lin.R, lin.g, lin.f, self.load_arrays[3], self.fd, *head, *tail, self.rhs,
-            self.xt, self.dx, *_state_arrays(state), lin.X, *self.update_arrays, *new)
+        info = fast_kernels._sweep_factor(*head, xt, *tail)
         if info > 0:  # the messages of Assembler.solve
             raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
         if info < 0:  # pragma: no cover - argument error
             raise ValueError(f"band sweep argument {-info} invalid")
+        sizes, ring = self.back
+        fast_kernels._sweep_back(*sizes, xt, *ring)
+        finite, dr, dt = fast_kernels._beam_update(xt, self.fd, self.dx, *arrays, lin.X,
+                                                   *self.update, *new)
         if not finite:
             raise SingularMatrixError("non-finite solution")
         return State(*new), (dr, dt)
@@ -1418,14 +1436,14 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
 
 
 def _state_arrays(state: State) -> tuple:
-    """The arrays of a state as the compiled passes take them (C-ordered float64;
-    those of the solver's states already are, and are passed as they are)."""
+    """The arrays of a state as the compiled passes take them (writable C-ordered
+    float64; those of the solver's states already are, and are passed as they are)."""
     out = (state.positions, state.quaternions, state.strains, state.curvatures,
            state.forces, state.moments)
     if all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
-           for a in out):
+           and a.flags.writeable for a in out):
         return out
-    return tuple(np.ascontiguousarray(a, dtype=float) for a in out)
+    return tuple(np.array(a, dtype=float, order="C") for a in out)
 
 
 def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,

@@ -194,9 +194,9 @@ def test_planned_sweep_reads_the_current_values():
 
 @pytest.mark.parametrize("max_iterations", [25, 2])
 def test_fused_iteration_as_general_path(max_iterations):
-    # a small model of beams alone runs its Newton iteration in two compiled
-    # calls (_FusedIteration); they call the passes of the general path in the
-    # same order, so iterates, histories and messages are the same to the bit,
+    # a small model of beams alone runs its Newton iteration's compiled passes
+    # back to back (_FusedIteration): those of the general path in the same
+    # order, so iterates, histories and messages are the same to the bit,
     # converged (25) or not (2 iterations for the whole load in one step)
     from skfem_reissner.solver import _newton
 

@@ -10,6 +10,7 @@ and element unknowns additively, quaternions multiplicatively
 from __future__ import annotations
 
 import logging
+import math
 import time
 import warnings
 from dataclasses import dataclass, field, replace
@@ -23,9 +24,6 @@ from . import _checks, fast_kernels
 from . import rotations as rot
 from ._threads import with_single_threaded_blas
 from .assembly import Assembler, SingularMatrixError, block_matvec
-from .beam_kernels import (
-    closure_rank_loss,
-)
 from .model import DOF_NAMES, Beam, Model, Where
 
 __all__ = ["Checkpoint", "MechanismError", "NewtonSettings", "Result", "State", "StepObserver",
@@ -758,6 +756,17 @@ class _Compiled:
         return d
 
     @cached_property
+    def beams_only(self) -> bool:
+        """No interfaces, follower loads or configuration-dependent form loads: the
+        tangent is the element group alone and the loads are ``lam * F_dead``."""
+        return not (self.interfaces or self.follower_nodes.size or self.form_loads)
+
+    @cached_property
+    def shortest_element(self) -> float:
+        """Length of the shortest element."""
+        return float(self.geometry.length.min())
+
+    @cached_property
     def coordinate_scale(self) -> float:
         """Largest absolute coordinate of the initial nodes (sets the round-off of positions)."""
         return max(float(np.abs(self.initial.positions).max(initial=0.0)), self.size)
@@ -836,35 +845,112 @@ class _Compiled:
         return self.load_vector(1.0, state, rate=True)
 
     # --- compiled element kernel (fast_kernels) -----------------------------
+    @cached_property
+    def _kernel_arrays(self) -> dict:
+        """What the element kernel and the compiled glue of the Newton iteration take
+        that does not change between iterations (checked and laid out once), and
+        the buffers they write into."""
+        n = self.model.nelems
+        geom = self.geometry
+        v3 = (n, 3)
+        from .beam_kernels import LOCK_BAND
+
+        def c(a, shape=None, dtype=float):
+            # writable C-ordered copies: one compiled version of each kernel (numba
+            # types read-only arrays, such as broadcast views, apart)
+            a = np.asarray(a, dtype=dtype)
+            return np.array(a if shape is None else np.broadcast_to(a, shape), order="C")
+
+        return {
+            "static": (c(geom.length), c(geom.curvature, v3), c(geom.chord_offset, v3),
+                       c(self.C_N), c(self.C_M)),
+            "compliance": c(self.compliance, (n, 2)),
+            "tables": (fast_kernels._COEF, fast_kernels._XS, fast_kernels._band()),
+            "global": c(geom.strain_is_global(), dtype=np.bool_),
+            "loads": (c(self.dl_ptr, dtype=np.int64), c(self.dl_xi), c(self.dl_force),
+                      c(self.dl_moment)),
+            "lock_band": float(LOCK_BAND),
+            # element-first inputs of the kernel: ends (r_a, q_a, r_b, q_b), the
+            # element unknowns (Gamma, kappa, N, M) and the locked elements
+            "ends": (np.empty(v3), np.empty((n, 4)), np.empty(v3), np.empty((n, 4)),
+                     np.empty(v3), np.empty(v3), np.empty(v3), np.empty(v3),
+                     np.empty(n, dtype=np.bool_)),
+            "out": {},  # (g, K, f, X[, f_rate, Z]) by ``rate``
+            "no_rate": np.empty((1, 12)),
+            "no_rates": np.zeros((0, 12)),  # of the update, without a load-factor step
+            "norms": (np.empty(14), np.empty(6, dtype=np.int64)),
+            "dofs": c(self.edofs, dtype=np.int64),
+            "free": c(self.free, dtype=np.bool_),
+        }
+
+    def _kernel_outputs(self, rate: bool) -> tuple:
+        """The element kernel's output arrays ``(g, K, f, X[, f_rate, Z])``, made once."""
+        out = self._kernel_arrays["out"]
+        bufs = out.get(rate)
+        if bufs is None:
+            n = self.model.nelems
+            bufs = (np.empty((n, 24)), np.empty((n, 12, 12)), np.empty((n, 12)),
+                    np.empty((n, 12, 13)))
+            if rate:
+                bufs += (np.empty((n, 12)), np.empty((n, 12)))
+            out[rate] = bufs
+        return bufs
+
+    @cached_property
+    def _fused(self) -> _FusedIteration | None:
+        """The Newton iteration's compiled passes back to back (:class:`_FusedIteration`) when
+        the model allows it: beams alone (dead loads, distributed ones included),
+        no prescribed displacements or rotations, fewer than 256 elements (the
+        serial element loop) and a planned band sweep; else None."""
+        if not (self.beams_only and not self.disp_dofs and not self.rot_nodes
+                and 0 < self.model.nelems < 256 and self.assembler.banded):
+            return None
+        fused = _FusedIteration(self)
+        return fused if fused.plan is not None else None
+
     def element_system(self, state: State, lam: float, rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        One fused compiled pass (:func:`fast_kernels.element_system`), the
-        distributed loads included. With ``rate`` also the condensed
-        load-factor derivatives ``(f_rate, Z)``: the nodal rows
-        ``dg_x/dlam - J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
+        One fused compiled pass (the loop of :func:`fast_kernels.element_system`),
+        the distributed loads included, on arrays laid out once per model
+        (:attr:`_kernel_arrays`); the state's end values and the locked
+        elements (:func:`~skfem_reissner.beam_kernels.closure_rank_loss`) are
+        gathered by one compiled pass. With ``rate`` also the condensed
+        load-factor derivatives ``(f_rate, Z)``: the nodal rows ``dg_x/dlam -
+        J_xy J_yy^-1 dg_y/dlam`` and ``J_yy^-1 dg_y/dlam``.
+
+        The arrays returned are the same on every call with the same
+        ``rate``: callers use a linearisation before they ask for the next one.
         """
-        locked = closure_rank_loss(self.geometry, state.curvatures.T)
-        r, q = state.positions, state.quaternions
-        ea, eb = self.ea, self.eb
-        loads = None
-        if self.dl_elem.size:
-            loads = (self.dl_ptr, self.dl_xi, self.dl_force, self.dl_moment)
-        out = fast_kernels.element_system(
-            self.geometry, self.C_N, self.C_M,
-            r[:, ea].T, q[:, ea].T, r[:, eb].T, q[:, eb].T,
-            state.strains.T, state.curvatures.T, state.forces.T, state.moments.T,
-            locked, self.compliance, loads=loads, load_factor=lam, rate=rate,
-            out=getattr(self, "_kernel_buffers", None),
-        )
-        # the next iteration writes into the same arrays: callers use a
-        # linearisation before they ask for the next one
-        self._kernel_buffers = out
-        return out
+        ka = self._kernel_arrays
+        n = self.model.nelems
+        ends = ka["ends"]
+        L, K0 = ka["static"][0], ka["static"][1]
+        fast_kernels._gather_ends(*_state_arrays(state), self.ea, self.eb, L, K0,
+                                  ka["lock_band"], *ends)
+        rate = bool(rate)
+        bufs = self._kernel_outputs(rate)
+        fr, Z = bufs[4:] if rate else (ka["no_rate"], ka["no_rate"])
+        head = (*ka["static"], *ends[:8], ends[8], ka["compliance"])
+        tail = (*bufs[:4], *ka["tables"], ka["global"], *ka["loads"], float(lam), rate, fr, Z)
+        nthreads = fast_kernels.numba.get_num_threads() if n >= 256 else 1
+        try:
+            if nthreads > 1:  # chunks on the package's threads, as fast_kernels.element_system
+                fast_kernels.run_chunks(fast_kernels._element_loop, n, nthreads, *head, *tail)
+            else:
+                fast_kernels._element_loop(*head, *tail, 0, n)
+        except ZeroDivisionError as err:
+            # a zero pivot (the dense solve of a locked element) or a half-turn
+            # closure mismatch: reported like numpy.linalg.solve of the reference
+            raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
+        return bufs
     # --- end compiled element kernel ----------------------------------------
 
     def nodal_residual(self, g: np.ndarray, F: np.ndarray) -> np.ndarray:
-        return np.bincount(self.edofs.ravel(), g[:, :12].ravel(), self.model.ndofs) - F
+        """Nodal residual: the element rows summed at their dofs minus the loads, (ndofs,)."""
+        R = np.negative(F)
+        fast_kernels._scatter_rows(R, self._kernel_arrays["dofs"], g, g, False)
+        return R
 
     def follower_tangent(self, state: State, lam: float) -> np.ndarray:
         """Tangent of minus the follower forces, (nfollower, 6, 6)."""
@@ -874,6 +960,85 @@ class _Compiled:
         K = np.zeros((self.follower_nodes.size, 6, 6))
         K[:, 0:3, 3:6] = lam * skew_b(Fg)
         return K
+
+
+class _FusedIteration:
+    """The Newton iteration of a small model of beams alone, its compiled passes
+    called back to back.
+
+    :meth:`linearize` is :func:`_linearize` with the norms of
+    :func:`_residual_check`, :meth:`step` is :func:`_increment` followed by
+    :func:`_recover`: the same compiled passes in the same order on the same
+    arrays (``fast_kernels._gather_ends``, the element loop,
+    ``_beam_residual``; ``_beam_rhs``, the planned band sweep,
+    ``_beam_update``), so the iterates are those of the general path to the
+    bit, without the Python work between the passes (most of the iteration of
+    a model of a few elements). See :attr:`_Compiled._fused` for the models it
+    takes.
+    """
+
+    def __init__(self, comp: _Compiled) -> None:
+        self.comp = comp
+        ka = comp._kernel_arrays
+        nd, n = comp.model.ndofs, comp.model.nelems
+        g, K, f, X = self.outputs = comp._kernel_outputs(False)
+        self.plan = comp.assembler._planned_sweep(K)
+        if self.plan is None:
+            return
+        self.sweep = self.plan.arguments
+        head, tail = self.sweep
+        # _sweep_back's arguments: k, n, n, (rhs), W, nw, U, uptr, uext
+        self.back = ((head[10], head[11], head[12]), tail[1:6])
+        L, K0 = ka["static"][0], ka["static"][1]
+        self.gather = (comp.ea, comp.eb, L, K0, ka["lock_band"], *ka["ends"])
+        self.loop = (*ka["static"], *ka["ends"], ka["compliance"], g, K, f, X, *ka["tables"],
+                     ka["global"], *ka["loads"])
+        self.loop_tail = (False, ka["no_rate"], ka["no_rate"], 0, n)
+        self.residual = (np.ascontiguousarray(comp.F_dead), ka["dofs"], g, ka["free"])
+        self.zero_targets = np.zeros(nd)
+        self.norms = ka["norms"]
+        self.fd = np.ascontiguousarray(comp.assembler.free_dofs, dtype=np.int64)
+        self.rhs, self.dx = np.empty(nd), np.empty(nd)
+        self.xt = np.empty((1, self.fd.size))
+        self.update = (ka["dofs"], ka["no_rates"], fast_kernels._COEF, fast_kernels._XS)
+
+    def linearize(self, state: State, lam: float) -> _Linearization:
+        """:func:`_linearize` at ``state`` and the norms of :func:`_residual_check`."""
+        comp = self.comp
+        nd = comp.model.ndofs
+        arrays = _state_arrays(state)
+        lam = float(lam)
+        fast_kernels._gather_ends(*arrays, *self.gather)
+        try:
+            fast_kernels._element_loop(*self.loop, lam, *self.loop_tail)
+        except ZeroDivisionError as err:  # as in _Compiled.element_system
+            raise np.linalg.LinAlgError(f"singular element equations ({err})") from err
+        F, R = np.empty(nd), np.empty(nd)
+        fast_kernels._beam_residual(lam, *self.residual, arrays[4], arrays[5],
+                                    self.loop[0], self.zero_targets, F, R, *self.norms)
+        g, K, f, X = self.outputs
+        return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(nd), None,
+                              comp=comp, norms_ready=True)
+
+    def step(self, state: State, lin: _Linearization):
+        """:func:`_increment` (no prescribed increments) and :func:`_recover`."""
+        arrays = _state_arrays(state)
+        new = tuple(np.empty(a.shape) for a in arrays)
+        xt = self.xt
+        fast_kernels._beam_rhs(lin.R, lin.g, lin.f, self.update[0], self.fd, self.rhs, xt)
+        head, tail = self.sweep
+        info = fast_kernels._sweep_factor(*head, xt, *tail)
+        if info > 0:  # the messages of Assembler.solve
+            raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
+        if info < 0:  # pragma: no cover - argument error
+            raise ValueError(f"band sweep argument {-info} invalid")
+        sizes, ring = self.back
+        fast_kernels._sweep_back(*sizes, xt, *ring)
+        finite, dr, dt = fast_kernels._beam_update(xt, self.fd, self.dx, *arrays, lin.X,
+                                                   *self.update, *new)
+        if not finite:
+            raise SingularMatrixError("non-finite solution")
+        return State(*new), (dr, dt)
 
 
 def _rigid_modes(model: Model, comp: _Compiled):
@@ -1042,12 +1207,25 @@ class _Linearization:
     groups: list
     const: np.ndarray
     mu: np.ndarray | None
-    worst: str = ""
+    #: the largest residual as (kind, index, ratio) of
+    #: :meth:`_Compiled.describe_residual`, put into words when asked (:attr:`worst`)
+    worst_at: tuple | None = None
     #: with distributed loads on a path: the condensed element residuals'
     #: derivative with respect to the load factor, (nelems, 12), and the
     #: element unknowns' increment per unit load factor at fixed nodes, (nelems, 12)
     rate_nodal: np.ndarray | None = None
     rate_interior: np.ndarray | None = None
+    comp: Any = field(default=None, repr=False)
+    #: the norms of the residual check are in ``comp._kernel_arrays["norms"]``
+    #: already (:class:`_FusedIteration`)
+    norms_ready: bool = False
+
+    @property
+    def worst(self) -> str:
+        """The largest residual in words (empty before the residual check)."""
+        if self.worst_at is None or self.comp is None:
+            return ""
+        return self.comp.describe_residual(*self.worst_at)
 
 
 def _linearize(comp: _Compiled, state: State, lam: float,
@@ -1067,6 +1245,12 @@ def _linearize(comp: _Compiled, state: State, lam: float,
         g, K, f, X, rate_nodal, rate_interior = comp.element_system(state, lam, rate=True)
     else:
         g, K, f, X = comp.element_system(state, lam)
+    if comp.beams_only:  # dead loads only: what load_vector and interface_terms give
+        F = lam * comp.F_dead
+        R = comp.nodal_residual(g, F)
+        return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(F.shape[0]),
+                              None, rate_nodal=rate_nodal, rate_interior=rate_interior,
+                              comp=comp)
     F = comp.load_vector(lam, state)
     R = comp.nodal_residual(g, F)
     groups, const, mu = comp.interface_terms(state, X, J, K, R)
@@ -1075,7 +1259,7 @@ def _linearize(comp: _Compiled, state: State, lam: float,
     if comp.form_loads:
         groups += comp.form_load_groups(state, lam)
     return _Linearization(g, K, f, X, F, R, groups, const, mu,
-                          rate_nodal=rate_nodal, rate_interior=rate_interior)
+                          rate_nodal=rate_nodal, rate_interior=rate_interior, comp=comp)
 
 
 #: Round-off allowance: a residual counts as at the floor of double precision
@@ -1129,32 +1313,25 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
     Returns (scaled, at_floor, targets, tgt_ok).
     """
     g, F, R, groups = lin.g, lin.F, lin.R, lin.groups
-    free = comp.free
-    F6 = F.reshape(-1, 6)
-    R6 = R.reshape(-1, 6)
-    fr = free.reshape(-1, 6)
-    reac_f = np.abs(np.where(fr[:, :3], 0.0, R6[:, :3])).max(initial=0.0)
-    reac_m = np.abs(np.where(fr[:, 3:], 0.0, R6[:, 3:])).max(initial=0.0)
-    fscale = max(np.abs(F6[:, :3]).max(initial=0.0), reac_f,
-                 np.abs(state.forces).max(initial=0.0), abs(lam) * comp.dl_force_scale)
-    mscale = max(np.abs(F6[:, 3:]).max(initial=0.0), reac_m,
-                 np.abs(state.moments).max(initial=0.0), abs(lam) * comp.dl_moment_scale)
+    targets = comp.targets(lam, state, lam_state)
+    ka = comp._kernel_arrays
+    v, at = ka["norms"]
+    if not lin.norms_ready:
+        # one compiled pass for every largest entry (fast_kernels._residual_norms)
+        fast_kernels._residual_norms(
+            np.ascontiguousarray(F, dtype=float), np.ascontiguousarray(R, dtype=float),
+            ka["free"], np.ascontiguousarray(state.forces, dtype=float),
+            np.ascontiguousarray(state.moments, dtype=float), g, ka["static"][0],
+            np.ascontiguousarray(targets, dtype=float), v, at)
+    (ext_f, ext_m, reac_f, reac_m, end_f, end_m, rf, rm, rcf, rcm, tgt_r, tgt_q, res_kr,
+     res_kq) = v.tolist()
+    i_rf, i_rm, i_cf, i_cm, i_kr, i_kq = at.tolist()
+    fscale = max(ext_f, reac_f, end_f, abs(lam) * comp.dl_force_scale)
+    mscale = max(ext_m, reac_m, end_m, abs(lam) * comp.dl_moment_scale)
     size = comp.size
     fscale = max(fscale, mscale / size, 1e-300)
     mscale = max(mscale, fscale * size)
-    Rfree = np.where(free, R, 0.0)
-    Rfree6 = Rfree.reshape(-1, 6)
-    rf, i_rf = _max_abs(Rfree6[:, :3].ravel())
-    rm, i_rm = _max_abs(Rfree6[:, 3:].ravel())
-    Lc = comp.geometry.length[:, None]
-    rcf, i_cf = _max_abs((g[:, 12:15] / Lc).ravel())
-    rcm, i_cm = _max_abs((g[:, 15:18] / Lc).ravel())
-    res_kr, i_kr = _max_abs((g[:, 18:21] / Lc).ravel())
-    res_kq, i_kq = _max_abs(g[:, 21:24].ravel())
-    targets = comp.targets(lam, state, lam_state)
-    t6 = np.abs(targets).reshape(-1, 6)
-    tgt_ok = (t6[:, :3].max(initial=0.0) <= settings.displacement_tol * size
-              and t6[:, 3:].max(initial=0.0) <= settings.rotation_tol)
+    tgt_ok = tgt_r <= settings.displacement_tol * size and tgt_q <= settings.rotation_tol
     tol_f = settings.force_tol * fscale
     tol_m = settings.moment_tol * mscale
     parts = [
@@ -1177,13 +1354,14 @@ def _residual_check(comp: _Compiled, state: State, lam: float, lin: _Linearizati
                 kitf = max(kitf, float(d[trans].max(initial=0.0)))
         floor_f = _ROUNDOFF * (fscale + kitf * xmax)
         floor_m = _ROUNDOFF * (mscale + (fscale + kitf * xmax) * xmax)
-        Lmin = float(comp.geometry.length.min())
+        Lmin = comp.shortest_element
         floors = [floor_f, floor_m, floor_f, floor_m, _ROUNDOFF * xmax / Lmin, _ROUNDOFF]
         at_floor = all(p[0] * tol <= max(tol, fl) for p, tol, fl in zip(
             parts, [tol_f, tol_m, tol_f, tol_m, settings.displacement_tol,
                     settings.rotation_tol], floors))
     worst = max(parts, key=lambda p: p[0])
-    lin.worst = comp.describe_residual(worst[1], worst[2], worst[0])
+    lin.worst_at = (worst[1], worst[2], worst[0])
+    lin.comp = comp
     return scaled, at_floor, targets, tgt_ok
 
 
@@ -1238,8 +1416,12 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     same factorisation and its free-dof solution returned (arc length).
     """
     nd = comp.model.ndofs
-    rhs = -lin.R + np.bincount(comp.edofs.ravel(), (lin.g[:, :12] - lin.f).ravel(), nd) - lin.const
-    if np.any(dx):
+    ka = comp._kernel_arrays
+    rhs = np.negative(lin.R)
+    if comp.interfaces:
+        rhs -= lin.const
+    fast_kernels._scatter_rows(rhs, ka["dofs"], lin.g, lin.f, True)
+    if dx.any():
         for dofs, mats in lin.groups:
             rhs -= np.bincount(dofs.ravel(), block_matvec(mats, dx[dofs]).ravel(), nd)
     mats = [m for _, m in lin.groups]
@@ -1253,16 +1435,33 @@ def _increment(comp: _Compiled, lin: _Linearization, dx: np.ndarray,
     return x[:, 1]
 
 
+def _state_arrays(state: State) -> tuple:
+    """The arrays of a state as the compiled passes take them (writable C-ordered
+    float64; those of the solver's states already are, and are passed as they are)."""
+    out = (state.positions, state.quaternions, state.strains, state.curvatures,
+           state.forces, state.moments)
+    if all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
+           and a.flags.writeable for a in out):
+        return out
+    return tuple(np.array(a, dtype=float, order="C") for a in out)
+
+
 def _recover(comp: _Compiled, state: State, lin: _Linearization, dx: np.ndarray,
              dlam: float = 0.0):
     """Element increments from the nodal ones (and the load factor's step
     ``dlam`` where the element unknowns depend on it) and the updated state."""
-    dloc = dx[comp.edofs]
-    dy = -(lin.X[:, :, 12] + np.einsum("nij,nj->ni", lin.X[:, :, :12], dloc))
-    if dlam and lin.rate_interior is not None:
-        dy -= dlam * lin.rate_interior
-    d6 = dx.reshape(-1, 6)
-    return apply_increment(state, d6.T, dy.T), (np.abs(d6[:, :3]).max(), np.abs(d6[:, 3:]).max())
+    ka = comp._kernel_arrays
+    rate = lin.rate_interior if dlam and lin.rate_interior is not None else ka["no_rates"]
+    new = tuple(np.empty(a.shape) for a in (
+        state.positions, state.quaternions, state.strains, state.curvatures, state.forces,
+        state.moments))
+    c = np.ascontiguousarray
+    # one compiled pass: dy = -(X[:, :, 12] + X[:, :, :12] dx[dofs]) - dlam rate and
+    # the update of apply_increment (quaternions multiplicatively)
+    dr, dt = fast_kernels._update_state(
+        *_state_arrays(state), c(dx, dtype=float), lin.X, ka["dofs"], c(rate, dtype=float),
+        float(dlam), fast_kernels._COEF, fast_kernels._XS, *new)
+    return State(*new), (dr, dt)
 
 
 def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
@@ -1280,9 +1479,10 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
     history: list[float] = []
     dprev = None
     lin = None
+    fused = comp._fused
     for it in range(settings.max_iterations + 1):
         try:
-            lin = _linearize(comp, state, lam)
+            lin = _linearize(comp, state, lam) if fused is None else fused.linearize(state, lam)
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
@@ -1292,20 +1492,26 @@ def _newton(comp: _Compiled, state: State, lam: float, settings: NewtonSettings,
         scaled, at_floor, targets, tgt_ok = _residual_check(
             comp, state, lam, lin, settings, lam_from if it == 0 else None)
         history.append(float(scaled))
-        if not np.isfinite(scaled):
+        if not math.isfinite(scaled):
             return state, it, False, None, history, (
                 f"non-finite residual ({lin.worst})" + comp.conditioning_hint()), None
         if it > 0 and tgt_ok and _accept(comp, scaled, at_floor, dprev, settings):
             return state, it, True, lin.R, history, "converged", lin.mu
         if it == settings.max_iterations:
             break
-        dx = targets.copy()
         try:
-            _increment(comp, lin, dx)
+            if fused is None:
+                dx = targets.copy()
+                _increment(comp, lin, dx)
+            else:  # no prescribed increments: the targets are zero
+                new_state, dprev = fused.step(state, lin)
         except SingularMatrixError as err:
             return state, it, False, None, history, (
                 f"singular tangent ({err})" + comp.conditioning_hint()), None
-        state, dprev = _recover(comp, state, lin, dx)
+        if fused is None:
+            state, dprev = _recover(comp, state, lin, dx)
+        else:
+            state = new_state
     return state, settings.max_iterations, False, None, history, _no_convergence(
         comp, lin, history, dprev, settings), None
 
@@ -1463,7 +1669,8 @@ def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> 
     if unknown:
         raise _checks.InputTypeError(
             f"solve: unknown settings {unknown}; NewtonSettings has {sorted(fields)}")
-    return replace(settings or NewtonSettings(), **overrides)
+    base = settings or NewtonSettings()
+    return replace(base, **overrides) if overrides else base
 
 
 @with_single_threaded_blas

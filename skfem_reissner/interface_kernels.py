@@ -53,10 +53,10 @@ __all__ = ["element_terms", "interpolate_rows", "pair_rows", "pair_terms", "poin
 
 # fused multiply-adds (one rounding instead of two; no other fast-math
 # assumption) in the passes, whose small products dominate them; numpy's
-# error model: a division by zero gives inf or nan instead of raising (an
-# exception raised inside a parallel loop does not reach the caller as
-# itself), and the wrappers turn non-finite results into a FloatingPointError
-# (see _finite), which the solver takes as a failed iteration (it cuts the step)
+# error model: a division by zero gives inf or nan instead of raising (no
+# check at every division of the passes), and the wrappers turn non-finite
+# results into a FloatingPointError (see _finite), which the solver takes as a
+# failed iteration (it cuts the step)
 _JITC = dict(_JIT, fastmath={"contract"}, error_model="numpy")
 
 # The 3-vector and 3 x 3 tuple helpers of fast_kernels, copied to compile

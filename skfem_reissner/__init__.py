@@ -3,6 +3,7 @@
 __version__ = "0.1.0"
 
 from . import laws
+from .adaptive import RefinementError, RefinementSettings, ToleranceNotMet, UnreliableEstimate
 from .dofs import BEAM_DOFNAMES, ElementLineBeamP1, beam_basis, dof_index
 from .frames import frame_matrices, frames_from_matrices, node_frames, node_tangents
 from .mapping import MappingLine3D, line_basis
@@ -50,11 +51,15 @@ __all__ = [
     "MechanismError",
     "Model",
     "NewtonSettings",
+    "RefinementError",
+    "RefinementSettings",
     "Result",
     "Section",
     "SectionShape",
     "State",
     "StepObserver",
+    "ToleranceNotMet",
+    "UnreliableEstimate",
     "arc_mesh",
     "beam_basis",
     "chain_nodes",

@@ -903,6 +903,8 @@ def solve_path(
     monitor=None,
     observer: StepObserver | None = None,
     resume: Checkpoint | None = None,
+    tol: float | None = None,
+    refinement=None,
     **overrides,
 ) -> Result:
     """Follow the equilibrium path with arc-length continuation.
@@ -940,6 +942,19 @@ def solve_path(
         Continue a path from a checkpoint made by ``observer`` (with its step
         records): the same model and arguments give the same points, located
         extrema and limit points as a run that was never interrupted.
+    tol : float, optional
+        Refine the meshes until the largest estimated position error over
+        the driving path points, relative to the model size (the largest
+        extent of the initial node positions), is at most ``tol`` and
+        reliable (:mod:`skfem_reissner.adaptive`). The driving points are
+        the last one, the one of the largest displacement and those either
+        side of every located limit point and monitored extremum: a path's
+        largest discretisation error sits where it is deformed most, and
+        its limit points and extrema are what it is followed for; the last
+        point alone may be an unloaded state that every mesh gets right.
+        Each round follows the path from the start on the refined meshes.
+    refinement : RefinementSettings, optional
+        The budget (rounds, elements) and marking rule of ``tol``.
 
     Returns
     -------
@@ -962,6 +977,15 @@ def solve_path(
     >>> result.converged, float(result.load_factors[-1]), result.located_limits
     (True, 1.0, [])
     """
+    if tol is not None:  # the refinement loop around this path
+        from .adaptive import path_steps, solve_refined
+
+        kwargs = dict(settings=settings, arc=arc, progress=progress, monitor=monitor,
+                      observer=observer, resume=resume, **overrides)
+        return solve_refined(solve_path, model, tol, refinement, kwargs, "solve_path",
+                             path_steps)
+    if refinement is not None:
+        raise _checks.InputError("solve_path: refinement is given without tol")
     if not isinstance(model, Model):
         raise _checks.InputTypeError(
             f"solve_path: model must be a Model, got {type(model).__name__}")

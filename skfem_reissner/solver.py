@@ -200,6 +200,10 @@ class Result:
         Why the run stopped.
     residual_history : list of list of float
         Scaled residual norm at each iteration of each step.
+    refinement : Refinement or None
+        With ``solve(..., tol=...)``: how the meshes were refined
+        (:class:`~skfem_reissner.adaptive.Refinement`: rounds, elements per
+        beam, the final estimate).
     """
 
     model: Model
@@ -217,6 +221,7 @@ class Result:
     interface_data: list[list[dict[str, np.ndarray]]] = field(default_factory=list)
     stopped: bool = False
     observer: Any = field(default=None, repr=False)
+    refinement: Any = None
 
     _RECORD = ("states", "load_factors_list", "iterations", "reactions_list",
                "residual_history", "force_corrections", "interface_data")
@@ -1477,6 +1482,8 @@ def solve(
     progress=None,
     observer: StepObserver | None = None,
     resume: Checkpoint | None = None,
+    tol: float | None = None,
+    refinement=None,
     **overrides,
 ) -> Result:
     """Solve a model with Newton-Raphson and adaptive load control.
@@ -1508,6 +1515,15 @@ def solve(
         Continue a run from a checkpoint made by ``observer`` (with its step
         records): the same model and arguments give the same steps as a run
         that was never interrupted.
+    tol : float, optional
+        Refine the meshes until the estimated position error of the last
+        step (:attr:`Result.error_estimate`), relative to the model size
+        (the largest extent of the initial node positions), is at most
+        ``tol`` and reliable (:mod:`skfem_reissner.adaptive`); the result is
+        on the refined meshes (``result.model``) and ``result.refinement``
+        tells the rounds, the elements per beam and the final estimate.
+    refinement : RefinementSettings, optional
+        The budget (rounds, elements) and marking rule of ``tol``.
 
     Returns
     -------
@@ -1519,6 +1535,9 @@ def solve(
     ------
     MechanismError
         If the supports leave a rigid-body mode free.
+    ToleranceNotMet, UnreliableEstimate
+        With ``tol``: the budget ran out, or the estimate is not available or
+        not reliable (:mod:`skfem_reissner.adaptive`).
 
     Examples
     --------
@@ -1531,6 +1550,17 @@ def solve(
     >>> bool(np.allclose(result.positions(beam)[:, -1], 0, atol=1e-10))
     True
     """
+    if tol is not None:  # the refinement loop around this solve
+        from .adaptive import solve_refined
+
+        _solve_arguments(model, steps, settings, max_steps, progress, overrides)
+        kwargs = dict(steps=steps, settings=settings, max_steps=max_steps,
+                      load_factors=load_factors, progress=progress, observer=observer,
+                      resume=resume, **overrides)
+        return solve_refined(solve, model, tol, refinement, kwargs, "solve",
+                             lambda r: (len(r.states) - 1,))
+    if refinement is not None:
+        raise _checks.InputError("solve: refinement is given without tol")
     settings = _solve_arguments(model, steps, settings, max_steps, progress, overrides)
     if load_factors is None:
         goals = [1.0]

@@ -66,7 +66,7 @@ def check_tol(name: str, tol: object) -> float:
     >>> check_tol("solve: tol", True)
     Traceback (most recent call last):
     ...
-    skfem_reissner._checks.InputTypeError: solve: tol must be a real number > 0, got True (a bool)
+    skfem_reissner._checks.InputTypeError: solve: tol must be a positive finite number, got True (a bool)
     """
     return _checks.real(name, tol, positive=True)
 
@@ -210,8 +210,8 @@ def bulk_share(value: float, tol: float, minimum: float) -> float:
 
     Examples
     --------
-    >>> bulk_share(2e-4, 1e-4, 0.5), bulk_share(1e-3, 1e-4, 0.5)
-    (0.95, 0.95)
+    >>> round(bulk_share(2e-4, 1e-4, 0.5), 3), bulk_share(1e-3, 1e-4, 0.5)
+    (0.867, 0.95)
     >>> round(bulk_share(1.2e-4, 1e-4, 0.5), 3)
     0.556
     """

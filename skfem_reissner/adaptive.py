@@ -162,6 +162,9 @@ class Refinement:
         Every solve, first to last.
     time : float
         Seconds over all rounds.
+    model : Model or None
+        The final model, where the caller asked to keep it (the result's
+        ``model`` is the same).
     """
 
     tol: float
@@ -172,6 +175,7 @@ class Refinement:
     estimate: float
     history: list = field(default_factory=list)
     time: float = 0.0
+    model: Model | None = field(default=None, repr=False)
 
     def __str__(self) -> str:
         return (f"refined to tol {self.tol:.3g} in {self.rounds} rounds: estimate "
@@ -309,9 +313,14 @@ def path_steps(result) -> tuple:
     return tuple(sorted(steps)) or (n - 1,)
 
 
+def _relative(scale: float) -> str:
+    return f"relative to {scale:.4g}" if np.isfinite(scale) else "relative"
+
+
 def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: float,
                         settings: RefinementSettings | None = None, *, scale: float,
-                        quantity: str, where: str, on_round: Callable | None = None):
+                        quantity: str, where: str, on_round: Callable | None = None,
+                        keep_model: bool = False):
     """The refinement loop (see the module docstring).
 
     Parameters
@@ -334,6 +343,10 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
         ``on_round(refined)`` after every refinement, with the
         :class:`~skfem_reissner.estimates.RefinedModel` (the caller maps its
         own references to beams).
+    keep_model : bool
+        Store the final model in the record (``Refinement.model``), for a
+        caller that solves it once more (a result that ``run`` stopped
+        early counts as solved: the caller asked for the stop).
 
     Returns
     -------
@@ -357,9 +370,9 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
         def record(m=None):
             return Refinement(tol, scale, quantity, rounds, elements,
                               float("nan") if m is None else m.value, history,
-                              time.perf_counter() - t_start)
+                              time.perf_counter() - t_start, model if keep_model else None)
 
-        if not result.converged:
+        if not (result.converged or result.stopped):
             raise RefinementError(
                 f"{where}: tol={tol:g}: the solve on round {rounds} (elements per beam "
                 f"{list(elements)}) did not converge: {result.message}", result, record())
@@ -385,7 +398,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
             if m.value <= tol:
                 raise UnreliableEstimate(
                     f"{where}: tol={tol:g}: the estimate {m.value:.3g} of the {quantity} "
-                    f"(relative to {scale:.4g}) is below tol but not reliable ({m.reason}) "
+                    f"({_relative(scale)}) is below tol but not reliable ({m.reason}) "
                     f"after {rounds} refinements, elements per beam {list(elements)}, and "
                     f"the budget {budget} is used up; raise the budget (refinement="
                     "RefinementSettings(...)) or start from finer meshes; an estimate at "
@@ -393,7 +406,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
                     result, record(m))
             raise ToleranceNotMet(
                 f"{where}: tol={tol:g} not met: the estimate of the {quantity} is "
-                f"{m.value:.3g} (relative to {scale:.4g}) after {rounds} refinements, "
+                f"{m.value:.3g} ({_relative(scale)}) after {rounds} refinements, "
                 f"elements per beam {list(elements)}, and the budget {budget} is used up; "
                 "raise it (refinement=RefinementSettings(...)), loosen tol or start from "
                 "finer meshes", result, record(m))

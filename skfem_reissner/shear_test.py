@@ -31,10 +31,11 @@ from .path import solve_path
 from .recorders import Recorder
 from .runs import OutputError, RunSpec, RunWriter, _atomic_write_bytes
 from .section import Section
-from .solver import Result
+from .solver import Result, StepObserver
 
 __all__ = ["ShearCurveRecorder", "ShearTest", "ShearTestResult", "build_shear_test",
-           "run_shear_test", "shear_test_result", "shear_test_spec", "write_shear_test"]
+           "refine_shear_test", "run_shear_test", "shear_test_result", "shear_test_spec",
+           "write_shear_test"]
 
 log = logging.getLogger(__name__)
 
@@ -62,13 +63,25 @@ class ShearTest:
     pull : float
         Imposed displacement of the grip at the end of the test.
     nelems : int
-        Elements per beam.
+        Elements per beam (of the first meshes with ``tol``).
     order : int
         Gauss points per element on the bond.
     irreversible : bool
         Use the damage variant of the law (largest distance reached).
     initial_increment, max_arc_length, max_steps
         Arc-length controls (see :class:`skfem_reissner.ArcLengthSettings`).
+    tol : float or None
+        Refine the meshes until the estimated error of the peak force
+        (:attr:`ShearTestResult.peak_error`), relative to the peak force, is
+        at most ``tol`` and reliable: each round follows the whole path,
+        estimates at the peak and splits the elements with the largest
+        indicators there (bulk marking, :mod:`skfem_reissner.adaptive`), so
+        the meshes are graded towards the bond ends and the adhesive's
+        process zone. Raises :class:`~skfem_reissner.ToleranceNotMet` or
+        :class:`~skfem_reissner.UnreliableEstimate` when it cannot.
+    max_rounds, max_elements : int
+        The budget of ``tol``: refinements, and elements of both beams
+        together (:class:`~skfem_reissner.RefinementSettings`).
     """
 
     length: float = 50.0
@@ -87,6 +100,9 @@ class ShearTest:
     initial_increment: float = 0.01
     max_arc_length: float = 2.0
     max_steps: int = 3000
+    tol: float | None = None
+    max_rounds: int = 10
+    max_elements: int = 20_000
 
     def __post_init__(self) -> None:
         for name in ("length", "overlap", "width", "thickness", "E", "k", "d0", "w", "pull",
@@ -96,7 +112,12 @@ class ShearTest:
         object.__setattr__(self, "nu", _checks.real("ShearTest: nu", self.nu))
         if not -1.0 < self.nu < 0.5:
             raise _checks.InputError(f"ShearTest: nu must lie in (-1, 0.5), got {self.nu}")
-        for name, low in (("nelems", 2), ("order", 1), ("max_steps", 1)):
+        if self.tol is not None:
+            from .adaptive import check_tol
+
+            object.__setattr__(self, "tol", check_tol("ShearTest: tol", self.tol))
+        for name, low in (("nelems", 2), ("order", 1), ("max_steps", 1), ("max_rounds", 0),
+                          ("max_elements", 4)):
             object.__setattr__(self, name, _checks.integer(f"ShearTest: {name}",
                                                            getattr(self, name), minimum=low))
         object.__setattr__(self, "irreversible",
@@ -130,6 +151,10 @@ class ShearTestResult:
         The extrema of the clamp force located between the path points
         (``result.located_extrema``; the limit points of the imposed
         displacement are in ``result.located_limits``).
+    refinement : Refinement or None
+        With ``ShearTest(tol=...)``: the rounds, the elements per beam and
+        the final estimate (relative to the peak force); the meshes are
+        ``lower.mesh`` and ``upper.mesh``.
     """
 
     params: ShearTest
@@ -142,6 +167,7 @@ class ShearTestResult:
     lower_end: np.ndarray
     upper_start: np.ndarray
     located: list = field(default_factory=list)
+    refinement: object = None
     _peak_estimate: object = field(default=None, repr=False)
 
     @property
@@ -250,6 +276,83 @@ def build_shear_test(p: ShearTest) -> tuple[Model, Beam, Beam]:
     return model, lower, upper
 
 
+def _monitor(pt) -> float:
+    """The clamp force of a path point (the lower beam is the model's first)."""
+    return -pt.reaction(pt.model.beams[0], "start")[0]
+
+
+def _path(p: ShearTest, model: Model, progress=None, observer=None) -> Result:
+    return solve_path(model, initial_increment=p.initial_increment,
+                      max_arc_length=p.max_arc_length, max_steps=p.max_steps,
+                      progress=progress, monitor=_monitor, observer=observer)
+
+
+class _PastThePeak(StepObserver):
+    """Stops a path once the clamp force has fallen to ``drop`` of its largest value
+    (the peak and its neighbours are then on the path, and located)."""
+
+    def __init__(self, drop: float = 0.5) -> None:
+        self.drop, self.best = drop, 0.0
+
+    def completed(self, result: Result, checkpoint) -> bool:
+        force = -result.reaction(result.model.beams[0], "start")[0]
+        self.best = max(self.best, force)
+        return self.best > 0.0 and force < self.drop * self.best
+
+
+def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
+    """The shear test refined until its peak-force estimate meets ``p.tol``.
+
+    See :attr:`ShearTest.tol`; the result's ``refinement`` tells the rounds.
+    The rounds follow the path until the force has fallen to half the peak
+    (the peak is then behind them); the final meshes follow the whole path.
+    After the peak the bond breaks from the ends inwards over the whole
+    overlap, where the peak's meshes may be coarse: a path that then stops
+    (a jump, a closed loop) is returned as it is, with ``converged`` false
+    and a warning, its peak unaffected.
+
+    Examples
+    --------
+    >>> out = refine_shear_test(ShearTest(nelems=24, pull=0.9, tol=2e-3))
+    >>> out.refinement.rounds >= 1, abs(out.peak_error) <= 2e-3 * out.peak[0]
+    (True, True)
+    >>> bool(min(out.lower.geometry.length) < 0.5 * max(out.lower.geometry.length))  # graded
+    True
+    """
+    from .adaptive import Measure, RefinementSettings, refine_to_tolerance
+
+    if p.tol is None:
+        raise _checks.InputError("refine_shear_test: the ShearTest has no tol")
+    model, _, _ = build_shear_test(p)
+    scale = [float("nan")]
+
+    def measure(result: Result) -> Measure:
+        out = shear_test_result(p, result, result.model.beams[0], result.model.beams[1])
+        peak = out.peak[0]
+        scale[0] = peak
+        est = out.peak_estimate
+        step = int(np.argmax(out.force))
+        if not est.available:
+            return Measure(float("nan"), False, np.zeros(result.model.nelems), (step,),
+                           est.reason)
+        reliable = out.peak_error_reliable
+        return Measure(abs(out.peak_error) / peak, reliable, est._elements, (step,),
+                       "" if reliable else "the observed orders of the peak force and the "
+                       "positions at the peak are not both between 1.5 and 3")
+
+    settings = RefinementSettings(max_rounds=p.max_rounds, max_elements=p.max_elements)
+    _, record = refine_to_tolerance(
+        model, lambda m: _path(p, m, progress, _PastThePeak()), measure, p.tol, settings,
+        scale=float("nan"), quantity="peak force", where="ShearTest", keep_model=True)
+    record.scale = scale[0]
+    result = _path(p, record.model, progress)
+    if not result.converged:
+        log.warning("shear test on the refined meshes stopped early: %s", result.message)
+    out = shear_test_result(p, result, result.model.beams[0], result.model.beams[1])
+    out.refinement = record
+    return out
+
+
 def _curves(result: Result, lower: Beam, upper: Beam, pull: float):
     n = len(result.load_factors)
     force = np.array([-result.reaction(lower, "start", s)[0] for s in range(n)])
@@ -275,10 +378,13 @@ def run_shear_test(p: ShearTest | None = None, progress=None) -> ShearTestResult
     (True, True)
     """
     p = p or ShearTest()
+    if not isinstance(p, ShearTest):
+        raise _checks.InputTypeError(
+            f"run_shear_test: p must be a ShearTest, got {type(p).__name__}")
+    if p.tol is not None:
+        return refine_shear_test(p, progress)
     model, lower, upper = build_shear_test(p)
-    result = solve_path(model, initial_increment=p.initial_increment,
-                        max_arc_length=p.max_arc_length, max_steps=p.max_steps,
-                        progress=progress, monitor=lambda pt: -pt.reaction(lower, "start")[0])
+    result = _path(p, model, progress)
     if not result.converged:
         log.warning("shear test stopped early: %s", result.message)
     return shear_test_result(p, result, lower, upper)
@@ -327,7 +433,9 @@ def shear_test_spec(p: ShearTest, folder: str | Path, *, vtk: bool = True,
     """The shear test as a run (:func:`skfem_reissner.runs.execute`): streamed
     ``curve.csv`` and VTK series (FieldData: the imposed displacement and the
     clamp force), and at the end ``parameters.csv``, ``peak.csv``, ``bond.npz``,
-    ``layers.npz`` and ``curve.png``.
+    ``layers.npz`` and ``curve.png``. With ``p.tol`` the refinement rounds
+    (:func:`refine_shear_test`) run first, unstreamed, and the run streams
+    the path on the refined meshes (the last round's path once more).
 
     Examples
     --------
@@ -335,10 +443,13 @@ def shear_test_spec(p: ShearTest, folder: str | Path, *, vtk: bool = True,
     >>> spec.method, [r.name for r in spec.recorders]
     ('arc-length', ['curve'])
     """
-    model, lower, upper = build_shear_test(p)
+    if p.tol is None:
+        model, lower, upper = build_shear_test(p)
+    else:  # the rounds first; the run streams the path on the refined meshes
+        refined = refine_shear_test(p)
+        model, lower, upper = refined.result.model, refined.lower, refined.upper
     options = {"initial_increment": p.initial_increment, "max_arc_length": p.max_arc_length,
-               "max_steps": p.max_steps,
-               "monitor": lambda pt: -pt.reaction(lower, "start")[0]}
+               "max_steps": p.max_steps, "monitor": _monitor}
 
     def field_data(result: Result, step: int) -> dict[str, float]:
         return {"imposed_displacement": float(result.load_factors[step] * p.pull),

@@ -1,0 +1,155 @@
+"""Refinement to a tolerance (skfem_reissner.adaptive): true errors, grading, failures."""
+
+import numpy as np
+import pytest
+
+import skfem_reissner as sr
+from skfem_reissner.adaptive import mark_bulk
+from skfem_reissner.laws import Linear
+from skfem_reissner.shear_test import ShearTest
+
+#: Mattiasson alpha = 3, tip (w/L, u/L): our model's converged value (Richardson of
+#: 16384 and 32768 elements, docs/precision.md; within 3.4e-6 of the published table)
+MATTIASSON3_TIP = (0.6032534441, 0.2544201846)
+
+
+def _mattiasson(n, alpha=3.0):
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], n), sr.Section(1e9, 1e9, 1e9, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.force(beam, "end", [0.0, -alpha, 0.0])
+    return model, beam
+
+
+def _winkler(n):
+    # a point load in the middle of a beam on a foundation: the deflection decays
+    # within a few 1/lambda = 1.4 of the load, the beam is 28 long
+    L = 20 * np.sqrt(2.0)
+    beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
+                   sr.Section(1e6, 1e6, 1e6, 1.0, 1.0, 1.0))
+    model = sr.Model([beam])
+    model.foundation(beam, Linear(1.0))
+    model.fix(beam, n // 2, ["theta^1"])
+    model.force(beam, n // 2, [0.0, -0.5, 0.0])
+    return model, beam
+
+
+def test_mattiasson_true_error_below_tol():
+    tol = 1e-3
+    model, _ = _mattiasson(4)
+    result = sr.solve(model, tol=tol)
+    ref = result.refinement
+    assert ref.rounds >= 1 and ref.estimate <= tol
+    assert ref.elements == (result.model.beams[0].nelems,) and ref.elements[0] > 4
+    assert ref.scale == pytest.approx(1.0)  # the model size: the beam's length
+    beam = result.model.beams[0]
+    tip = result.positions(beam)[:, -1]
+    w, u = MATTIASSON3_TIP
+    true = np.linalg.norm(tip - [1.0 - u, -w, 0.0])  # relative to the size L = 1
+    # the reference is good to 1e-9; the estimate is within a factor 2 of the true
+    # error (tests/test_error_estimates.py), so below tol but not by more than 10x
+    assert true <= tol
+    assert true > 0.05 * tol
+    # the rounds are recorded, each estimate falling
+    est = [h.estimate for h in ref.history]
+    assert len(est) == ref.rounds + 1 and est[-1] == ref.estimate
+    assert all(b < a for a, b in zip(est, est[1:]))
+
+
+def test_refined_result_equals_a_direct_solve_on_the_refined_meshes():
+    model, _ = _mattiasson(4)
+    result = sr.solve(model, tol=3e-3, steps=2)
+    direct = sr.solve(result.model, steps=2)
+    beam = result.model.beams[0]
+    # the same model solved the same way: the same numbers
+    np.testing.assert_array_equal(direct.positions(beam), result.positions(beam))
+    np.testing.assert_array_equal(direct.load_factors, result.load_factors)
+    assert direct.refinement is None
+
+
+def test_winkler_mesh_is_graded_towards_the_point_load():
+    model, _ = _winkler(16)
+    result = sr.solve(model, tol=2e-5)
+    beam = result.model.beams[0]
+    h = beam.geometry.length
+    x = 0.5 * (beam.mesh.p[0, beam.mesh.t[0]] + beam.mesh.p[0, beam.mesh.t[1]])
+    near, far = h[np.abs(x) < 2.0], h[np.abs(x) > 8.0]
+    # far from the load the beam hardly moves: its elements (1.77 at first) are split
+    # at most once, those within 2 of the load (about 1.4 / lambda) three times or more
+    first = 20 * np.sqrt(2.0) / 16
+    assert far.min() > 0.4 * first and far.max() == pytest.approx(first)
+    assert near.max() < 0.3 * far.min()
+    # the load and the fixed rotation followed the load point (x = 0)
+    node = result.model.point_loads[0].node
+    assert beam.mesh.p[0, node] == pytest.approx(0.0, abs=1e-12)
+    assert result.model.supports[0].node == node
+    assert result.refinement.estimate <= 2e-5
+
+
+def test_bad_tol_is_refused_by_name():
+    model, _ = _mattiasson(4)
+    for bad in (True, "1e-3", 0.0, -1e-3, float("nan"), float("inf")):
+        with pytest.raises(sr._checks.InputError, match="solve: tol"):
+            sr.solve(model, tol=bad)
+        with pytest.raises(sr._checks.InputError, match="solve_path: tol"):
+            sr.solve_path(model, tol=bad)
+        with pytest.raises(sr._checks.InputError, match="ShearTest: tol"):
+            ShearTest(tol=bad)
+    with pytest.raises(sr._checks.InputError, match="refinement is given without tol"):
+        sr.solve(model, refinement=sr.RefinementSettings())
+    with pytest.raises(sr._checks.InputTypeError, match="refinement must be a Refinement"):
+        sr.solve(model, tol=1e-3, refinement={"max_rounds": 2})
+    with pytest.raises(sr._checks.InputError, match="observer cannot be combined with tol"):
+        sr.solve(model, tol=1e-3, observer=sr.StepObserver())
+    with pytest.raises(sr._checks.InputError, match="fraction"):
+        sr.RefinementSettings(fraction=1.5)
+    with pytest.raises(sr._checks.InputTypeError, match="max_rounds"):
+        sr.RefinementSettings(max_rounds=2.0)
+
+
+def test_budget_failures_are_named():
+    model, _ = _mattiasson(4)
+    with pytest.raises(sr.ToleranceNotMet, match=r"tol=1e-06 not met.*max_rounds=1") as err:
+        sr.solve(model, tol=1e-6, refinement=sr.RefinementSettings(max_rounds=1))
+    # the last result and the rounds run come with it
+    assert err.value.refinement.rounds == 1 and err.value.refinement.estimate > 1e-6
+    assert err.value.result.model.beams[0].nelems > 4
+    with pytest.raises(sr.ToleranceNotMet, match=r"max_elements=10 \(the next round needs"):
+        sr.solve(model, tol=1e-6, refinement=sr.RefinementSettings(max_elements=10))
+
+
+def test_estimate_not_available_is_named():
+    model, _ = _mattiasson(1)  # one element: nothing to merge
+    with pytest.raises(sr.UnreliableEstimate, match="not available on round 0"):
+        sr.solve(model, tol=1e-3)
+
+
+def test_exact_solution_needs_no_round():
+    # constant curvature: exact on one element pair, the estimate is round-off
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 2), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    model.moment(beam, "end", [0.0, 0.0, np.pi])
+    result = sr.solve(model, tol=1e-10)
+    assert result.refinement.rounds == 0 and result.refinement.elements == (2,)
+    assert result.model is model
+
+
+def test_solve_path_with_tol_refines_its_largest_estimate():
+    model, _ = _mattiasson(4, alpha=2.0)
+    result = sr.solve_path(model, tol=1e-3)
+    ref = result.refinement
+    assert result.converged and ref.rounds >= 1 and ref.estimate <= 1e-3
+    assert len(result.states) - 1 in ref.history[-1].steps
+    # the driving estimate is the largest over the driving points
+    est = max(float(sr.estimates.estimate_error(result, step=s))
+              for s in ref.history[-1].steps)
+    assert est == pytest.approx(ref.estimate * ref.scale, rel=1e-12)
+
+
+def test_bulk_marking():
+    eta = np.array([0.1, 4.0, 3.0, 2.0, 1.0])
+    # 4 + 3 >= 0.6 * 10.1; 4 alone is not
+    assert mark_bulk(eta, 0.6).tolist() == [False, True, True, False, False]
+    assert mark_bulk(eta, 1.0).all()
+    assert mark_bulk(np.zeros(3), 0.5).all()  # nothing known: everything

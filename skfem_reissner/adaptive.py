@@ -42,6 +42,7 @@ unreliable; both carry the last result and the rounds run.
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -51,9 +52,23 @@ import numpy as np
 from . import _checks
 from .model import Model
 
-__all__ = ["RefinementError", "RefinementRound", "RefinementSettings", "Refinement",
-           "ToleranceNotMet", "UnreliableEstimate", "bulk_share", "check_tol", "mark_bulk",
-           "refine_to_tolerance"]
+__all__ = [
+    "Refinement",
+    "RefinementError",
+    "RefinementRound",
+    "RefinementSettings",
+    "ToleranceNotMet",
+    "UnreliableEstimate",
+    "bulk_share",
+    "carry_recorder",
+    "check_tol",
+    "mark_bulk",
+    "node_map",
+    "refine_to_tolerance",
+]
+
+
+log = logging.getLogger(__name__)
 
 
 def check_tol(name: str, tol: object) -> float:
@@ -367,7 +382,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
         result = run(model)
         elements = tuple(b.nelems for b in model.beams)
 
-        def record(m=None):
+        def record(m=None, rounds=rounds, elements=elements, model=model):
             return Refinement(tol, scale, quantity, rounds, elements,
                               float("nan") if m is None else m.value, history,
                               time.perf_counter() - t_start, model if keep_model else None)
@@ -379,6 +394,9 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
         m = measure(result)
         history.append(RefinementRound(elements, m.value, m.reliable, m.steps,
                                        time.perf_counter() - t0))
+        log.info("%s: round %d, elements per beam %s: estimate %.3g (%s), tol %.3g, %.2f s",
+                 where, rounds, list(elements), m.value,
+                 "reliable" if m.reliable else "not reliable", tol, history[-1].time)
         if not np.isfinite(m.value):
             raise UnreliableEstimate(
                 f"{where}: tol={tol:g}: the error estimate is not available on round {rounds} "
@@ -423,6 +441,57 @@ def _solve_size(model: Model) -> float:
     from .solver import _Compiled
 
     return float(_Compiled(model).size)
+
+
+def node_map(old_beam, new_beam) -> np.ndarray:
+    """The node of ``new_beam`` at every node of ``old_beam`` (refinement copies the
+    old nodes' positions exactly; the new beam's chain holds them in order)."""
+    from .meshes import chain_nodes
+
+    old_chain, new_chain = chain_nodes(old_beam.mesh), chain_nodes(new_beam.mesh)
+    where = {tuple(new_beam.mesh.p[:, k]): k for k in new_chain}
+    out = np.full(old_beam.nnodes, -1, dtype=np.int64)
+    for k in old_chain:
+        out[k] = where.get(tuple(old_beam.mesh.p[:, k]), -1)
+    if np.any(out < 0):
+        raise _checks.InputError(
+            f"{old_beam.label()}: the refined beam does not hold every node of the original")
+    return out
+
+
+def carry_recorder(rec, old: Model, new: Model):
+    """A recorder of ``old`` on the refined model ``new`` (the same beams in order, the
+    same points: node indices mapped by :func:`node_map`).
+
+    Recorders of nodes, reactions, the curve and the steps are carried; those
+    that name elements or bond points by index are refused (their indices
+    change when the meshes are refined).
+    """
+    import copy
+
+    from .recorders import ElementRecorder, InterfaceRecorder, StepsRecorder
+
+    if isinstance(rec, StepsRecorder):
+        return StepsRecorder(new, rec.name)
+    if isinstance(rec, ElementRecorder) or (isinstance(rec, InterfaceRecorder)
+                                            and list(rec.points)):
+        what = "elements" if isinstance(rec, ElementRecorder) else "bond points"
+        raise _checks.InputError(
+            f"recorder {rec.name!r} names {what} by index, which refinement renumbers; "
+            "record nodes, reactions or an interface summary instead")
+    out = copy.copy(rec)
+    if hasattr(rec, "model"):
+        out.model = new
+    beam = getattr(rec, "beam", None)
+    if beam is not None:
+        new_beam = new.beams[old.beams.index(beam)]
+        nmap = node_map(beam, new_beam)
+        out.beam = new_beam
+        if hasattr(rec, "nodes"):
+            out.nodes = [int(nmap[n]) for n in rec.nodes]
+        if hasattr(rec, "node"):
+            out.node = int(nmap[rec.node])
+    return out
 
 
 def solve_refined(solver: Callable, model: Model, tol: object, refinement, kwargs: dict,

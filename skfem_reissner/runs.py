@@ -673,16 +673,26 @@ def scene_spec(scene: Any) -> RunSpec:
     Recorders: ``steps.csv``, the scene's ``[[recorders]]`` and its curve
     (``curve.csv`` and, at the end, ``curve.png`` where matplotlib is
     installed). VTK files in ``<folder>/vtk`` named after the scene file.
+    A scene with ``[solver] tol`` is refined first
+    (:func:`skfem_reissner.scene.refined_scene`): the run streams the solve
+    on the refined meshes.
     """
+    from .scene import refined_scene
+
+    scene = refined_scene(scene)
     recorders = list(scene.recorders)
     curve = scene.curve
     if curve is not None:
         recorders.append(curve)
-    finish = None
-    if curve is not None:
-        def finish(result: Result, folder: Path) -> dict[str, Path]:
-            return _curve_png(curve, result, folder / f"{curve.name}.png",
-                              f"{scene.path.stem}: {curve.name}")
+    refinement = getattr(scene, "refinement", None)
+
+    def finish(result: Result, folder: Path) -> dict[str, Path]:
+        if refinement is not None:
+            result.refinement = refinement
+        if curve is None:
+            return {}
+        return _curve_png(curve, result, folder / f"{curve.name}.png",
+                          f"{scene.path.stem}: {curve.name}")
     options = dict(scene.solver_options)
     if curve is not None and scene.method == "arc-length":
         options["monitor"] = curve.monitor  # the curve's peaks located between path points

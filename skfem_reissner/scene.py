@@ -20,6 +20,10 @@ refused. The format (all lengths in the scene's units):
     max_arc_length = 2.0
     max_load_factor = 1.0
     constraint = "cylindrical"    # or "normal-plane"
+    tol = 1e-4                    # both: refine the meshes until the estimated
+                                  # error (relative to the model size) is below
+    max_rounds = 10               # tol's budget: refinements ...
+    max_elements = 20000          # ... and elements of the whole model
 
     [output]                      # optional
     folder = "out/scene"          # default "out/<scene stem>"; relative to the
@@ -188,9 +192,10 @@ class SceneError(ValueError):
 
 _TOP = {"solver", "output", "sections", "layers", "supports", "loads", "interfaces",
         "recorders", "curve"}
-_NEWTON = {"method", "steps", "max_iterations", "max_steps"}
+_REFINE = {"tol", "max_rounds", "max_elements"}
+_NEWTON = {"method", "steps", "max_iterations", "max_steps"} | _REFINE
 _ARC = {"method", "initial_increment", "max_arc_length", "max_steps", "constraint",
-        "max_iterations", "max_load_factor"}
+        "max_iterations", "max_load_factor"} | _REFINE
 _SOLVER = _NEWTON | _ARC
 _OUTPUT = {"folder", "vtk", "every", "steps", "deformed", "checkpoint_every"}
 _MODULI = {"E", "G", "nu", "shear_factor"}
@@ -272,6 +277,9 @@ class Scene:
         keys): two loads of the same scene give the same text.
     overrides : tuple of str
         The overrides applied.
+    refinement : Refinement or None
+        For a scene with ``[solver] tol``, once refined
+        (:func:`refined_scene`): how its meshes were refined.
     """
 
     path: Path
@@ -291,6 +299,7 @@ class Scene:
     curve: Recorder | None = None
     text: str = ""
     overrides: tuple[str, ...] = ()
+    refinement: Any = None
 
     def writes_vtk(self, step: int, last: bool = False) -> bool:
         """Whether the stored step ``step`` gets a .vtu file.
@@ -743,6 +752,17 @@ def _solver(rd: _Reader, s: dict) -> tuple[str, dict[str, Any]]:
     if "constraint" in s:
         opts["constraint"] = rd.string(s, "constraint", "solver",
                                        {"cylindrical", "normal-plane"})
+    if "tol" in s:
+        from .adaptive import RefinementSettings
+
+        opts["tol"] = rd.number(s, "tol", "solver", positive=True)
+        budget = {k: rd.integer(s, k, "solver", minimum=low)
+                  for k, low in (("max_rounds", 0), ("max_elements", 1)) if k in s}
+        opts["refinement"] = RefinementSettings(**budget)
+    else:
+        for k in ("max_rounds", "max_elements"):
+            if k in s:
+                raise rd.fail(f"solver.{k}", "the budget of tol: give solver.tol too")
     newton = {k: v for k, v in opts.items() if k == "max_iterations"}
     arc = {k: v for k, v in opts.items() if k in ArcLengthSettings.__dataclass_fields__}
     try:
@@ -1227,6 +1247,15 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
     recorders: list[Recorder] = [StepsRecorder(model)]
     recorders += _recorders(rd, data, beams, model, comp, layer)
     curve = _curve(rd, data, model, beams, layer, recorders)
+    if "tol" in solver_options:
+        from .adaptive import carry_recorder
+
+        for i, rec in enumerate(recorders[1:]):
+            try:
+                carry_recorder(rec, model, model)
+            except _checks.InputError as err:
+                raise rd.fail(f"recorders[{i}]", f"{err} (solver.tol refines the meshes)"
+                              ) from None
     return Scene(path, model, beams, solver, output, method=method,
                  solver_options=solver_options, folder=out["folder"], vtk=out["vtk"],
                  vtk_every=out["vtk_every"], vtk_steps=out["vtk_steps"],
@@ -1234,6 +1263,48 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
                  recorders=recorders, curve=curve,
                  text=json.dumps(data, sort_keys=True, default=str),
                  overrides=tuple(overrides))
+
+
+def refined_scene(scene: Scene) -> Scene:
+    """A scene with ``[solver] tol`` on the meshes that meet it.
+
+    The refinement rounds (:mod:`skfem_reissner.adaptive`) run unstreamed;
+    the scene returned has the refined model, its layers, recorders and
+    curve carried over (nodes named by index keep naming the same point),
+    ``solver_options`` without ``tol`` and ``refinement`` set, so that
+    running it streams the final solve (the last round's solve once more).
+    A scene without ``tol`` is returned as it is.
+    """
+    if "tol" not in scene.solver_options:
+        return scene
+    from dataclasses import replace as _replace
+
+    from .adaptive import carry_recorder
+    from .path import solve_path
+    from .solver import solve
+
+    opts = dict(scene.solver_options)
+    solver = solve if scene.method == "newton" else solve_path
+    curve = scene.curve
+    if curve is not None and scene.method == "arc-length":
+        carried: dict[int, Any] = {}
+
+        def monitor(point):  # the curve on whichever meshes the round solves
+            c = carried.get(id(point.model))
+            if c is None:
+                c = carried[id(point.model)] = carry_recorder(curve, scene.model, point.model)
+            return c.monitor(point)
+
+        opts["monitor"] = monitor
+    result = solver(scene.model, **opts)
+    model = result.model
+    opts.pop("tol")
+    opts.pop("refinement", None)
+    beams = dict(zip(scene.beams, model.beams))
+    return _replace(scene, model=model, beams=beams, solver_options=opts,
+                    recorders=[carry_recorder(r, scene.model, model) for r in scene.recorders],
+                    curve=None if curve is None else carry_recorder(curve, scene.model, model),
+                    refinement=result.refinement)
 
 
 def run_scene(path: str | Path, progress=None, *, overrides: Sequence[str] = (),

@@ -74,10 +74,11 @@ class ShearTest:
         Refine the meshes until the estimated error of the peak force
         (:attr:`ShearTestResult.peak_error`), relative to the peak force, is
         at most ``tol`` and reliable: each round follows the whole path,
-        estimates at the peak and splits the elements with the largest
-        indicators there (bulk marking, :mod:`skfem_reissner.adaptive`), so
-        the meshes are graded towards the bond ends and the adhesive's
-        process zone. Raises :class:`~skfem_reissner.ToleranceNotMet` or
+        estimates at the peak and splits the elements that carry the largest
+        share of the peak force's error (the estimated traction errors of
+        their bond points times the points' weights; bulk marking,
+        :mod:`skfem_reissner.adaptive`), so the meshes are graded towards
+        the bond ends and the adhesive's process zone. Raises :class:`~skfem_reissner.ToleranceNotMet` or
         :class:`~skfem_reissner.UnreliableEstimate` when it cannot.
     max_rounds, max_elements : int
         The budget of ``tol``: refinements, and elements of both beams
@@ -300,6 +301,26 @@ class _PastThePeak(StepObserver):
         return self.best > 0.0 and force < self.drop * self.best
 
 
+def _force_indicators(result: Result, est) -> np.ndarray:
+    """Per element: its bond points' share of the peak force's estimated error.
+
+    The clamp force is the sum of the adhesive's tractions over the bond
+    points times their weights, so its error is the sum of theirs: each
+    element gathers ``weight |traction error|`` of the points it carries, on
+    both layers. Elements without bond points get none (the force does not
+    see the free parts' local errors directly; the position indicators of
+    the free parts, large for the bending of the long free lengths, would
+    draw the refinement away from the bond).
+    """
+    itf = result._compiled.interfaces[0]
+    share = itf.weight * np.linalg.norm(est.interface(0)["traction"], axis=0)
+    n = result.model.nelems
+    eta = np.bincount(itf.elem_a, share, n)
+    if not itf.foundation:
+        eta += np.bincount(itf.elem_b, share, n)
+    return eta
+
+
 def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
     """The shear test refined until its peak-force estimate meets ``p.tol``.
 
@@ -336,7 +357,8 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
             return Measure(float("nan"), False, np.zeros(result.model.nelems), (step,),
                            est.reason)
         reliable = out.peak_error_reliable
-        return Measure(abs(out.peak_error) / peak, reliable, est._elements, (step,),
+        return Measure(abs(out.peak_error) / peak, reliable, _force_indicators(result, est),
+                       (step,),
                        "" if reliable else "the observed orders of the peak force and the "
                        "positions at the peak are not both between 1.5 and 3")
 

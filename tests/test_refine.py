@@ -1,5 +1,7 @@
 """Refinement to a tolerance (skfem_reissner.adaptive): true errors, grading, failures."""
 
+import itertools
+
 import numpy as np
 import pytest
 
@@ -53,7 +55,7 @@ def test_mattiasson_true_error_below_tol():
     # the rounds are recorded, each estimate falling
     est = [h.estimate for h in ref.history]
     assert len(est) == ref.rounds + 1 and est[-1] == ref.estimate
-    assert all(b < a for a, b in zip(est, est[1:]))
+    assert all(b < a for a, b in itertools.pairwise(est))
 
 
 def test_refined_result_equals_a_direct_solve_on_the_refined_meshes():
@@ -153,3 +155,93 @@ def test_bulk_marking():
     assert mark_bulk(eta, 0.6).tolist() == [False, True, True, False, False]
     assert mark_bulk(eta, 1.0).all()
     assert mark_bulk(np.zeros(3), 0.5).all()  # nothing known: everything
+
+
+SCENE = """
+[solver]
+steps = 1
+{solver}
+
+[output]
+folder = "{folder}"
+vtk = true
+
+[sections.s]
+kind = "stiffness"
+EA = 1e9
+GA2 = 1e9
+GA3 = 1e9
+GJ = 1.0
+EI2 = 1.0
+EI3 = 1.0
+
+[[layers]]
+name = "beam"
+section = "s"
+line = {{ start = [0, 0, 0], end = [1, 0, 0], nelems = 4 }}
+
+[[supports]]
+layer = "beam"
+at = "start"
+type = "clamp"
+
+[[loads]]
+layer = "beam"
+at = "end"
+force = [0, -3.0, 0]
+
+[[recorders]]
+name = "points"
+kind = "node"
+layer = "beam"
+at = ["end", 2]
+quantity = "displacement"
+{extra}
+"""
+
+
+def _scene(tmp_path, solver="tol = 1e-3", extra=""):
+    path = tmp_path / "rod.toml"
+    path.write_text(SCENE.format(solver=solver, extra=extra,
+                                 folder=(tmp_path / "out").as_posix()))
+    return path
+
+
+def test_scene_tol_refines_and_its_outputs_follow(tmp_path):
+    from skfem_reissner.runs import read_csv
+    from skfem_reissner.scene import load_scene, run_scene
+
+    scene = load_scene(_scene(tmp_path))
+    assert scene.solver_options["tol"] == 1e-3
+    assert scene.solver_options["refinement"] == sr.RefinementSettings()
+    result, files = run_scene(scene.path)
+    beam = result.model.beams[0]
+    assert result.refinement.rounds >= 1 and result.refinement.estimate <= 1e-3
+    assert beam.nelems == result.refinement.elements[0] > 4
+    # the same as sr.solve with tol; the recorder's node 2 is still the point x = 0.5
+    direct = sr.solve(scene.model, steps=1, tol=1e-3)
+    np.testing.assert_array_equal(direct.positions(direct.model.beams[0]),
+                                  result.positions(beam))
+    header, rows = read_csv(files["points"])
+    mid = int(np.flatnonzero(np.isclose(beam.mesh.p[0], 0.5))[0])
+    u = result.displacements(beam)
+    np.testing.assert_allclose(rows[-1][2:], np.concatenate([u[:, -1], u[:, mid]]),
+                               rtol=1e-12)
+    assert (files["vtk"] / "rod_000001.vtu").exists() or list(files["vtk"].glob("*.vtu"))
+
+
+def test_scene_tol_is_refused_when_bad(tmp_path):
+    from skfem_reissner.scene import SceneError, load_scene
+
+    for text, key in (("tol = true", "solver.tol"), ('tol = "1e-3"', "solver.tol"),
+                      ("tol = 0.0", "solver.tol"), ("tol = -1e-3", "solver.tol"),
+                      ("max_rounds = 3", "solver.max_rounds"),
+                      ("tol = 1e-3\nmax_rounds = 2.5", "solver.max_rounds"),
+                      ("tol = 1e-3\nmax_elements = 0", "solver.max_elements"),
+                      ("tol = 1e-3\nfraction = 0.5", "solver.fraction")):
+        with pytest.raises(SceneError, match=key.replace(".", r"\.")):
+            load_scene(_scene(tmp_path, text))
+    element = '[[recorders]]\nkind = "element"\nlayer = "beam"\nat = [0]\nquantity = "moment"'
+    with pytest.raises(SceneError, match=r"recorders\[1\]: .*names elements by index"):
+        load_scene(_scene(tmp_path, extra=element))
+    assert load_scene(_scene(tmp_path, "", element)).solver_options == {"steps": 1}

@@ -10,7 +10,8 @@ loop of :func:`refine_to_tolerance`:
    and reliable (observed order near 2);
 4. otherwise mark elements by bulk (Doerfler) marking on the local
    indicators: the fewest elements, largest indicator first, whose
-   indicators sum to a share ``theta`` of the total; split them in two
+   indicators sum to a share ``theta`` of the total, completed to the
+   pairs of elements that the estimate merges; split them in two
    (:func:`~skfem_reissner.estimates.refine_model`: supports, loads,
    regions and interfaces follow, new nodes lie on the exact curve) and go
    to 1.
@@ -328,6 +329,26 @@ def path_steps(result) -> tuple:
     return tuple(sorted(steps)) or (n - 1,)
 
 
+def _pairs(model: Model, result, mark: np.ndarray) -> list:
+    """The marks per beam, completed to the pairs that the estimate merges.
+
+    Where one element of a merged pair is marked its partner is too: the
+    pair is split into four, which the next estimate's coarsening merges
+    back two by two, so that on the graded mesh every coarse element is
+    still exactly twice its fine ones (the ``2^p - 1`` of the estimate
+    holds); a pair split on one side only would be merged across the size
+    jump.
+    """
+    from .estimates import coarsen_model
+
+    coarse = coarsen_model(model, getattr(result, "_compiled", None))
+    out = []
+    for bi, beam in enumerate(model.beams):
+        em = coarse.element_map[bi]
+        out.append(np.isin(em, em[mark[model.element_slice(beam)]]))
+    return out
+
+
 def _relative(scale: float) -> str:
     return f"relative to {scale:.4g}" if np.isfinite(scale) else "relative"
 
@@ -407,7 +428,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
             return result, record(m)
         nelems = model.nelems
         mark = mark_bulk(m.indicators, bulk_share(m.value, tol, settings.fraction))
-        more = int(mark.sum())
+        more = int(sum(p.sum() for p in _pairs(model, result, mark)))
         if rounds >= settings.max_rounds or nelems + more > settings.max_elements:
             budget = (f"max_rounds={settings.max_rounds} refinements"
                       if rounds >= settings.max_rounds else
@@ -428,7 +449,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
                 f"elements per beam {list(elements)}, and the budget {budget} is used up; "
                 "raise it (refinement=RefinementSettings(...)), loosen tol or start from "
                 "finer meshes", result, record(m))
-        refined = refine_model(model, [mark[model.element_slice(b)] for b in model.beams])
+        refined = refine_model(model, _pairs(model, result, mark))
         if on_round is not None:
             on_round(refined)
         model = refined.model

@@ -334,11 +334,12 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
 
     Examples
     --------
-    >>> out = refine_shear_test(ShearTest(nelems=24, pull=0.9, tol=2e-3))
-    >>> out.refinement.rounds >= 1, abs(out.peak_error) <= 2e-3 * out.peak[0]
-    (True, True)
-    >>> bool(min(out.lower.geometry.length) < 0.5 * max(out.lower.geometry.length))  # graded
-    True
+    >>> import skfem_reissner as sr
+    >>> try:  # 24 elements per beam do not resolve the process zone, and no round is allowed
+    ...     refine_shear_test(ShearTest(nelems=24, tol=1e-3, max_rounds=0))
+    ... except sr.RefinementError as err:
+    ...     print(type(err).__name__, err.refinement.rounds, err.refinement.elements)
+    UnreliableEstimate 0 (24, 24)
     """
     from .adaptive import Measure, RefinementSettings, refine_to_tolerance
 

@@ -245,3 +245,36 @@ def test_scene_tol_is_refused_when_bad(tmp_path):
     with pytest.raises(SceneError, match=r"recorders\[1\]: .*names elements by index"):
         load_scene(_scene(tmp_path, extra=element))
     assert load_scene(_scene(tmp_path, "", element)).solver_options == {"steps": 1}
+
+
+def test_shear_test_outputs_work_on_refined_meshes(tmp_path):
+    from skfem_reissner.estimates import refine_model
+    from skfem_reissner.runs import read_csv
+    from skfem_reissner.shear_test import (
+        _monitor,
+        build_shear_test,
+        shear_test_result,
+        write_shear_test,
+    )
+
+    p = ShearTest(nelems=8, pull=0.2, initial_increment=0.1)  # before the peak: a short path
+    model, _, _ = build_shear_test(p)
+    lower, upper = model.beams
+    x = 0.5 * (lower.mesh.p[0, lower.mesh.t[0]] + lower.mesh.p[0, lower.mesh.t[1]])
+    # graded towards the bond ends (x = 25 and 50), as the refinement makes them
+    near = np.abs(x - 25.0) < 5.0
+    fine = refine_model(model, [near, np.abs(x - 50.0 + 25.0) < 5.0]).model
+    fine = refine_model(fine, [np.isin(np.arange(fine.beams[0].nelems), [0]), None]).model
+    result = sr.solve_path(fine, initial_increment=p.initial_increment, monitor=_monitor)
+    assert result.converged
+    out = shear_test_result(p, result, fine.beams[0], fine.beams[1])
+    # the clamp force balances the grip, and the overlap ends are the beams' end nodes
+    np.testing.assert_allclose(out.force, out.force_grip, rtol=1e-8, atol=1e-6)
+    assert fine.beams[0].mesh.p[0, -1] == 50.0 and fine.beams[1].mesh.p[0, 0] == 25.0
+    files = write_shear_test(out, tmp_path, vtk=True, plot=False, vtk_steps="last")
+    header, rows = read_csv(files["curve"])
+    np.testing.assert_allclose([r[header.index("force_clamp")] for r in rows], out.force)
+    assert np.isfinite(out.peak_error)
+    layers = np.load(files["layers"])
+    assert layers["lower_positions"].shape == (len(rows), 3, fine.beams[0].nnodes)
+    assert list((tmp_path / "vtk").glob("*.vtu"))

@@ -23,7 +23,8 @@ shear
     The shear test's located peak force (``ShearTest(max_arc_length=0.5)``),
     relative, against a self-converged reference (Richardson of two uniform
     meshes, 800 and 1600 elements per beam, computed here; ``--quick``: 400
-    and 800).
+    and 800). One refinement run to ``tol = 1e-5`` from 50 elements per
+    beam; each of its rounds is a row.
 
 Uniform rows: doubled meshes, the solve alone timed (no estimate). Refined
 rows: ``sr.solve(model, tol=...)`` (``ShearTest(tol=...)``) from a coarse
@@ -50,10 +51,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import skfem_reissner as sr  # noqa: E402
-from bench_precision import _bend45_model  # noqa: E402
-from skfem_reissner.laws import Linear  # noqa: E402
-from skfem_reissner.shear_test import ShearTest, run_shear_test  # noqa: E402
+from bench_precision import _bend45_model
+
+import skfem_reissner as sr
+from skfem_reissner.laws import Linear
+from skfem_reissner.shear_test import ShearTest, run_shear_test
 
 #: the 45 degree bend's converged tip (docs/precision.md, self ref.)
 BEND_REF = np.array([47.15043857, 15.68480053, 53.47485879])
@@ -133,13 +135,16 @@ def beam_case(key: str, quick: bool) -> dict:
     return {"title": c["title"], "reference": np.atleast_1d(ref).tolist(), "rows": rows}
 
 
-def _shear_peak(n: int, tol=None):
+def _shear_peak(n: int, tol=None, max_rounds=10):
     t0 = time.perf_counter()
-    out = run_shear_test(ShearTest(nelems=n, max_arc_length=SHEAR_ARC, tol=tol))
+    out = run_shear_test(ShearTest(nelems=n, max_arc_length=SHEAR_ARC, tol=tol,
+                                   max_rounds=max_rounds))
     return out, time.perf_counter() - t0
 
 
-def shear_case(quick: bool) -> dict:
+def shear_case(quick: bool, tol: float = 1e-5, start: int = 50) -> dict:
+    """Uniform meshes, and one refinement run to ``tol`` whose every round is a row
+    (its peak force against the reference; time: the rounds so far)."""
     ref_meshes = (400, 800) if quick else (800, 1600)
     uniform = [50, 100, 200] if quick else [50, 100, 200, 400]
     peaks = {}
@@ -152,33 +157,42 @@ def shear_case(quick: bool) -> dict:
     ref = peaks[b] + (peaks[b] - peaks[a]) / 3.0
     rows = [{"kind": "uniform", "elements": 2 * n, "error": abs(peaks[n] / ref - 1.0),
              "estimate": float("nan"), "rounds": 0, "time": times[n]}
-            for n in sorted(peaks) if n not in ref_meshes or n == a]
-    for tol in ([3e-5] if quick else [1e-4, 3e-5, 1e-5]):
-        try:
-            out, t = _shear_peak(50, tol)
-        except sr.RefinementError as err:
-            print(f"shear tol {tol:g}: {type(err).__name__}: {err}", flush=True)
-            rows.append({"kind": "refined", "tol": tol, "elements": err.result.model.nelems,
-                         "error": float("nan"),
-                         "estimate": err.refinement.estimate, "rounds": err.refinement.rounds,
-                         "time": err.refinement.time, "failed": type(err).__name__})
-            continue
-        rows.append({"kind": "refined", "tol": tol, "elements": out.result.model.nelems,
-                     "error": abs(out.peak[0] / ref - 1.0),
+            for n in sorted(peaks) if n != b]
+    failed, final = "", None
+    t0 = time.perf_counter()
+    try:
+        out, t_all = _shear_peak(start, tol, max_rounds=4 if quick else 8)
+        record, final = out.refinement, (out, t_all)
+    except sr.RefinementError as err:
+        record, failed = err.refinement, f"{type(err).__name__}: {err}"
+        print(f"shear tol {tol:g}: {failed}", flush=True)
+    elapsed = 0.0
+    for k, rnd in enumerate(record.history):
+        elapsed += rnd.time
+        rows.append({"kind": "refined round", "tol": tol, "elements": int(sum(rnd.elements)),
+                     "elements_per_beam": list(rnd.elements),
+                     "error": abs(rnd.reading / ref - 1.0), "estimate": rnd.estimate,
+                     "reliable": rnd.reliable, "rounds": k, "time": elapsed})
+        print(f"shear round {k}: {rnd.elements}, peak {rnd.reading!r}, error "
+              f"{rows[-1]['error']:.3g}, estimate {rnd.estimate:.3g} "
+              f"({'reliable' if rnd.reliable else 'not reliable'}), {elapsed:.1f} s",
+              flush=True)
+    if final is not None:
+        out, t_all = final
+        rows.append({"kind": "refined (final, whole path)", "tol": tol,
+                     "elements": out.result.model.nelems, "error": abs(out.peak[0] / ref - 1),
                      "estimate": out.refinement.estimate, "rounds": out.refinement.rounds,
-                     "time": t, "elements_per_beam": list(out.refinement.elements)})
-        print(f"shear tol {tol:g}: {out.result.model.nelems} elements, error "
-              f"{rows[-1]['error']:.3g}, estimate {out.refinement.estimate:.3g}, "
-              f"{out.refinement.rounds} rounds, {t:.1f} s", flush=True)
+                     "time": t_all})
     return {"title": "shear-test peak force (located)", "reference": [ref],
-            "reference_meshes": list(ref_meshes), "rows": rows}
+            "reference_meshes": list(ref_meshes), "rows": rows, "failed": failed,
+            "refine_time": time.perf_counter() - t0}
 
 
 def criterion(case: dict, target: float = 1e-5) -> str:
     """The shear test's claim: the refined meshes reach ``target`` with at most half
     the elements of the coarsest uniform mesh that does, in less time."""
     uni = [r for r in case["rows"] if r["kind"] == "uniform" and r["error"] <= target]
-    ref = [r for r in case["rows"] if r["kind"] == "refined" and r["error"] <= target]
+    ref = [r for r in case["rows"] if r["kind"].startswith("refined") and r["error"] <= target]
     if not uni:
         return f"no uniform mesh of the sweep reaches {target:g}"
     if not ref:
@@ -187,7 +201,7 @@ def criterion(case: dict, target: float = 1e-5) -> str:
     f = min(ref, key=lambda r: r["elements"])
     ok = f["elements"] <= 0.5 * u["elements"] and f["time"] < u["time"]
     return (f"error {target:g}: uniform {u['elements']} elements in {u['time']:.1f} s, refined "
-            f"(tol {f['tol']:g}) {f['elements']} elements in {f['time']:.1f} s: element "
+            f"({f['kind']} {f['rounds']}) {f['elements']} elements in {f['time']:.1f} s: element "
             f"ratio {f['elements'] / u['elements']:.2f}, time ratio "
             f"{f['time'] / u['time']:.2f}: " + ("met" if ok else "NOT met"))
 
@@ -208,7 +222,12 @@ def markdown(report: dict) -> str:
                  "`benchmarks/bench_refine.py`); elements of the whole model; uniform time: "
                  "the solve alone, refined time: every round's solve and estimate.")
     if "shear" in report["cases"]:
-        lines += ["", "Shear test, " + criterion(report["cases"]["shear"])]
+        shear = report["cases"]["shear"]
+        lines += ["", "Shear test: refined rows are the rounds of one run to tol (time: the "
+                  "rounds so far, each a path to half the peak force and its estimate); "
+                  + criterion(shear) + "."]
+        if shear["failed"]:
+            lines += ["", f"The refinement run stopped: {shear['failed']}"]
     return "\n".join(lines) + "\n"
 
 

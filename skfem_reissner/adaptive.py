@@ -146,6 +146,9 @@ class RefinementRound:
         The steps whose estimates drove the round.
     time : float
         Seconds: the solve and the estimate.
+    reading : float
+        The value estimated, where it is one number (the shear test's peak
+        force); NaN otherwise.
     """
 
     elements: tuple
@@ -153,6 +156,7 @@ class RefinementRound:
     reliable: bool
     steps: tuple
     time: float
+    reading: float = float("nan")
 
 
 @dataclass
@@ -281,6 +285,8 @@ class Measure:
     steps : tuple of int
     reason : str
         Why the estimate is not available or not reliable ("" otherwise).
+    reading : float
+        The value estimated, where it is one number (NaN otherwise).
     """
 
     value: float
@@ -288,6 +294,7 @@ class Measure:
     indicators: np.ndarray
     steps: tuple
     reason: str = ""
+    reading: float = float("nan")
 
 
 def position_measure(result, steps: Sequence[int], size: float) -> Measure:
@@ -414,7 +421,7 @@ def refine_to_tolerance(model: Model, run: Callable, measure: Callable, tol: flo
                 f"{list(elements)}) did not converge: {result.message}", result, record())
         m = measure(result)
         history.append(RefinementRound(elements, m.value, m.reliable, m.steps,
-                                       time.perf_counter() - t0))
+                                       time.perf_counter() - t0, m.reading))
         log.info("%s: round %d, elements per beam %s: estimate %.3g (%s), tol %.3g, %.2f s",
                  where, rounds, list(elements), m.value,
                  "reliable" if m.reliable else "not reliable", tol, history[-1].time)

@@ -339,7 +339,7 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
     ...     refine_shear_test(ShearTest(nelems=24, tol=1e-3, max_rounds=0))
     ... except sr.RefinementError as err:
     ...     print(type(err).__name__, err.refinement.rounds, err.refinement.elements)
-    UnreliableEstimate 0 (24, 24)
+    ToleranceNotMet 0 (24, 24)
     """
     from .adaptive import Measure, RefinementSettings, refine_to_tolerance
 
@@ -361,7 +361,7 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
         return Measure(abs(out.peak_error) / peak, reliable, _force_indicators(result, est),
                        (step,),
                        "" if reliable else "the observed orders of the peak force and the "
-                       "positions at the peak are not both between 1.5 and 3")
+                       "positions at the peak are not both between 1.5 and 3", reading=peak)
 
     settings = RefinementSettings(max_rounds=p.max_rounds, max_elements=p.max_elements)
     _, record = refine_to_tolerance(

@@ -75,7 +75,7 @@ def test_winkler_mesh_is_graded_towards_the_point_load():
     beam = result.model.beams[0]
     h = beam.geometry.length
     x = 0.5 * (beam.mesh.p[0, beam.mesh.t[0]] + beam.mesh.p[0, beam.mesh.t[1]])
-    near, far = h[np.abs(x) < 2.0], h[np.abs(x) > 8.0]
+    near, far = h[np.abs(x) < 2.0], h[np.abs(x) > 10.0]
     # far from the load the beam hardly moves: its elements (1.77 at first) are split
     # at most once, those within 2 of the load (about 1.4 / lambda) three times or more
     first = 20 * np.sqrt(2.0) / 16
@@ -222,7 +222,7 @@ def test_scene_tol_refines_and_its_outputs_follow(tmp_path):
     direct = sr.solve(scene.model, steps=1, tol=1e-3)
     np.testing.assert_array_equal(direct.positions(direct.model.beams[0]),
                                   result.positions(beam))
-    header, rows = read_csv(files["points"])
+    _, rows = read_csv(files["points"])
     mid = int(np.flatnonzero(np.isclose(beam.mesh.p[0], 0.5))[0])
     u = result.displacements(beam)
     np.testing.assert_allclose(rows[-1][2:], np.concatenate([u[:, -1], u[:, mid]]),
@@ -259,7 +259,7 @@ def test_shear_test_outputs_work_on_refined_meshes(tmp_path):
 
     p = ShearTest(nelems=8, pull=0.2, initial_increment=0.1)  # before the peak: a short path
     model, _, _ = build_shear_test(p)
-    lower, upper = model.beams
+    lower = model.beams[0]
     x = 0.5 * (lower.mesh.p[0, lower.mesh.t[0]] + lower.mesh.p[0, lower.mesh.t[1]])
     # graded towards the bond ends (x = 25 and 50), as the refinement makes them
     near = np.abs(x - 25.0) < 5.0

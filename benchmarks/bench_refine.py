@@ -5,6 +5,7 @@ Run from the repository root::
     python benchmarks/bench_refine.py            # bend, Winkler, shear test (about 15 min)
     python benchmarks/bench_refine.py --quick    # fewer meshes and tolerances (a few min)
     python benchmarks/bench_refine.py --cases bend winkler
+    python benchmarks/bench_refine.py --cases shear --merge   # keep the others' rows
 
 Cases
 -----
@@ -237,6 +238,8 @@ def main(argv=None) -> None:
     ap.add_argument("--cases", nargs="+", default=["bend", "winkler", "shear"],
                     choices=["bend", "winkler", "shear"])
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other cases of benchmarks/results/refine.json")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     t0 = time.perf_counter()
@@ -245,10 +248,14 @@ def main(argv=None) -> None:
         report["cases"][key] = shear_case(args.quick) if key == "shear" else beam_case(
             key, args.quick)
     report["total_time"] = time.perf_counter() - t0
+    out = ROOT / "benchmarks" / "results"
+    if args.merge and (out / "refine.json").exists():  # the other cases of an earlier run
+        old = json.loads((out / "refine.json").read_text())
+        report["cases"] = {**{k: v for k, v in old["cases"].items()
+                              if k not in report["cases"]}, **report["cases"]}
     text = markdown(report)
     print(text)
     if not args.no_write:
-        out = ROOT / "benchmarks" / "results"
         out.mkdir(exist_ok=True)
         (out / "refine.md").write_text(text)
         (out / "refine.json").write_text(json.dumps(report, indent=1))

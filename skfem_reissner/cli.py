@@ -248,6 +248,16 @@ def _run(args: argparse.Namespace) -> int:
               f"{len(scene.model.supports)} supports, {len(scene.model.interfaces)} "
               f"interfaces; {scene.method}; outputs into {scene.folder}")
         return 0
+    if "tol" in scene.solver_options:  # the refinement rounds, then the streamed solve
+        from .adaptive import RefinementError
+        from .scene import refined_scene
+
+        try:
+            scene = refined_scene(scene)
+        except RefinementError as err:
+            print(f"{scene.path}: solver.tol: {err}", file=sys.stderr)
+            return 1
+        print(f"{scene.path}: {scene.refinement}")
     spec = scene_spec(scene)
     cmd = " ".join(["skfem-reissner run", str(args.scene)]
                    + [f"--set {s}" for s in args.set or []]

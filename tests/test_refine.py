@@ -278,3 +278,14 @@ def test_shear_test_outputs_work_on_refined_meshes(tmp_path):
     layers = np.load(files["layers"])
     assert layers["lower_positions"].shape == (len(rows), 3, fine.beams[0].nnodes)
     assert list((tmp_path / "vtk").glob("*.vtu"))
+
+
+def test_cli_run_reports_the_refinement_and_its_failure(tmp_path, capsys):
+    from skfem_reissner.cli import main
+
+    assert main(["run", str(_scene(tmp_path))]) == 0
+    assert "refined to tol 0.001 in" in capsys.readouterr().out
+    path = _scene(tmp_path, "tol = 1e-6\nmax_rounds = 1")
+    assert main(["run", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "solver.tol:" in err and "tol=1e-06 not met" in err and "max_rounds=1" in err

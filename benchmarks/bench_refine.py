@@ -143,22 +143,26 @@ def _shear_peak(n: int, tol=None, max_rounds=10):
     return out, time.perf_counter() - t0
 
 
-def shear_case(quick: bool, tol: float = 1e-5, start: int = 50) -> dict:
+def shear_case(quick: bool, tol: float = 1e-5, start: int = 50, reuse=None) -> dict:
     """Uniform meshes, and one refinement run to ``tol`` whose every round is a row
     (its peak force against the reference; time: the rounds so far)."""
     ref_meshes = (400, 800) if quick else (800, 1600)
     uniform = [50, 100, 200] if quick else [50, 100, 200, 400]
-    peaks = {}
-    times = {}
-    for n in sorted(set(uniform) | set(ref_meshes)):
-        out, t = _shear_peak(n)
-        peaks[n], times[n] = out.peak[0], t
-        print(f"shear uniform {n}: peak {out.peak[0]!r}, {t:.1f} s", flush=True)
-    a, b = ref_meshes
-    ref = peaks[b] + (peaks[b] - peaks[a]) / 3.0
-    rows = [{"kind": "uniform", "elements": 2 * n, "error": abs(peaks[n] / ref - 1.0),
-             "estimate": float("nan"), "rounds": 0, "time": times[n]}
-            for n in sorted(peaks) if n != b]
+    if reuse is not None:  # the uniform rows and the reference of an earlier run
+        ref, ref_meshes = reuse["reference"][0], tuple(reuse["reference_meshes"])
+        rows = [r for r in reuse["rows"] if r["kind"] == "uniform"]
+    else:
+        peaks = {}
+        times = {}
+        for n in sorted(set(uniform) | set(ref_meshes)):
+            out, t = _shear_peak(n)
+            peaks[n], times[n] = out.peak[0], t
+            print(f"shear uniform {n}: peak {out.peak[0]!r}, {t:.1f} s", flush=True)
+        a, b = ref_meshes
+        ref = peaks[b] + (peaks[b] - peaks[a]) / 3.0
+        rows = [{"kind": "uniform", "elements": 2 * n, "error": abs(peaks[n] / ref - 1.0),
+                 "estimate": float("nan"), "rounds": 0, "time": times[n]}
+                for n in sorted(peaks) if n != b]
     failed, final = "", None
     t0 = time.perf_counter()
     try:
@@ -238,17 +242,22 @@ def main(argv=None) -> None:
     ap.add_argument("--cases", nargs="+", default=["bend", "winkler", "shear"],
                     choices=["bend", "winkler", "shear"])
     ap.add_argument("--no-write", action="store_true")
+    ap.add_argument("--reuse-uniform", action="store_true",
+                    help="the shear test's uniform rows and reference from refine.json")
     ap.add_argument("--merge", action="store_true",
                     help="keep the other cases of benchmarks/results/refine.json")
     args = ap.parse_args(argv)
     logging.basicConfig(level=logging.WARNING)
     t0 = time.perf_counter()
     report = {"quick": args.quick, "cases": {}}
-    for key in args.cases:
-        report["cases"][key] = shear_case(args.quick) if key == "shear" else beam_case(
-            key, args.quick)
-    report["total_time"] = time.perf_counter() - t0
     out = ROOT / "benchmarks" / "results"
+    reuse = None
+    if args.reuse_uniform:
+        reuse = json.loads((out / "refine.json").read_text())["cases"]["shear"]
+    for key in args.cases:
+        report["cases"][key] = shear_case(args.quick, reuse=reuse) if key == "shear" else (
+            beam_case(key, args.quick))
+    report["total_time"] = time.perf_counter() - t0
     if args.merge and (out / "refine.json").exists():  # the other cases of an earlier run
         old = json.loads((out / "refine.json").read_text())
         report["cases"] = {**{k: v for k, v in old["cases"].items()

@@ -292,7 +292,7 @@ class _PastThePeak(StepObserver):
     """Stops a path once the clamp force has fallen to ``drop`` of its largest value
     (the peak and its neighbours are then on the path, and located)."""
 
-    def __init__(self, drop: float = 0.5) -> None:
+    def __init__(self, drop: float = 0.9) -> None:
         self.drop, self.best = drop, 0.0
 
     def completed(self, result: Result, checkpoint) -> bool:
@@ -325,8 +325,10 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
     """The shear test refined until its peak-force estimate meets ``p.tol``.
 
     See :attr:`ShearTest.tol`; the result's ``refinement`` tells the rounds.
-    The rounds follow the path until the force has fallen to half the peak
-    (the peak is then behind them); the final meshes follow the whole path.
+    The rounds follow the path until the force has fallen to 0.9 of the peak
+    (the peak is then behind them and located; a round's path that fails
+    after the force has fallen by 5 % keeps its peak); the final meshes
+    follow the whole path.
     After the peak the bond breaks from the ends inwards over the whole
     overlap, where the peak's meshes may be coarse: a path that then stops
     (a jump, a closed loop) is returned as it is, with ``converged`` false
@@ -364,8 +366,19 @@ def refine_shear_test(p: ShearTest, progress=None) -> ShearTestResult:
                        "positions at the peak are not both between 1.5 and 3", reading=peak)
 
     settings = RefinementSettings(max_rounds=p.max_rounds, max_elements=p.max_elements)
+    def run(m: Model) -> Result:
+        r = _path(p, m, progress, _PastThePeak())
+        if not r.converged and not r.stopped:  # failed: after the peak is good enough
+            force = np.array([-r.reaction(m.beams[0], "start", k)[0]
+                              for k in range(len(r.states))])
+            i = int(np.argmax(force))
+            if 0 < i < len(force) - 1 and force[-1] < 0.95 * force[i]:
+                log.info("round path stopped after the peak (%s): its peak is kept", r.message)
+                r.stopped = True
+        return r
+
     _, record = refine_to_tolerance(
-        model, lambda m: _path(p, m, progress, _PastThePeak()), measure, p.tol, settings,
+        model, run, measure, p.tol, settings,
         scale=float("nan"), quantity="peak force", where="ShearTest", keep_model=True)
     record.scale = scale[0]
     result = _path(p, record.model, progress)

@@ -229,7 +229,7 @@ def markdown(report: dict) -> str:
     if "shear" in report["cases"]:
         shear = report["cases"]["shear"]
         lines += ["", "Shear test: refined rows are the rounds of one run to tol (time: the "
-                  "rounds so far, each a path to half the peak force and its estimate); "
+                  "rounds so far, each a path to 0.9 of the peak force past it, and its estimate); "
                   + criterion(shear) + "."]
         if shear["failed"]:
             lines += ["", f"The refinement run stopped: {shear['failed']}"]

@@ -1002,8 +1002,18 @@ def write(report, results, docs):
         w.writeheader()
         for r in report["rows"] + report.get("peer_rows", []):
             w.writerow(r)
-    (docs / "precision.md").write_text(markdown(report))
+    text = markdown(report)
+    old = docs / "precision.md"
+    if old.exists() and REFINE_SECTION in old.read_text():
+        # the section of bench_refine.py's figures stays (to the end of the file)
+        kept = old.read_text()
+        text = text.rstrip("\n") + "\n\n" + kept[kept.index(REFINE_SECTION):]
+    (docs / "precision.md").write_text(text)
     plots(report, docs)
+
+
+#: The section of docs/precision.md with the figures of bench_refine.py (kept).
+REFINE_SECTION = "## Refinement to a tolerance"
 
 
 def _machine():

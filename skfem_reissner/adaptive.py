@@ -337,7 +337,8 @@ def path_steps(result) -> tuple:
 
 
 def _pairs(model: Model, result, mark: np.ndarray) -> list:
-    """The marks per beam, completed to the pairs that the estimate merges.
+    """The marks per beam, completed to the pairs that the estimate merges
+    and to the facing elements of bonded layers.
 
     Where one element of a merged pair is marked its partner is too: the
     pair is split into four, which the next estimate's coarsening merges
@@ -345,15 +346,37 @@ def _pairs(model: Model, result, mark: np.ndarray) -> list:
     still exactly twice its fine ones (the ``2^p - 1`` of the estimate
     holds); a pair split on one side only would be merged across the size
     jump.
+
+    Where an element of a layer bonded to another is marked, the elements
+    of the other layer that its bond points face are too (and the other way
+    round), so that layers whose meshes match stay matched: a stiff bond
+    between meshes that do not match locks (refining one layer of the
+    two-layer slip case alone, 64 elements against 32, made its deflection
+    29 % too small).
     """
     from .estimates import coarsen_model
 
-    coarse = coarsen_model(model, getattr(result, "_compiled", None))
-    out = []
-    for bi, beam in enumerate(model.beams):
-        em = coarse.element_map[bi]
-        out.append(np.isin(em, em[mark[model.element_slice(beam)]]))
-    return out
+    comp = getattr(result, "_compiled", None)
+    coarse = coarsen_model(model, comp)
+    facing = []
+    for itf in getattr(comp, "interfaces", ()) or ():
+        eb = getattr(itf, "elem_b", None)
+        if eb is not None and not getattr(itf, "foundation", False):
+            facing.append((np.asarray(itf.elem_a), np.asarray(eb)))
+    marked = np.array(mark, dtype=bool)
+    for _ in range(model.nelems + 1):  # to a fixed point (each pass only adds marks)
+        before = marked.copy()
+        for bi, beam in enumerate(model.beams):
+            sl = model.element_slice(beam)
+            em = coarse.element_map[bi]
+            marked[sl] = np.isin(em, em[marked[sl]])
+        for ea, eb in facing:
+            hit = marked[ea] | marked[eb]
+            marked[ea[hit]] = True
+            marked[eb[hit]] = True
+        if np.array_equal(marked, before):
+            break
+    return [marked[model.element_slice(beam)] for beam in model.beams]
 
 
 def _relative(scale: float) -> str:

@@ -289,3 +289,32 @@ def test_cli_run_reports_the_refinement_and_its_failure(tmp_path, capsys):
     assert main(["run", str(path)]) == 1
     err = capsys.readouterr().err
     assert "solver.tol:" in err and "tol=1e-06 not met" in err and "max_rounds=1" in err
+
+
+def test_marks_on_a_bonded_layer_reach_the_facing_elements_of_the_other():
+    # a stiff bond between meshes that do not match locks (refining one layer
+    # of the two-layer slip case alone, 64 elements against 32, made its
+    # deflection 29 % too small): the marks of one layer are carried to the
+    # elements its bond points face, so matching meshes stay matched
+    from skfem_reissner.adaptive import _pairs
+
+    sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
+    top = sr.Beam(sr.line_mesh([0, 0, 0.05], [1, 0, 0.05], 8), sec)
+    bot = sr.Beam(sr.line_mesh([0, 0, -0.05], [1, 0, -0.05], 8), sec)
+    model = sr.Model([top, bot])
+    model.clamp(bot, "start")
+    model.clamp(top, "start")
+    model.interface(top, bot, Linear([1e4, 1e9, 1e9]), offset_a=[0, 0, -0.05],
+                    offset_b=[0, 0, 0.05])
+    model.force(top, "end", [0, 0, -1e-3])
+    result = sr.solve(model)
+    assert result.converged
+    mark = np.zeros(model.nelems, dtype=bool)
+    mark[model.element_slice(bot).start + 5] = True  # one element of the lower layer
+    top_marks, bot_marks = _pairs(model, result, mark)
+    # its merged pair (4, 5) on both layers, and nothing else
+    assert np.flatnonzero(bot_marks).tolist() == [4, 5]
+    assert np.flatnonzero(top_marks).tolist() == [4, 5]
+    refined = sr.estimates.refine_model(model, [top_marks, bot_marks])
+    xt, xb = (np.sort(b.mesh.p[0]) for b in refined.beams)
+    assert xt.size == xb.size == 11 and np.allclose(xt, xb)

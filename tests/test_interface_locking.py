@@ -300,3 +300,37 @@ def test_curved_and_pretwisted_pairs_converge_at_second_order(case):
     # measured 2.02-2.17 (against 1024 elements: 2.00-2.13); a locking bond
     # gave 0.0-0.5 on the arcs
     assert _self_order(values) == pytest.approx(2.0, abs=0.25)
+
+
+def _bonded_pair(n_top, n_bottom):
+    import skfem_reissner as sr
+    from skfem_reissner.laws import Linear
+
+    sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
+    top = sr.Beam(sr.line_mesh([0, 0, 0.05], [1, 0, 0.05], n_top), sec, name="top")
+    bottom = sr.Beam(sr.line_mesh([0, 0, -0.05], [1, 0, -0.05], n_bottom), sec, name="bottom")
+    model = sr.Model([top, bottom])
+    model.clamp(top, "start")
+    model.clamp(bottom, "start")
+    model.interface(top, bottom, Linear([1e4, 1e9, 1e9]), offset_a=[0, 0, -0.05],
+                    offset_b=[0, 0, 0.05])
+    return model
+
+
+@pytest.mark.parametrize(("n_top", "n_bottom", "face"),
+                         [(8, 8, True), (16, 8, False), (8, 16, False), (8, 12, False)])
+def test_layers_whose_nodes_do_not_face_each_other_are_named(n_top, n_bottom, face):
+    # a stiff bond between such meshes locks (docs/index.md, "Meshes of bonded
+    # layers"): the interface says so when it is compiled
+    import warnings
+
+    from skfem_reissner.solver import _Compiled
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        comp = _Compiled(_bonded_pair(n_top, n_bottom))
+    assert comp.interfaces[0].meshes_face is face
+    said = [str(w.message) for w in caught if "do not face each other" in str(w.message)]
+    assert len(said) == (0 if face else 1)
+    if not face:
+        assert "beam 'top'" in said[0] and "beam 'bottom'" in said[0]

@@ -37,22 +37,10 @@ import bench_precision as bp  # the verification cases' model builders
 _median = bp._timed  # median wall time of repeated calls, and the last result
 
 
-def _winkler_model(n):
-    lam = bp.WINKLER_LAMBDA
-    L = 20 / lam
-    beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
-                   sr.Section(1e6, 1e6, 1e6, 1.0, 1.0, 1.0))
-    model = sr.Model([beam])
-    model.foundation(beam, bp.Linear(1.0))
-    model.fix(beam, n // 2, ["theta^1"])
-    model.force(beam, n // 2, [0.0, -1e-4, 0.0])
-    return model, beam
-
-
 CASES = {
     "bend45": (bp._bend45_model, 4),
     "mattiasson3": (lambda n: bp._mattiasson_model(3, n), 1),
-    "winkler": (_winkler_model, 1),
+    "winkler": (bp._winkler_model, 1),
 }
 
 

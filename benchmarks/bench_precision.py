@@ -139,15 +139,20 @@ def _mattiasson(alpha):
 WINKLER_LAMBDA = 1 / np.sqrt(2.0)  # (k / 4 EI)^(1/4) with k = 1, EI = 1
 
 
-def _winkler(n, steps=1, **kw):
-    lam = WINKLER_LAMBDA
-    L = 20 / lam
+def _winkler_model(n, load=1e-4):
+    """The Winkler case's model (point load ``load`` at the middle node) and beam."""
+    L = 20 / WINKLER_LAMBDA
     beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
                    sr.Section(1e6, 1e6, 1e6, 1.0, 1.0, 1.0))
     model = sr.Model([beam])
     model.foundation(beam, Linear(1.0))
     model.fix(beam, n // 2, ["theta^1"])
-    model.force(beam, n // 2, [0.0, -1e-4, 0.0])
+    model.force(beam, n // 2, [0.0, -load, 0.0])
+    return model, beam
+
+
+def _winkler(n, steps=1, **kw):
+    model, beam = _winkler_model(n)
     r = sr.solve(model, steps=steps, **kw)
     return np.array([-r.displacements(beam)[1, n // 2]]), r
 

@@ -52,28 +52,15 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_precision import _bend45_model
+from bench_precision import _bend45_model, _winkler_model
 
 import skfem_reissner as sr
-from skfem_reissner.laws import Linear
 from skfem_reissner.shear_test import ShearTest, run_shear_test
 
 #: the 45 degree bend's converged tip (docs/precision.md, self ref.)
 BEND_REF = np.array([47.15043857, 15.68480053, 53.47485879])
 WINKLER_P = 1e-2
 SHEAR_ARC = 0.5
-
-
-def _winkler_model(n: int):
-    lam = 1 / np.sqrt(2.0)
-    L = 20 / lam
-    beam = sr.Beam(sr.line_mesh([-L / 2, 0, 0], [L / 2, 0, 0], n),
-                   sr.Section(1e6, 1e6, 1e6, 1.0, 1.0, 1.0))
-    model = sr.Model([beam])
-    model.foundation(beam, Linear(1.0))
-    model.fix(beam, n // 2, ["theta^1"])
-    model.force(beam, n // 2, [0.0, -WINKLER_P, 0.0])
-    return model
 
 
 def _winkler_w(result) -> float:
@@ -97,7 +84,7 @@ CASES = {
     },
     "winkler": {
         "title": "Winkler foundation, deflection under the point load",
-        "model": _winkler_model,
+        "model": lambda n: _winkler_model(n, WINKLER_P)[0],
         "solve": {},
         "error": lambda r, ref: abs(_winkler_w(r) / ref - 1.0),
         "uniform": [16, 32, 64, 128, 256, 512, 1024], "quick_uniform": [16, 64, 256],

@@ -53,13 +53,6 @@ __all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "RefinedModel
            "coarsen_model", "estimate_error", "refine_model"]
 
 
-def _interior_points(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.ndarray,
-                     offsets: np.ndarray) -> dict[str, np.ndarray]:
-    """Positions ``p`` (m, 3) and section rotations ``Rx`` (m, 3, 3) of interior
-    points from their elements' own kinematics (the compiled point pass)."""
-    return point_kinematics(geometry, ea, state, elems, xi, offsets, jacobian=False)
-
-
 class EstimateNotAvailable(ValueError):
     """The error estimate could not be formed (the reason is the message)."""
 
@@ -386,9 +379,9 @@ def refine_model(model: Model, elements) -> RefinedModel:
         from .solver import State
 
         zero = np.zeros((3, beam.nelems))
-        kin = _interior_points(beam.geometry, beam.mesh.t[0],
+        kin = point_kinematics(beam.geometry, beam.mesh.t[0],
                                State(p0, q0, zero, zero, zero, zero), split,
-                               np.full(split.size, 0.5), z)
+                               np.full(split.size, 0.5), z, jacobian=False)
         q_mid = rot.from_matrix(np.moveaxis(kin["Rx"], 0, -1))
         # new chain: each original node, then the midpoint of a split element after it
         count = 1 + mask.astype(np.int64)
@@ -654,7 +647,7 @@ def _interior_gaps(comp, state, itf: CompiledInterface, elems_a, xi_a, elems_b, 
     """Gaps (law basis) at points of an interface from the elements' own interior
     kinematics (not the interpolation between their end points), (m, 3)."""
     def points(st, elems, xi, offsets):
-        return _interior_points(comp.geometry, comp.ea, st, elems, xi, offsets)
+        return point_kinematics(comp.geometry, comp.ea, st, elems, xi, offsets, jacobian=False)
 
     ka, ka0 = points(state, elems_a, xi_a, itf.offset_a), points(comp.initial, elems_a, xi_a,
                                                                   itf.offset_a)
@@ -870,8 +863,8 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
             e_f = pos[removed]  # the fine element that starts at the removed node
             ce = coarse.model.element_slice(cbm).start + coarse.element_map[bi][e_f]
             xi = coarse.element_xi[bi][0, e_f]
-            kin = _interior_points(comp_c.geometry, comp_c.ea, state_c, ce, xi,
-                                   np.zeros((ce.size, 3)))
+            kin = point_kinematics(comp_c.geometry, comp_c.ea, state_c, ce, xi,
+                                   np.zeros((ce.size, 3)), jacobian=False)
             pc[:, ns.start + removed] = kin["p"].T
             Rc[ns.start + removed] = kin["Rx"]
         # local indicator per coarse element: relative kinematics of end b in the frame of a

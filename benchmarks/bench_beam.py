@@ -20,9 +20,9 @@ of the whole ``solve``) and then times the parts of one iteration on the
 converged state: element kernels (equations + condensation, or the fused
 compiled kernel), assembly (the element matrices summed into LAPACK
 band storage) and the linear solve (the compiled banded LU of
-``fast_kernels.band_lu_solve``, ``dgbsv`` without numba), and what
+``band_kernels.band_lu_solve``, ``dgbsv`` without numba), and what
 ``Assembler.solve`` does instead with numba: both in one sweep
-(``fast_kernels.band_sweep_solve``, no band storage). Each part is the median of
+(``sweep_kernels.band_sweep_solve``, no band storage). Each part is the median of
 several runs in this process. Results go to ``benchmarks/results/beam.json``
 and ``docs/performance.md``.
 """
@@ -42,8 +42,10 @@ import numpy as np
 from scipy.linalg import lapack
 
 import skfem_reissner as sr
-from skfem_reissner import fast_kernels, solver
-from skfem_reissner.solver import _Compiled
+from skfem_reissner import _jit
+from skfem_reissner.linalg import band as band_kernels
+from skfem_reissner.solvers import newton as newton_module
+from skfem_reissner.solvers.system import DiscreteSystem
 
 ROOT = Path(__file__).resolve().parents[1]
 BEND_SECTION = {"EA": 1e7, "GA2": 5e6, "GA3": 5e6, "GJ": 5e6 / 6, "EI2": 1e7 / 12,
@@ -87,10 +89,10 @@ def _band(asm, K, buffer):
 
 
 class _NewtonTimer:
-    """Wraps ``solver._newton`` to add up the time spent in Newton loops."""
+    """Wraps ``newton_module._newton`` to add up the time spent in Newton loops."""
 
     def __init__(self):
-        self.inner = solver._newton
+        self.inner = newton_module._newton
         self.total = 0.0
 
     def __call__(self, *args, **kwargs):
@@ -106,20 +108,20 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
     times, loops, result = [], [], None
     for _ in range(solve_repeats):
         timer = _NewtonTimer()
-        solver._newton = timer
+        newton_module._newton = timer
         try:
             t0 = time.perf_counter()
             result = sr.solve(model, steps=steps, kernel=kernel)
             times.append(time.perf_counter() - t0)
         finally:
-            solver._newton = timer.inner
+            newton_module._newton = timer.inner
         loops.append(timer.total)
     assert result.converged, result.message
     its = result.iterations[1:]
     newton = float(np.median(loops)) / sum(its)
     wall = float(np.median(times)) / sum(its)
 
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = result.states[-1]
     K = comp.element_system(state, 1.0)[1]
     asm = comp.assembler
@@ -134,8 +136,8 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
 
         def solve():  # the banded LU that Assembler.solve uses, on a fresh copy
             work[...] = ab
-            if fast_kernels.available:
-                fast_kernels.band_lu_solve(work, k, rhs)
+            if _jit.available:
+                band_kernels.band_lu_solve(work, k, rhs)
             else:
                 lapack.dgbsv(k, k, work, rhs, overwrite_ab=True)
 
@@ -146,7 +148,7 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
         t_asm = float("nan")
         t_solve = _median_time(lambda: asm.solve(K, rhs), part_repeats)
     # what Assembler.solve does: with numba the elements are summed in the
-    # elimination sweep (fast_kernels.band_sweep_solve), no band storage
+    # elimination sweep (sweep_kernels.band_sweep_solve), no band storage
     t_sweep = _median_time(lambda: asm.solve(K, rhs), part_repeats)
     tip = result.positions(beam)[:, -1]
     return {
@@ -193,8 +195,8 @@ def machine():
         "cpu": model or platform.processor(),
         "python": platform.python_version(),
         "numpy": np.__version__,
-        "numba": getattr(fast_kernels.numba, "__version__", None),
-        "numba_threads": fast_kernels.numba.get_num_threads() if fast_kernels.available
+        "numba": getattr(_jit.numba, "__version__", None),
+        "numba_threads": _jit.numba.get_num_threads() if _jit.available
         else None,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE", "(unset)"),
         "OPENBLAS_L2_SIZE": os.environ.get("OPENBLAS_L2_SIZE", "(unset)"),
@@ -281,18 +283,18 @@ Columns:
 * *it/step*: Newton iterations per load step (rollup: 1 step, bend45: 4 steps).
 * *kernel*: element equations and static condensation, `(g, K, f, X)` per
   element: `element_equations` + `condense` (numpy) or the fused compiled
-  loop of `skfem_reissner.fast_kernels` (numba).
+  loop of `skfem_reissner.beam.element` (numba).
 * *assembly*: the element matrices summed into LAPACK band storage
   (one compiled sweep along the band, `Assembler.band`).
 * *solve*: the banded LU with threshold partial pivoting of the assembled
-  system and its triangular solves (`fast_kernels.band_lu_solve`, compiled;
+  system and its triangular solves (`band_kernels.band_lu_solve`, compiled;
   `dgbsv` without numba).
 * *Assembler.solve*: what the solver does instead with numba: assembly and
   solve in one sweep, each element summed into a ring of band columns just
   before the elimination reaches it and only U kept, from both ends at once
   (one thread each) above `Assembler.TWO_ENDED_MIN` unknowns
-  (`fast_kernels.band_sweep_solve`); without numba, assembly then `dgbsv`.
-* *Newton iteration*: time spent in the Newton loops (`solver._newton`)
+  (`sweep_kernels.band_sweep_solve`); without numba, assembly then `dgbsv`.
+* *Newton iteration*: time spent in the Newton loops (`newton_module._newton`)
   divided by the number of iterations: the parts above plus the residual
   checks, the right-hand side, the recovery of the element unknowns and the
   update, and the extra linearisation that confirms convergence at the end
@@ -310,7 +312,7 @@ means another process shared the cores, which slows the two-thread numba
 kernel most (the numbers are then upper bounds).
 
 The *Newton iteration* column minus kernel, assembly and solve is the rest
-of the iteration in `solver.py`: residual scales and convergence checks,
+of the iteration in `newton.py`: residual scales and convergence checks,
 right-hand side, recovery of the element increments, state update, and the
 allocation of the large per-iteration arrays (element matrices and band
 storage, page faults at 1e5 elements). The in-loop kernel and assembly times

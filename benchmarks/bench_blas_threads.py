@@ -23,7 +23,7 @@ import time
 
 from threadpoolctl import threadpool_limits
 
-from skfem_reissner.shear_test import ShearTest, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
 
 
 def _per_element_iteration(nelems: int, steps: int, limited: bool) -> float:

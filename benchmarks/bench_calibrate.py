@@ -9,7 +9,7 @@ layers). The "measured" curve is that scene's own curve at ``k = 1.0e5``,
 ``d0 = 0.06`` (``--true K D0``; the scene has ``k = 1.25e5``, ``d0 = 0.05``), read the way a
 displacement-controlled test machine records it: the force at ``--points``
 equally spaced pulls over ``(0, 1]`` (default 50;
-:func:`skfem_reissner.calibrate.force_at`, the located peak put in), plus
+:func:`skfem_reissner.apps.calibrate.force_at`, the located peak put in), plus
 ``--noise`` times the peak force of seeded Gaussian noise (default 0).
 
 The fit: ``interfaces.0.law.k`` in ``[5e4, 5e5]`` and ``interfaces.0.law.d0``
@@ -53,9 +53,9 @@ def main(argv: list[str] | None = None) -> dict:
     args = ap.parse_args(argv)
     true = {K: args.true[0], D0: args.true[1]}
 
-    from skfem_reissner.calibrate import calibrate, force_at
+    from skfem_reissner.apps.calibrate import calibrate, force_at
+    from skfem_reissner.apps.study import evaluate
     from skfem_reissner.examples import example_path
-    from skfem_reissner.study import evaluate
 
     scene = Path("out/bench_calibrate/scene.toml").absolute()
     scene.parent.mkdir(parents=True, exist_ok=True)

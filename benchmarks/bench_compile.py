@@ -51,7 +51,7 @@ def main(argv: list[str]) -> None:
         sys.argv = list(argv)
         runpy.run_path(argv[0], run_name="__main__")
     else:
-        from skfem_reissner.shear_test import ShearTest, run_shear_test
+        from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
 
         run_shear_test(ShearTest(nelems=8, max_steps=5))
     print(f"run {time.perf_counter() - t0:.1f} s, of which compiling "

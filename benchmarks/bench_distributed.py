@@ -45,7 +45,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_precision import _newmark
 
 import skfem_reissner as sr
-from skfem_reissner import solver
+from skfem_reissner.solvers import iteration as iteration_module
+from skfem_reissner.solvers import system
 
 
 def cantilever(n: int, distributed: bool) -> sr.Model:
@@ -74,20 +75,20 @@ def _per_iteration(model: sr.Model) -> tuple[float, int]:
 def _one_iteration(model: sr.Model):
     """One Newton iteration (linearisation, solve, recovery) on the converged
     state, as the Newton loop makes it; returns the function to time."""
-    comp = solver._Compiled(model)
+    comp = system.DiscreteSystem(model)
     state = sr.solve(model, steps=1).states[-1]
-    if "fast" in inspect.signature(solver._linearize).parameters:  # before the one kernel
+    if "fast" in inspect.signature(iteration_module._linearize).parameters:  # before the one kernel
         def linearize():
-            return solver._linearize(comp, state, 1.0, comp.use_fast_kernel("auto"))
+            return iteration_module._linearize(comp, state, 1.0, comp.use_fast_kernel("auto"))
     else:
         def linearize():
-            return solver._linearize(comp, state, 1.0)
+            return iteration_module._linearize(comp, state, 1.0)
 
     def iteration():
         lin = linearize()
         dx = comp.targets(1.0, state)
-        solver._increment(comp, lin, dx)
-        solver._recover(comp, state, lin, dx)
+        iteration_module._increment(comp, lin, dx)
+        iteration_module._recover(comp, state, lin, dx)
 
     iteration()
     return iteration

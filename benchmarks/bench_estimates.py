@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 import skfem_reissner as sr
-from skfem_reissner.estimates import estimate_error
+from skfem_reissner.solvers.estimates import estimate_error
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -65,7 +65,7 @@ def run_case(key, n, repeats):
 
 
 def run_shear(n):
-    from skfem_reissner.shear_test import ShearTest, build_shear_test, shear_test_result
+    from skfem_reissner.apps.shear_test import ShearTest, build_shear_test, shear_test_result
 
     p = ShearTest(nelems=n, max_arc_length=bp.SHEAR_ARC)
     model, lower, upper = build_shear_test(p)

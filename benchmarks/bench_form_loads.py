@@ -28,7 +28,7 @@ import time
 from skfem import BilinearForm, LinearForm
 
 import skfem_reissner as sr
-from skfem_reissner import laws
+from skfem_reissner.interface import laws
 
 SECTION = sr.Section(1e4, 1e4, 1e4, 50.0, 100.0, 100.0)
 K = 50.0

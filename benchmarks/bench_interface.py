@@ -39,11 +39,13 @@ import bench_beam
 import numpy as np
 
 import skfem_reissner as sr
-from skfem_reissner import fast_kernels
-from skfem_reissner.assembly import Assembler
-from skfem_reissner.laws import Linear
-from skfem_reissner.shear_test import ShearTest, run_shear_test
-from skfem_reissner.solver import _Compiled, _increment, _linearize, _recover
+from skfem_reissner import _jit
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.linalg import band_sweep as sweep_kernels
+from skfem_reissner.linalg.assembly import Assembler
+from skfem_reissner.solvers.iteration import _increment, _linearize, _recover
+from skfem_reissner.solvers.system import DiscreteSystem
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUTPUT = ROOT / "benchmarks" / "results" / "interface.json"
@@ -91,11 +93,11 @@ def _parts(comp, state, fast):
     # from both ends at once above Assembler.TWO_ENDED_MIN unknowns
     out["solve_s"] = _median_time(partial(asm.solve, mats if len(mats) > 1 else mats[0], rhs))
     out["two_ended"] = asm._two_ended() is not None
-    if fast_kernels.available:  # the same from one end (one thread), for reference
+    if _jit.available:  # the same from one end (one thread), for reference
         groups, factors = asm._groups(mats)
         work = {}
         out["solve_one_end_s"] = _median_time(partial(
-            fast_kernels.band_sweep_solve, asm._schedule, asm._locs, groups,
+            sweep_kernels.band_sweep_solve, asm._schedule, asm._locs, groups,
             asm.half_bandwidth, asm.nfree, rhs, factors=factors, work=work))
     out["half_bandwidth"] = asm.half_bandwidth
     if comp.interfaces:
@@ -112,7 +114,7 @@ def measure_layers(n):
     out = {"nelems": n}
     runs = {}
     for bonded in (False, True):
-        comp = _Compiled(layers(n, bonded))
+        comp = DiscreteSystem(layers(n, bonded))
         fast = None  # unused: every model takes the compiled kernel
         state = _iteration(comp, comp.initial, fast)
         _iteration(comp, state, fast)  # warm-up (compilation)
@@ -235,7 +237,7 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "the elimination reaches it and keeps only U, so no band storage is written "
           "and read back, and above "
           f"{Assembler.TWO_ENDED_MIN} unknowns it eliminates from both ends at once, one "
-          "thread each (`fast_kernels.band_sweep_solve`): "
+          "thread each (`sweep_kernels.band_sweep_solve`): "
           f"{1e3 * bo['solve_s']:.1f} ms bonded against {1e3 * fr['solve_s']:.1f} ms free "
           f"(ratio {bo['solve_s'] / fr['solve_s']:.2f})."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "
@@ -244,7 +246,7 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "a dense 24 x 24 block, plus, per element, the geometric tangent of the point "
           "forces and of the end-force shift projected on the nodal unknowns (about as "
           "much work as the beam element itself). All of it runs in compiled passes "
-          "(`skfem_reissner.interface_kernels`) into arrays kept between iterations. "
+          "(`skfem_reissner.interface.kernels`) into arrays kept between iterations. "
           "Their cost per point does not grow with the model: "
           f"{per_point(small_row):.2f} µs at {small_row['nelems']} elements per layer, "
           f"{per_point(big):.2f} µs at {big['nelems']}."),
@@ -294,7 +296,7 @@ def main(argv=None):
     print("\n".join(tables(rows, shear)))
     if args.no_write:
         return
-    out = {"fast_kernels": bool(fast_kernels.available), "layers": rows, "shear": shear,
+    out = {"fast_kernels": bool(_jit.available), "layers": rows, "shear": shear,
            "loadavg": [load0, load1]}
     path = Path(args.output)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -4,14 +4,14 @@ Run: ``python benchmarks/bench_output.py [--nelems N] [--every N] [--repeat R]
 [--solve-repeat R] [--git-baseline REV] [--folder DIR]``. Solves the shear-test demo (``ShearTest()``, 100 elements
 per beam by default) once, then times (median of ``--repeat``, default 3)
 
-* the new writer: :func:`skfem_reissner.vtk.write_vtu` of the default
+* the new writer: :func:`skfem_reissner.post.vtk.write_vtu` of the default
   output (every step, or every N-th and the last with ``--every N``:
   centerline, solid and interface of both layers, FieldData
   ``imposed_displacement`` and ``force`` as the demo writes them), and the
   same streamed as during a run (one :meth:`VtkSeries.write_step` per step,
   each rewriting every ``.pvd``);
 * the baseline: the same meshes built with the public builders
-  (:func:`~skfem_reissner.vtk.centerline_mesh`, ``solid_mesh``,
+  (:func:`~skfem_reissner.post.vtk.centerline_mesh`, ``solid_mesh``,
   ``interface_mesh``, points deformed) and written with ``meshio.write``
   (zlib-compressed base64, meshio's default), plus the ``.pvd`` files;
 * with ``--git-baseline REV``: ``write_vtu`` of ``skfem_reissner/vtk.py`` as
@@ -40,8 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
-from skfem_reissner import vtk as sv
-from skfem_reissner.shear_test import ShearTest, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
+from skfem_reissner.post import vtk as sv
 
 
 def _median_time(fn, repeat: int) -> float:

@@ -22,7 +22,7 @@ import time
 
 import numpy as np
 
-from skfem_reissner.shear_test import ShearTest, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
 
 
 def _run(**kw):

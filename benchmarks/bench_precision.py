@@ -22,7 +22,7 @@ winkler
 newmark
     Two-layer beam with interlayer slip, ``K = 1e4`` (Newmark, Siess & Viest).
 shear
-    Peak force of the adhesive shear test (:mod:`skfem_reissner.shear_test`).
+    Peak force of the adhesive shear test (:mod:`skfem_reissner.apps.shear_test`).
 
 For each case the mesh is doubled from a few elements until the error is below
 1e-8 or the mesh reaches 1e4 elements. Each row records the error against the
@@ -59,10 +59,11 @@ from pathlib import Path
 import numpy as np
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.estimates import EstimateNotAvailable
-from skfem_reissner.laws import Linear
-from skfem_reissner.shear_test import ShearTest, build_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, build_shear_test
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.solvers import newton
+from skfem_reissner.solvers.estimates import EstimateNotAvailable
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -213,8 +214,8 @@ class _ShearRun:
 
     def peak_error(self):
         """Estimated error of the peak force and whether it is reliable (see
-        :attr:`skfem_reissner.shear_test.ShearTestResult.peak_error`)."""
-        from skfem_reissner.shear_test import shear_test_result
+        :attr:`skfem_reissner.apps.shear_test.ShearTestResult.peak_error`)."""
+        from skfem_reissner.apps.shear_test import shear_test_result
 
         out = shear_test_result(ShearTest(nelems=len(self.lower.mesh.t[0])), self.result,
                                 self.lower, self.result.model.beams[1])
@@ -228,7 +229,7 @@ def _shear(n, **kw):
 
 # --------------------------------------------------------------------------- error estimates
 # each: (estimated error in the case's error measure, estimate reliable) from the run's
-# result (Result.error_estimate: the coarsened-mesh comparison of skfem_reissner.estimates)
+# result (Result.error_estimate: the coarsened-mesh comparison of skfem_reissner.solvers.estimates)
 def _est_tip_rel(ref_norm):
     def est(q, r):
         e = r.error_estimate
@@ -631,23 +632,22 @@ def time_per_iteration_ours(n, repeats=3):
 
     The first includes the set-up of ``sr.solve`` (compiling the model, the
     mechanism check, the initial linearisation); the second is the time in
-    ``solver._newton`` (``bench_beam._NewtonTimer``), both over the iterations.
+    ``newton._newton`` (``bench_beam._NewtonTimer``), both over the iterations.
     """
     from bench_beam import _NewtonTimer
 
-    from skfem_reissner import solver
 
     model, _ = _rollup_model(n)
     walls, loops, r = [], [], None
     for _ in range(repeats):
         timer = _NewtonTimer()
-        solver._newton = timer
+        newton._newton = timer
         try:
             t0 = time.perf_counter()
             r = sr.solve(model)
             walls.append(time.perf_counter() - t0)
         finally:
-            solver._newton = timer.inner
+            newton._newton = timer.inner
         loops.append(timer.total)
     its = int(sum(r.iterations))
     return float(np.median(walls)) / its, float(np.median(loops)) / its, its

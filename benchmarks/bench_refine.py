@@ -55,7 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_precision import _bend45_model, _winkler_model
 
 import skfem_reissner as sr
-from skfem_reissner.shear_test import ShearTest, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
 
 #: the 45 degree bend's converged tip (docs/precision.md, self ref.)
 BEND_REF = np.array([47.15043857, 15.68480053, 53.47485879])

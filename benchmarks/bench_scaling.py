@@ -15,7 +15,7 @@ also records ``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss`` (the largest
 child so far). The child then times the Newton iteration with
 ``bench_beam.measure`` (numba kernel; kernels, band assembly, banded LU, and
 the whole in-loop iteration) and splits the banded LU into the factorisation
-and the triangular solves (the compiled LU of ``fast_kernels.band_lu_solve``
+and the triangular solves (the compiled LU of ``band_kernels.band_lu_solve``
 that ``Assembler.solve`` uses).
 
 Case: ``rollup`` (default; straight cantilever rolled up into a full circle,
@@ -44,6 +44,8 @@ sys.path.insert(0, str(HERE))
 
 from bench_beam import _median_time
 
+from skfem_reissner.linalg import band as band_kernels
+
 GIB = 1024.0**3
 SIZES = [100, 1000, 10_000, 100_000, 1_000_000]
 QUICK_SIZES = [100, 1000, 10_000]
@@ -61,8 +63,7 @@ def child(case, n):
     import bench_beam
 
     import skfem_reissner as sr
-    from skfem_reissner import fast_kernels
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
     sr.solve(bench_beam.rollup(2)[1], kernel="numba")  # compile / load the cache
     out = {"case": case, "nelems": n, "baseline_hwm_kib": _status_kib("VmHWM")}
@@ -77,7 +78,7 @@ def child(case, n):
     out["rss_after_solve_kib"] = _status_kib("VmRSS")
     out["converged"] = bool(result.converged)
     out["iterations"] = [int(i) for i in result.iterations[1:]]
-    out["nfree"] = int(_Compiled(model).assembler.nfree) if n <= 10_000 else None
+    out["nfree"] = int(DiscreteSystem(model).assembler.nfree) if n <= 10_000 else None
     del result, model, beam
     gc.collect()
     # time per Newton iteration and its parts (bench_beam)
@@ -87,7 +88,7 @@ def child(case, n):
     out.update(row)
     # factorisation and triangular solves of the banded LU, separately
     _, model, _ = bench_beam.CASES[case](n)
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     asm = comp.assembler
     K = comp.element_system(comp.initial, 1.0)[1]
     ab = asm.band(K)
@@ -102,18 +103,18 @@ def child(case, n):
     ipiv = np.empty(nf, dtype=np.int64)
     none = np.zeros((0, nf))
 
-    tau = 0.1  # the default of fast_kernels.band_lu_solve (Assembler.solve)
+    tau = 0.1  # the default of band_kernels.band_lu_solve (Assembler.solve)
 
     def factor():  # the compiled banded LU of Assembler.solve, without the solves
         work[...] = ab
-        return fast_kernels._band_lu_solve(k, flat, nf, ldab, none, ipiv, tau)[1]
+        return band_kernels._band_lu_solve(k, flat, nf, ldab, none, ipiv, tau)[1]
 
     t_copy = _median_time(lambda: work.__setitem__(Ellipsis, ab), reps)
     out["factor_s"] = max(_median_time(factor, reps) - t_copy, 0.0)
     ku = factor()
     x = np.ones(nf)
     out["substitute_s"] = _median_time(
-        lambda: fast_kernels._band_lu_substitute(k, ku, flat, nf, ldab, x, ipiv), reps)
+        lambda: band_kernels._band_lu_substitute(k, ku, flat, nf, ldab, x, ipiv), reps)
     out["final_hwm_kib"] = _status_kib("VmHWM")
     print("JSON " + json.dumps(out), flush=True)
 

@@ -23,7 +23,7 @@ import os
 import statistics
 from pathlib import Path
 
-from skfem_reissner.shear_test import ShearTest, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test
 
 ROOT = Path(__file__).resolve().parents[1]
 

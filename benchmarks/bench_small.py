@@ -12,7 +12,7 @@ Run from the repository root::
 load steps, ``peers.run("exactframe", "bend45", 4)``), the two solves
 alternating in this process, ``--rounds`` times; medians of the whole solve
 (model building excluded for both), of ours' time in the Newton loops
-(``solver._newton``), and of each per Newton iteration. Targets of issue 16:
+(``newton._newton``), and of each per Newton iteration. Targets of issue 16:
 whole solve at most 0.2 x ExactFrame's, time per Newton iteration at most
 1.5 x ExactFrame's.
 
@@ -40,6 +40,8 @@ from pathlib import Path
 
 import numpy as np
 
+from skfem_reissner.solvers import newton
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(HERE))
@@ -48,10 +50,9 @@ SIZES = (1000, 10_000, 100_000)
 
 
 def _newton_timer():
-    """``solver._newton`` wrapped to add up the time in Newton loops (undo with ``.undo()``)."""
-    from skfem_reissner import solver
+    """``newton._newton`` wrapped to add up the time in Newton loops (undo with ``.undo()``)."""
 
-    inner = solver._newton
+    inner = newton._newton
 
     class Timer:
         total = 0.0
@@ -65,10 +66,10 @@ def _newton_timer():
 
         @staticmethod
         def undo():
-            solver._newton = inner
+            newton._newton = inner
 
     timer = Timer()
-    solver._newton = timer
+    newton._newton = timer
     return timer
 
 

@@ -12,9 +12,9 @@ follows the whole path (105-135 arc-length steps, 2-3 s on one core); on
 this coarse mesh stiffer bonds make the path stop early or late, which
 would make the runs' lengths uneven.
 
-* **serial**: :func:`skfem_reissner.study.evaluate` of every set in turn in
+* **serial**: :func:`skfem_reissner.apps.study.evaluate` of every set in turn in
   this process, with one numba thread (as each worker has);
-* **cluster**: :func:`skfem_reissner.sweep.sweep` on a ``LocalCluster`` of
+* **cluster**: :func:`skfem_reissner.apps.sweep.sweep` on a ``LocalCluster`` of
   ``--workers`` processes (default 2) started beforehand, each worker warmed
   up by one small run (imports, numba's cached kernels); the cluster's
   start is timed apart.
@@ -46,8 +46,8 @@ import numpy as np
 
 def _warm() -> float:
     """One small run (imports and numba's cached kernels); returns the pid."""
+    from skfem_reissner.apps.study import evaluate
     from skfem_reissner.examples import example_path
-    from skfem_reissner.study import evaluate
 
     evaluate(example_path("shear_test"), {"layers.0.line.nelems": 24,
                                           "layers.1.line.nelems": 24, "output.vtk": False,
@@ -69,9 +69,9 @@ def main(argv: list[str] | None = None) -> dict:
     import numba
     from distributed import Client
 
+    from skfem_reissner.apps.study import evaluate
+    from skfem_reissner.apps.sweep import local_cluster, sweep
     from skfem_reissner.examples import example_path
-    from skfem_reissner.study import evaluate
-    from skfem_reissner.sweep import local_cluster, sweep
 
     scene = example_path("shear_test")
     fixed = {"layers.0.line.nelems": args.nelems, "layers.1.line.nelems": args.nelems,

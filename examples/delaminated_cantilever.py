@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 import skfem_reissner as sr
-from skfem_reissner.laws import Linear
+from skfem_reissner.interface.laws import Linear
 
 OUT = Path("out") / "delaminated_cantilever"  # the .msh files are written here
 L, EA, EI, P, N = 1.0, 1e4, 1.0, 1e-6, 40

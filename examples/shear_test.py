@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skfem_reissner.shear_test import ShearTest, run_shear_test, write_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, run_shear_test, write_shear_test
 
 params = ShearTest()
 out = run_shear_test(params)

@@ -1,6 +1,6 @@
 """Modules that can be called as their main function (``sr.sweep(...)``).
 
-``skfem_reissner.sweep`` and ``skfem_reissner.calibrate`` are modules (their
+``skfem_reissner.apps.sweep`` and ``skfem_reissner.apps.calibrate`` are modules (their
 helpers live there) and, through the package, the names users call: the
 module object itself forwards a call to its function of the same name.
 """

@@ -32,7 +32,7 @@ def threads() -> int:
     >>> threads() >= 1
     True
     """
-    import numba  # here: without numba, fast_kernels says what to install
+    import numba  # here: without numba, _jit says what to install
 
     return int(numba.get_num_threads())
 

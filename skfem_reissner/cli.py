@@ -52,7 +52,7 @@ def _parse_bool(name: str, value: str) -> bool:
 
 def _shear_overrides(items: Sequence[str]) -> dict[str, Any]:
     """``--set NAME=VALUE`` of the demo: ShearTest fields, strictly typed."""
-    from .shear_test import ShearTest
+    from .apps.shear_test import ShearTest
 
     defaults = ShearTest()
     names = [f.name for f in fields(ShearTest)]
@@ -168,8 +168,8 @@ def _execute(spec, args, what: str, resume_cmd: str, total: float | None = 1.0, 
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from .apps.shear_test import ShearTest, shear_test_result, shear_test_spec
     from .runs import OutputError, check_folder
-    from .shear_test import ShearTest, shear_test_result, shear_test_spec
 
     try:
         overrides = _shear_overrides(args.set or [])
@@ -249,8 +249,8 @@ def _run(args: argparse.Namespace) -> int:
               f"interfaces; {scene.method}; outputs into {scene.folder}")
         return 0
     if "tol" in scene.solver_options:  # the refinement rounds, then the streamed solve
-        from .adaptive import RefinementError
         from .scene import refined_scene
+        from .solvers.adaptive import RefinementError
 
         try:
             scene = refined_scene(scene)
@@ -350,7 +350,7 @@ def _parser() -> argparse.ArgumentParser:
     for p, module, adder in ((sw, "sweep", "add_sweep_arguments"),
                              (cal, "calibrate", "add_calibrate_arguments")):
         try:
-            getattr(importlib.import_module(f".{module}", __package__), adder)(p)
+            getattr(importlib.import_module(f".apps.{module}", __package__), adder)(p)
         except ImportError as err:  # the study modules import dask lazily; this is a guard
             p.set_defaults(_missing=str(err))
     ex = sub.add_parser("example", help="copy a shipped example scene",
@@ -382,7 +382,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "_missing", None):
             print(f"error: {args.command}: {args._missing}", file=sys.stderr)
             return 2
-        module = importlib.import_module(f".{'sweep' if args.command == 'sweep' else 'calibrate'}",
+        module = importlib.import_module(f".apps.{args.command}",
                                          __package__)
         return getattr(module, f"{args.command}_main")(args)
     return _example(args)

@@ -15,9 +15,9 @@ import numpy as np
 from skfem import MeshLine1
 
 from . import _checks
-from .beam_kernels import ElementGeometry, element_geometry
-from .dofs import BEAM_DOFNAMES
-from .section import Section
+from .beam.geometry import ElementGeometry, element_geometry
+from .beam.section import Section
+from .mesh.dofs import BEAM_DOFNAMES
 
 __all__ = ["DOF_NAMES", "Beam", "Model"]
 
@@ -58,7 +58,7 @@ class Beam:
     -----
     Initial curvature and twist of each element follow from the relative
     rotation of its end frames, its reference length from its chord (see
-    :func:`skfem_reissner.beam_kernels.element_geometry`), so the unloaded
+    :func:`skfem_reissner.beam.geometry.element_geometry`), so the unloaded
     beam has zero residual, whatever its initial shape.
 
     Examples
@@ -79,8 +79,8 @@ class Beam:
         name: str | None = None,
         strain_basis: str = "material",
     ) -> None:
-        from .frames import node_frames
-        from .meshes import validate_line_mesh
+        from .beam.frames import node_frames
+        from .mesh.meshes import validate_line_mesh
 
         self.name = _checks.name_or_none("Beam: name", name)
         where = f"Beam {name!r}" if name else "Beam"
@@ -141,7 +141,7 @@ class Beam:
 
         Integer indices count from 0; negative ones count from the end, as in
         Python (``-1`` is the last node, the same as ``"end"`` on a mesh from
-        :mod:`skfem_reissner.meshes`). Bools, floats and strings of digits
+        :mod:`skfem_reissner.mesh.meshes`). Bools, floats and strings of digits
         are refused.
 
         Raises
@@ -191,7 +191,7 @@ class Beam:
         """Local dof numbers of each element, (nelems, 12), numbered by skfem."""
         from skfem import Dofs
 
-        from .dofs import ElementLineBeamP1
+        from .mesh.dofs import ElementLineBeamP1
 
         dofs = Dofs(self.mesh, ElementLineBeamP1())
         return np.asarray(dofs.element_dofs.T, dtype=np.int64)
@@ -206,13 +206,13 @@ def _warn_chord_only(mesh: MeshLine1, where: str) -> None:
     only where its neighbours are in line with it (a straight stretch, where
     the chord is right). A mesh of two nodes has no third node: its one
     element is straight, whatever the curve it stands for. Without a
-    carried curve (:func:`skfem_reissner.meshes.curve_geometry`: read from
+    carried curve (:func:`skfem_reissner.mesh.meshes.curve_geometry`: read from
     a file, built as a ``MeshLine1``, or points moved after generation) that
     is the one case in which a curved piece silently becomes its chord.
     """
     import warnings
 
-    from .meshes import curve_geometry
+    from .mesh.meshes import curve_geometry
 
     if mesh.p.shape[1] != 2 or curve_geometry(mesh) is not None:
         return
@@ -260,7 +260,7 @@ def _check_law(law, where: str) -> None:
                if not callable(getattr(law, m, None))]
     if missing or isinstance(law, type):
         raise _checks.InputTypeError(
-            f"{where}: law must be a traction law (e.g. skfem_reissner.laws.Linear(k)), an "
+            f"{where}: law must be a traction law (e.g. skfem_reissner.interface.laws.Linear(k)), an "
             "object with traction(gap, history), initial_history(n) and "
             f"updated_history(gap, history); got {law!r} ({type(law).__name__}"
             + (", a class: create an instance" if isinstance(law, type) else
@@ -481,7 +481,7 @@ class Model:
         """Nodes and components (in the order given) of scikit-fem dofs of a beam's basis."""
         from skfem.assembly import DofsView
 
-        from .dofs import ElementLineBeamP1
+        from .mesh.dofs import ElementLineBeamP1
 
         self._check(beam, method)
         here = f"{method}: {self._label(beam)}:"
@@ -755,7 +755,7 @@ class Model:
         the load follows the configuration: both forms are assembled at every
         Newton iteration with ``w["x"]`` the current positions, ``w["u"]``
         the displacements and rotation vectors and ``w["t"]`` the unit chord
-        of the initial element (see :mod:`skfem_reissner.form_loads`).
+        of the initial element (see :mod:`skfem_reissner.beam.form_loads`).
 
         Parameters
         ----------
@@ -787,7 +787,7 @@ class Model:
         >>> bool(np.isclose(tip, 1e-3 * 2**4 / 8, rtol=1e-4))  # q L^4 / (8 EI)
         True
         """
-        from .form_loads import CompiledFormLoad, FormLoad, check_forms
+        from .beam.form_loads import CompiledFormLoad, FormLoad, check_forms
 
         method = "Model.load"
         self._check(beam, method)
@@ -795,7 +795,7 @@ class Model:
         scaled = check_forms(form, tangent, scaled, here)
         load = FormLoad(beam, form, tangent, scaled)
         # try the forms on the initial configuration: errors now, not in the solver
-        from .solver import State
+        from .solvers.state import State
 
         initial = State(np.asarray(beam.mesh.p, dtype=float), beam.frames,
                         *(np.zeros((3, beam.nelems)) for _ in range(4)))
@@ -807,7 +807,7 @@ class Model:
 
     # -- contact ----------------------------------------------------------
     def _contact_args(self, method, beam, law, region, order, name):
-        from .interfaces import Region
+        from .interface.interfaces import Region
 
         _check_law(law, method)
         order = _checks.integer(f"{method}: order", order, minimum=1, maximum=8)
@@ -825,19 +825,19 @@ class Model:
         ----------
         beam : Beam
         law : traction law
-            e.g. :class:`skfem_reissner.laws.Linear`; the gap is
+            e.g. :class:`skfem_reissner.interface.laws.Linear`; the gap is
             ``p0 - p`` (minus the displacement of the point) in the global
             basis.
         region : Region, str, (start, end) or list of intervals, optional
             Where the foundation acts (default: everywhere); see
-            :class:`skfem_reissner.interfaces.Region`.
+            :class:`skfem_reissner.interface.interfaces.Region`.
         offset : 2 or 3 values, optional
             Section offset of the points (material basis, e.g. the bottom
             face ``(0, 0, -h/2)``); default the centroid.
         order : int
             Gauss points per element, 1 to 8. The points move with the ends
             of their element (the linear interpolation of the element's two
-            end points, see :mod:`skfem_reissner.interfaces`), so the default
+            end points, see :mod:`skfem_reissner.interface.interfaces`), so the default
             2 integrates a linear law exactly; 1 leaves a displacement that
             alternates from node to node unresisted by the law.
 
@@ -846,7 +846,7 @@ class Model:
         int
             Index of the interface in ``result.interface(index)``.
         """
-        from .interfaces import InterfaceSpec, _offset
+        from .interface.interfaces import InterfaceSpec, _offset
 
         method = "Model.foundation"
         self._check(beam, method)
@@ -891,7 +891,7 @@ class Model:
             Gauss points per element of layer A, 1 to 8. The points on both
             layers move with the ends of their elements (the linear
             interpolation of the elements' end face points, which keeps a
-            stiff bond from locking, see :mod:`skfem_reissner.interfaces`),
+            stiff bond from locking, see :mod:`skfem_reissner.interface.interfaces`),
             so the default 2 integrates a linear law exactly; 1 leaves a gap
             that alternates from node to node unresisted by the law.
 
@@ -900,7 +900,7 @@ class Model:
         int
             Index of the interface in ``result.interface(index)``.
         """
-        from .interfaces import InterfaceSpec, _offset
+        from .interface.interfaces import InterfaceSpec, _offset
 
         method = "Model.interface"
         self._check(beam_a, method, "beam_a")

@@ -22,8 +22,9 @@ load path; its :meth:`Progress.step` is the solvers' ``progress`` callback.
 :meth:`Progress.note` writes a one-off line above the display (never on the
 bar), :meth:`Progress.writing` follows the writing of output files.
 
-The compiled kernels (:mod:`~skfem_reissner.fast_kernels`,
-:mod:`~skfem_reissner.interface_kernels`) are compiled by numba on their
+The compiled kernels (the element's, :mod:`~skfem_reissner.beam.element`,
+and the interfaces', :mod:`~skfem_reissner.interface.kernels`, with the
+helpers they call) are compiled by numba on their
 first use and kept in numba's on-disk cache. :func:`kernels_compiled` tells,
 without importing or compiling them, whether that cache looks populated, and
 :func:`announce_compilation` says that a compilation is about to happen when
@@ -407,7 +408,9 @@ class Progress:
 # the compilation notice
 # ---------------------------------------------------------------------------
 
-_KERNELS = ("fast_kernels", "interface_kernels")
+# the modules whose index files tell: the element kernel's (every compiled run)
+# and the interfaces' passes
+_KERNELS = (("beam", "element.py"), ("interface", "kernels.py"))
 _announced = False
 
 
@@ -556,10 +559,10 @@ def kernels_compiled(*, interfaces: bool = False) -> bool:
     cache them (``NUMBA_CACHE_DIR``, else the ``__pycache__`` next to the
     modules, else numba's user-wide cache folder when that one is not
     writable), for an index file (``*.nbi``) of a kernel of
-    :mod:`~skfem_reissner.fast_kernels` (used by every compiled run) written
+    :mod:`~skfem_reissner.beam.element` (used by every compiled run) written
     by the installed numba for the present source of the module. With
     ``interfaces=True``, the same is asked of
-    :mod:`~skfem_reissner.interface_kernels`.
+    :mod:`~skfem_reissner.interface.kernels`.
 
     It errs on the side of True ("nothing to announce") when it cannot tell:
     without numba, with ``NUMBA_DISABLE_JIT``, with other cache locators
@@ -592,14 +595,14 @@ def kernels_compiled(*, interfaces: bool = False) -> bool:
     here = os.path.dirname(os.path.abspath(__file__))
     version = _numba_version()
     for name in _KERNELS if interfaces else _KERNELS[:1]:
-        if _module_compiled(os.path.join(here, name + ".py"), version) is False:
+        if _module_compiled(os.path.join(here, *name), version) is False:
             return False
     return True
 
 
 def _compiling() -> None:
     """The first kernel is compiling now (numba's compile event, see
-    :mod:`~skfem_reissner.fast_kernels`): the notice on stderr unless
+    :mod:`~skfem_reissner._jit`): the notice on stderr unless
     :func:`announce_compilation` gave it already."""
     global _announced
     if not _announced:

@@ -5,7 +5,7 @@ into one folder. :func:`execute` solves it with a :class:`RunWriter`
 watching every step (a :class:`~skfem_reissner.StepObserver`):
 
 * **Streamed output.** After every converged step the rows of every
-  recorder (one CSV per recorder, see :mod:`skfem_reissner.recorders`) are
+  recorder (one CSV per recorder, see :mod:`skfem_reissner.post.recorders`) are
   appended and flushed, the step's ``.vtu`` files are written (if the step
   is selected) and the ``.pvd`` collections rewritten atomically. An
   interruption at any moment leaves CSV files and a ParaView series that
@@ -49,7 +49,8 @@ from pathlib import Path
 from typing import Any
 
 from .model import Model
-from .solver import Checkpoint, Result, StepObserver
+from .solvers.newton import Checkpoint, StepObserver
+from .solvers.result import Result
 
 __all__ = [
     "EXIT_FAILED",
@@ -141,7 +142,7 @@ def check_folder(folder: str | Path, create: bool = True) -> Path:
 
 def _atomic_write_bytes(path: Path, data: bytes) -> None:
     """Write a file through a temporary file in the same folder and a rename."""
-    from .vtk import _atomic_write
+    from .post.vtk import _atomic_write
 
     try:
         _atomic_write(Path(path), [data])
@@ -236,7 +237,7 @@ class RunSpec:
         :func:`~skfem_reissner.solve_path` (e.g. ``steps``, ``monitor``).
     folder : Path
     recorders : list
-        :class:`~skfem_reissner.recorders.Recorder` objects, each streamed
+        :class:`~skfem_reissner.post.recorders.Recorder` objects, each streamed
         to ``<folder>/<name>.csv``.
     vtk : bool
         Write ``.vtu`` files and ``.pvd`` series into ``<folder>/vtk``.
@@ -248,7 +249,7 @@ class RunSpec:
         ``.vtu`` points at the deformed geometry (default: the reference
         geometry with a ``displacement`` array, for *Warp By Vector*).
     vtk_options : dict
-        More keywords of :class:`~skfem_reissner.vtk.VtkSeries`.
+        More keywords of :class:`~skfem_reissner.post.vtk.VtkSeries`.
     field_data : callable, optional
         ``field_data(result, step) -> dict`` of extra scalars for each
         ``.vtu`` (the step and load factor are always written).
@@ -263,7 +264,7 @@ class RunSpec:
         At the end, estimate the discretisation error of the last step
         (:attr:`~skfem_reissner.Result.error_estimate`, one more solve on
         coarsened meshes) and write it to ``error_estimate.csv``
-        (:func:`~skfem_reissner.recorders.error_estimate_rows`) and, as the
+        (:func:`~skfem_reissner.post.recorders.error_estimate_rows`) and, as the
         cell data ``error_indicator``, to the last step's ``.vtu`` files.
     """
 
@@ -442,7 +443,7 @@ class RunWriter(StepObserver):
         except OSError as err:
             raise OutputError(logpath, _reason(err)) from None
         if self.spec.vtk:
-            from .vtk import VtkSeries
+            from .post.vtk import VtkSeries
 
             vfolder = self.folder / "vtk"
             check_folder(vfolder)
@@ -513,7 +514,7 @@ class RunWriter(StepObserver):
 
     def _write_error_estimate(self, result: Result) -> None:
         """``error_estimate.csv`` of the last step (its VTK file then has the indicator)."""
-        from .recorders import error_estimate_rows
+        from .post.recorders import error_estimate_rows
 
         header, rows = error_estimate_rows(result)
         est = result.error_estimate
@@ -601,7 +602,7 @@ def execute(spec: RunSpec, *, resume: bool | Checkpoint = False,
     Examples
     --------
     >>> import tempfile, skfem_reissner as sr
-    >>> from skfem_reissner.recorders import StepsRecorder
+    >>> from skfem_reissner.post.recorders import StepsRecorder
     >>> beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
     >>> model = sr.Model([beam]); model.clamp(beam, "start")
     >>> model.force(beam, "end", [0, 0.5, 0])
@@ -613,8 +614,8 @@ def execute(spec: RunSpec, *, resume: bool | Checkpoint = False,
     >>> out.exit_code, len(rows)
     (0, 5)
     """
-    from .path import solve_path
-    from .solver import solve
+    from .solvers.newton import solve
+    from .solvers.path import solve_path
 
     stop = stop if stop is not None else StopRequest()
     spec.folder = Path(spec.folder)
@@ -711,7 +712,7 @@ def _curve_png(curve: Any, result: Result, path: Path, title: str) -> dict[str, 
     except ImportError:
         log.warning("no %s (matplotlib is an optional extra)", path.name)
         return {}
-    from .recorders import plot_curve
+    from .post.recorders import plot_curve
 
     rows = [curve.values(result, s) for s in range(len(result.states))]
     cols = curve.columns()

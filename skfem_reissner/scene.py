@@ -80,7 +80,7 @@ refused. The format (all lengths in the scene's units):
     order = 2                     # Gauss points per element, 1..8
     name = "adhesive"             # optional: names the output files (else interface<i>)
 
-    [[recorders]]                 # any number; see skfem_reissner.recorders
+    [[recorders]]                 # any number; see skfem_reissner.post.recorders
     name = "tip"                  # optional: file stem <folder>/<name>.csv
     kind = "node"                 # node | element | interface | reaction
     layer = "lower"               # node, element, reaction
@@ -157,10 +157,11 @@ from typing import Any
 import numpy as np
 
 from . import _checks
-from . import laws as _laws
-from .meshes import arc_mesh, helix_mesh, line_mesh
+from .beam.section import Section
+from .interface import laws as _laws
+from .mesh.meshes import arc_mesh, helix_mesh, line_mesh
 from .model import DOF_NAMES, Beam, Model
-from .recorders import (
+from .post.recorders import (
     ELEMENT_QUANTITIES,
     INTERFACE_QUANTITIES,
     NODE_QUANTITIES,
@@ -173,7 +174,6 @@ from .recorders import (
     Recorder,
     StepsRecorder,
 )
-from .section import Section
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -268,7 +268,7 @@ class Scene:
     checkpoint_every : int
         Steps between checkpoints.
     recorders : list of Recorder
-        :class:`~skfem_reissner.recorders.StepsRecorder` (``steps.csv``)
+        :class:`~skfem_reissner.post.recorders.StepsRecorder` (``steps.csv``)
         first, then the ``[[recorders]]`` in the file's order.
     curve : CurveRecorder or None
         The force-displacement curve (``[curve]``, or the default one).
@@ -635,7 +635,7 @@ def _mesh(rd: _Reader, t: dict, where: str):
         with rd.guard(w):
             return helix_mesh(*args, **opt)
     rd.keys(g, {"file", "group"}, w)
-    from .mesh_io import load_mesh
+    from .mesh.files import load_mesh
 
     file = rd.base / rd.string(g, "file", w)
     if not file.is_file():
@@ -707,7 +707,7 @@ def _node(rd: _Reader, beam: Beam, value: Any, key: str) -> int:
 
 
 def _region(rd: _Reader, value: Any, beam: Beam, key: str):
-    from .interfaces import Region
+    from .interface.interfaces import Region
 
     ok = isinstance(value, str) or (isinstance(value, list) and value and (
         all(isinstance(v, str) for v in value)
@@ -737,8 +737,8 @@ def _offset(rd: _Reader, t: dict, key: str, where: str) -> list[float] | None:
 
 
 def _solver(rd: _Reader, s: dict) -> tuple[str, dict[str, Any]]:
-    from .path import ArcLengthSettings
-    from .solver import NewtonSettings
+    from .solvers.path import ArcLengthSettings
+    from .solvers.settings import NewtonSettings
 
     method = rd.string(s, "method", "solver", {"newton", "arc-length"}, "newton")
     rd.only(s, _NEWTON if method == "newton" else _ARC, "solver", f'method = "{method}"')
@@ -753,7 +753,7 @@ def _solver(rd: _Reader, s: dict) -> tuple[str, dict[str, Any]]:
         opts["constraint"] = rd.string(s, "constraint", "solver",
                                        {"cylindrical", "normal-plane"})
     if "tol" in s:
-        from .adaptive import RefinementSettings
+        from .solvers.adaptive import RefinementSettings
 
         opts["tol"] = rd.number(s, "tol", "solver", positive=True)
         budget = {k: rd.integer(s, k, "solver", minimum=low)
@@ -1231,10 +1231,10 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
         raise rd.fail("loads", "the scene has no loads and no prescribed displacements or "
                                "rotations other than zero: nothing to solve")
     # compile: pairs the interfaces, checks regions and mechanisms before solving
-    from .solver import MechanismError, _Compiled, _mechanism_message
+    from .solvers.system import DiscreteSystem, MechanismError, _mechanism_message
 
     try:
-        comp = _Compiled(model)
+        comp = DiscreteSystem(model)
     except ValueError as err:
         key = "interfaces" if "interface" in str(err) or "tag" in str(err) else "model"
         raise rd.fail(key, str(err)) from err
@@ -1245,7 +1245,7 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
     recorders += _recorders(rd, data, beams, model, comp, layer)
     curve = _curve(rd, data, model, beams, layer, recorders)
     if "tol" in solver_options:
-        from .adaptive import carry_recorder
+        from .solvers.adaptive import carry_recorder
 
         for i, rec in enumerate(recorders[1:]):
             try:
@@ -1265,7 +1265,7 @@ def _build(rd: _Reader, data: dict, path: Path, overrides: Sequence[str]) -> Sce
 def refined_scene(scene: Scene) -> Scene:
     """A scene with ``[solver] tol`` on the meshes that meet it.
 
-    The refinement rounds (:mod:`skfem_reissner.adaptive`) run unstreamed;
+    The refinement rounds (:mod:`skfem_reissner.solvers.adaptive`) run unstreamed;
     the scene returned has the refined model, its layers, recorders and
     curve carried over (nodes named by index keep naming the same point),
     ``solver_options`` without ``tol`` and ``refinement`` set, so that
@@ -1276,9 +1276,9 @@ def refined_scene(scene: Scene) -> Scene:
         return scene
     from dataclasses import replace as _replace
 
-    from .adaptive import carry_recorder
-    from .path import solve_path
-    from .solver import solve
+    from .solvers.adaptive import carry_recorder
+    from .solvers.newton import solve
+    from .solvers.path import solve_path
 
     opts = dict(scene.solver_options)
     solver = solve if scene.method == "newton" else solve_path

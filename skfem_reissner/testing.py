@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import fast_kernels
-from . import rotations as rot
-from .beam_kernels import ElementGeometry, closure_rank_loss
-from .solver import State, _Compiled, apply_increment
+from .beam import element as element_kernels
+from .beam.geometry import ElementGeometry, closure_rank_loss
+from .math import rotations as rot
+from .solvers.state import State, apply_increment
+from .solvers.system import DiscreteSystem
 
 __all__ = [
     "check_element_tangent",
@@ -73,7 +74,7 @@ def check_element_tangent(
 ) -> float:
     """Condensed element tangent of the compiled kernel against central FD.
 
-    The compiled kernel (:func:`~skfem_reissner.fast_kernels.element_system`)
+    The compiled kernel (:func:`~skfem_reissner.beam.element.element_system`)
     returns the element residual ``g`` (24 rows) and, condensed, the nodal
     element matrix ``K`` and the recovery matrix ``X``; it forms no 24 x 24
     tangent. This check differentiates ``g`` by central differences (the
@@ -101,7 +102,7 @@ def check_element_tangent(
     Examples
     --------
     >>> import numpy as np
-    >>> from skfem_reissner.beam_kernels import ElementGeometry
+    >>> from skfem_reissner.beam.geometry import ElementGeometry
     >>> g = ElementGeometry(np.ones(1), np.array([[0.1, 0.2, 0.3]]), np.zeros((1, 3)))
     >>> s = dict(r_a=np.zeros((1, 3)), q_a=np.array([[1.0, 0, 0, 0]]),
     ...          r_b=np.array([[1.0, 0.1, 0]]), q_b=np.array([[1.0, 0, 0, 0]]),
@@ -115,7 +116,7 @@ def check_element_tangent(
     compliance = _compliance(geometry, C_N, C_M)
 
     def run(st):
-        out = fast_kernels.element_system(geometry, C_N, C_M, *(st[k] for k in names),
+        out = element_kernels.element_system(geometry, C_N, C_M, *(st[k] for k in names),
                                           locked, compliance)
         return [a.copy() for a in out]
 
@@ -131,7 +132,7 @@ def check_element_tangent(
                      np.abs(X[..., :12] - Xfd).max() / np.abs(Xfd).max()))
 
 
-def _full_residual(comp: _Compiled, state: State, lam: float) -> np.ndarray:
+def _full_residual(comp: DiscreteSystem, state: State, lam: float) -> np.ndarray:
     g = comp.element_system(state, lam)[0].copy()
     R = comp.nodal_residual(g, comp.load_vector(lam, state))
     return np.concatenate([R, g[:, 12:].ravel()])
@@ -175,7 +176,7 @@ def check_model_tangent(model, state: State | None = None, lam: float = 1.0,
     >>> check_model_tangent(model) < 1e-6
     True
     """
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = comp.initial if state is None else state
     nd = model.ndofs
     ne = model.nelems
@@ -228,7 +229,7 @@ def rigid_motion_residual(model, rotation_vector, translation) -> float:
     >>> rigid_motion_residual(sr.Model([beam]), [0.3, -2.0, 1.0], [1, 2, 3]) < 1e-12
     True
     """
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     s0 = comp.initial
     q = rot.from_rotation_vector(np.asarray(rotation_vector, dtype=float))
     pos = rot.rotate(q[:, None], s0.positions) + np.asarray(translation, float)[:, None]
@@ -238,7 +239,7 @@ def rigid_motion_residual(model, rotation_vector, translation) -> float:
     return float(np.abs(r).max())
 
 
-def _solve_elements(comp: _Compiled, state: State, lam: float, iterations: int = 30) -> State:
+def _solve_elements(comp: DiscreteSystem, state: State, lam: float, iterations: int = 30) -> State:
     """Solve the element equations for the element unknowns at fixed nodes."""
     for _ in range(iterations):
         g, _, _, X = comp.element_system(state, lam)
@@ -249,7 +250,7 @@ def _solve_elements(comp: _Compiled, state: State, lam: float, iterations: int =
     return state
 
 
-def _reduced_system(comp: _Compiled, state: State, lam: float, form_tangents: bool = True):
+def _reduced_system(comp: DiscreteSystem, state: State, lam: float, form_tangents: bool = True):
     # copies: the compiled kernel writes into the same arrays on its next call
     g, K, _, X = (a.copy() for a in comp.element_system(state, lam))
     R = comp.nodal_residual(g, comp.load_vector(lam, state))
@@ -276,7 +277,7 @@ def check_reduced_tangent(model, state: State | None = None, lam: float = 1.0,
     float
         ``max |K - K_fd| / max |K_fd|`` over all dofs.
     """
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = _solve_elements(comp, comp.initial if state is None else state, lam)
     nd = model.ndofs
     _, groups = _reduced_system(comp, state, lam)
@@ -303,7 +304,7 @@ def check_law_tangent(law, gaps: np.ndarray, history=None, h: float = 1e-7) -> f
 
     Parameters
     ----------
-    law : traction law (see :mod:`skfem_reissner.laws`)
+    law : traction law (see :mod:`skfem_reissner.interface.laws`)
     gaps : ndarray, shape (m, 3)
     history : optional history of the law
     h : float
@@ -312,7 +313,7 @@ def check_law_tangent(law, gaps: np.ndarray, history=None, h: float = 1e-7) -> f
     Examples
     --------
     >>> import numpy as np
-    >>> from skfem_reissner.laws import Linear
+    >>> from skfem_reissner.interface.laws import Linear
     >>> check_law_tangent(Linear([1.0, 2.0, 3.0]), np.ones((2, 3))) < 1e-8
     True
     """

@@ -1,10 +1,10 @@
 """The numpy beam element: the oracle of the compiled kernel's tests.
 
 The solver runs the compiled element kernel only
-(:func:`skfem_reissner.fast_kernels.element_system`, distributed loads and
+(:func:`skfem_reissner.beam.element.element_system`, distributed loads and
 the global strain basis included). These batched numpy functions are the
 former reference implementation, written from the formulation in
-:mod:`skfem_reissner.beam_kernels` with the full 24 x 24 tangent: the tests
+:mod:`skfem_reissner.beam.geometry` with the full 24 x 24 tangent: the tests
 compare the compiled kernel with them, and check them in turn against finite
 differences (:func:`fd_element_tangent`) and closed forms. Arrays are batch
 first (vectors (n, 3), quaternions (n, 4), matrices (n, 3, 3)).
@@ -14,8 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import (
+from skfem_reissner.beam.geometry import (
     _E1,
     _I3,
     ElementGeometry,
@@ -27,6 +26,7 @@ from skfem_reissner.beam_kernels import (
     lock_weight,
     skew_b,
 )
+from skfem_reissner.math import rotations as rot
 from skfem_reissner.testing import _perturb_local  # the same perturbation as the compiled check
 
 __all__ = ["condense", "element_equations", "fd_element_tangent", "interior_point_kinematics",

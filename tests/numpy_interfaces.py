@@ -1,7 +1,7 @@
 """The numpy interface passes: the oracle of the compiled ones.
 
 The solver evaluates the interface terms with the compiled passes of
-:mod:`skfem_reissner.interface_kernels` only. These numpy versions (formerly
+:mod:`skfem_reissner.interface.kernels` only. These numpy versions (formerly
 ``interfaces.COMPILED = False``) compute the same, with the point tangents
 and the end-force correction ``G(mu)`` formed as arrays; the tests compare
 both. :func:`contribute` has the signature of
@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import _E1, _mT, _tr, skew_b
-from skfem_reissner.interface_kernels import point_kinematics
+from skfem_reissner.beam.geometry import _E1, _mT, _tr, skew_b
+from skfem_reissner.interface.kernels import point_kinematics
+from skfem_reissner.math import rotations as rot
 
 __all__ = ["contribute"]
 
@@ -149,7 +149,7 @@ def _end_force_terms(itf, comp, state, PsTf, J):
 
 
 def _pairs(itf, Jp, X, m, D, fA, RxT, Cth):
-    """Numpy version of :func:`~skfem_reissner.interface_kernels.pair_terms`."""
+    """Numpy version of :func:`~skfem_reissner.interface.kernels.pair_terms`."""
     Xp = X[itf._elems, 0:6, :]
     Ps = Jp[:, :, 12:18]
     Pt = Jp[:, :, :12] - Ps @ Xp[:, :, :12]  # total derivative dp/dx
@@ -197,7 +197,7 @@ def contribute(itf, comp, state, X, J, K=None):
         ``res`` (npairs, 12 or 24) nodal residual on ``pair_dofs`` (one
         row per element pair); ``pair`` (npairs, 24, 24) or (npairs, 12,
         12) force stiffness on ``pair_dofs`` (an array, or from the
-        compiled pass a :class:`~skfem_reissner.assembly.FactoredBlocks`,
+        compiled pass a :class:`~skfem_reissner.linalg.assembly.FactoredBlocks`,
         which the band assembly multiplies out as it sums); ``pair_const``
         (npairs, 12 or 24) residual
         constants of the linear step; ``geo`` and ``const_elem``: lists of

@@ -3,7 +3,10 @@
 import numpy as np
 import pytest
 
-from skfem_reissner.assembly import Assembler
+from skfem_reissner import _jit
+from skfem_reissner.linalg import band as band_kernels
+from skfem_reissner.linalg import band_sweep as sweep_kernels
+from skfem_reissner.linalg.assembly import Assembler
 
 
 def test_banded_and_sparse_solutions_match_dense():
@@ -110,21 +113,18 @@ def test_band_sweep_split_in_column_ranges_is_exact(nchunks):
     """The threaded sweep (each chunk its own column range) gives the same
     band, bit for bit, as one sweep: every entry gets the same additions in
     the same order."""
-    from skfem_reissner import fast_kernels
     from skfem_reissner._parallel import run_chunks
 
-    if not fast_kernels.available:
-        pytest.skip("numba is not installed")
     rng = np.random.default_rng(2)
     nel = 40
     asm = _two_bonded_chains(nel, 3)
     mats = (rng.normal(size=(2 * nel, 12, 12)), rng.normal(size=(nel, 24, 24)))
     k, ldab = asm.half_bandwidth, asm._ldab
-    one = fast_kernels.band_assemble(asm._schedule, asm._locs, mats, k, ldab,
+    one = band_kernels.band_assemble(asm._schedule, asm._locs, mats, k, ldab,
                                      np.full(asm._nslots + 1, np.nan), parallel=False)
     split = np.full(asm._nslots + 1, np.nan)
     dummy = np.zeros((1, 1, 1))
-    run_chunks(fast_kernels._band_chunk, asm.nfree, nchunks, *asm._schedule, asm._locs, mats,
+    run_chunks(band_kernels._band_chunk, asm.nfree, nchunks, *asm._schedule, asm._locs, mats,
                np.zeros(2, dtype=np.int64), (dummy, dummy), (dummy, dummy), 24, k, ldab, split)
     assert np.array_equal(one[:-1], split[:-1])
 
@@ -135,8 +135,7 @@ def test_band_sweep_forms_factored_blocks(parallel):
     are) sums into the band what its formed blocks sum, to round-off (the
     products are added in another order), and the other consumers of the
     blocks see the same matrices."""
-    from skfem_reissner import fast_kernels
-    from skfem_reissner.assembly import FactoredBlocks, block_matvec
+    from skfem_reissner.linalg.assembly import FactoredBlocks, block_matvec
 
     rng = np.random.default_rng(4)
     nel = 30
@@ -150,7 +149,7 @@ def test_band_sweep_forms_factored_blocks(parallel):
     x = rng.normal(size=(nel, 24))
     assert np.allclose(block_matvec(fb, x), block_matvec(dense, x), rtol=0, atol=1e-13)
     k, ldab = asm.half_bandwidth, asm._ldab
-    want = fast_kernels.band_assemble(asm._schedule, asm._locs, (K, dense), k, ldab,
+    want = band_kernels.band_assemble(asm._schedule, asm._locs, (K, dense), k, ldab,
                                       np.full(asm._nslots + 1, np.nan), parallel=parallel)
     got = asm._band_into([K, fb], np.full(asm._nslots + 1, np.nan))
     assert np.allclose(got, want[:-1].reshape(asm.nfree, ldab).T, rtol=0,
@@ -171,7 +170,7 @@ def _bonded_system(nel, nfixed, diagonal, seed):
     pairs as dense blocks and as both kinds of factors, and the dense free
     matrix. ``diagonal`` weakens (0) or strengthens the diagonals: weak ones
     make partial pivoting swap rows on many columns."""
-    from skfem_reissner.assembly import FactoredBlocks
+    from skfem_reissner.linalg.assembly import FactoredBlocks
 
     rng = np.random.default_rng(seed)
     asm = _two_bonded_chains(nel, nfixed)
@@ -206,10 +205,7 @@ def test_band_sweep_solve_matches_dense(two_ended, diagonal, tau):
     swap rows (and an end stop before the separator), with tau = 1 on most
     columns. The backward error is at round-off (1e-14 of |A| |x|, the
     growth of partial pivoting on these 600-unknown matrices staying small)."""
-    from skfem_reissner import fast_kernels
 
-    if not fast_kernels.available:
-        pytest.skip("numba is not installed")
     asm, K, pairs, A = _bonded_system(25, 6, diagonal, seed=int(diagonal) + int(10 * tau))
     rng = np.random.default_rng(1)
     b = rng.normal(size=(asm.nfree, 2))
@@ -220,7 +216,7 @@ def test_band_sweep_solve_matches_dense(two_ended, diagonal, tau):
         mats, factors = asm._groups([K, blocks])
         for rhs in (b, b[:, 0]):
             work = {}
-            x, info = fast_kernels.band_sweep_solve(asm._schedule, asm._locs, mats, k,
+            x, info = sweep_kernels.band_sweep_solve(asm._schedule, asm._locs, mats, k,
                                                     asm.nfree, rhs, factors=factors,
                                                     reverse=plan, tau=tau, work=work)
             assert info == 0 and x.shape == rhs.shape
@@ -238,11 +234,10 @@ def test_sweep_envelope_bounds_the_structure_tightly():
     ``j``, running maximum) is that of the assembled matrix: every nonzero of
     column ``j`` lies at or above ``env[j]``, and the bound is reached, so the
     corners of the band it skips are exactly the structural zeros."""
-    from skfem_reissner import fast_kernels
 
     asm, _, _, A = _bonded_system(8, 6, 5.0, seed=3)
     n = asm.nfree
-    env = fast_kernels._envelope(asm._schedule, n, {}, "env")
+    env = sweep_kernels._envelope(asm._schedule, n, {}, "env")
     rows, cols = np.nonzero(A)
     last = np.full(n, -1)
     np.maximum.at(last, cols, rows)
@@ -257,10 +252,7 @@ def test_sweep_envelope_bounds_the_structure_tightly():
 def test_band_sweep_solve_reports_a_singular_matrix():
     """A zero column: the one-ended sweep reports its pivot, the two-ended one
     falls back to it (and reports the same dof); the checks of the input."""
-    from skfem_reissner import fast_kernels
 
-    if not fast_kernels.available:
-        pytest.skip("numba is not installed")
     asm, K, pairs, _ = _bonded_system(25, 6, 30.0, seed=3)
     dense = pairs[0].copy()
     K = K.copy()
@@ -272,25 +264,25 @@ def test_band_sweep_solve_reports_a_singular_matrix():
     dense.transpose(0, 2, 1)[loc_p == col] = 0.0
     k = asm.half_bandwidth
     for plan in (None, asm._two_ended_plan()):
-        _, info = fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k,
+        _, info = sweep_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k,
                                                 asm.nfree, np.ones(asm.nfree), reverse=plan)
         assert info > 0
     with pytest.raises(ValueError, match="tau"):
-        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+        sweep_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
                                       np.ones(asm.nfree), tau=2.0)
     with pytest.raises(ValueError, match="rhs"):
-        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+        sweep_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
                                       np.ones(asm.nfree + 1))
     sched, locs, s, _ = asm._two_ended_plan()
     with pytest.raises(ValueError, match="separator"):
-        fast_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
+        sweep_kernels.band_sweep_solve(asm._schedule, asm._locs, (K, dense), k, asm.nfree,
                                       np.ones(asm.nfree), reverse=(sched, locs, s, k - 1))
 
 
 def test_factored_blocks_with_a_middle():
     """Blocks left^T D left (D one 3 x 3 matrix per three rows): formed,
     indexed, diagonal, products and copies agree with the explicit blocks."""
-    from skfem_reissner.assembly import FactoredBlocks, block_matvec
+    from skfem_reissner.linalg.assembly import FactoredBlocks, block_matvec
 
     rng = np.random.default_rng(7)
     left = rng.normal(size=(5, 6, 24))
@@ -318,9 +310,8 @@ def test_factored_blocks_with_a_middle():
 def test_assembler_solves_from_both_ends_on_two_threads(monkeypatch):
     """Assembler.solve takes the two-ended sweep on large systems when numba
     has two threads, and gives the solution of the one-ended one."""
-    from skfem_reissner import fast_kernels
 
-    if not fast_kernels.available or fast_kernels.numba.get_num_threads() < 2:
+    if _jit.numba.get_num_threads() < 2:
         pytest.skip("needs numba with two threads")
     asm, K, pairs, A = _bonded_system(25, 6, 30.0, seed=5)
     b = np.random.default_rng(2).normal(size=asm.nfree)
@@ -341,10 +332,7 @@ def test_band_sweep_solve_on_the_smallest_systems(n):
     """Half-bandwidths 0 (a diagonal) and 1 (a chain of 2-dof elements) and a
     handful of unknowns, with partial pivoting on random blocks: the ring of
     columns and the two-column steps at their least sizes, against dense."""
-    from skfem_reissner import fast_kernels
 
-    if not fast_kernels.available:
-        pytest.skip("numba is not installed")
     rng = np.random.default_rng(n)
     diag = np.arange(n)[:, None]
     chain = np.array([[i, i + 1] for i in range(n - 1)]).reshape(-1, 2)
@@ -358,7 +346,7 @@ def test_band_sweep_solve_on_the_smallest_systems(n):
         for e in range(len(loc)):
             A[np.ix_(loc[e], loc[e])] += K[e]
         b = rng.normal(size=n)
-        x, info = fast_kernels.band_sweep_solve(sched, (loc,), (K,), loc.shape[1] - 1, n, b,
+        x, info = sweep_kernels.band_sweep_solve(sched, (loc,), (K,), loc.shape[1] - 1, n, b,
                                                 tau=1.0)
         assert info == 0
         assert np.allclose(A @ x, b, rtol=0, atol=1e-12 * np.abs(b).max())
@@ -372,12 +360,9 @@ def test_sweep_sums_beam_blocks_within_the_pair_blocks(bonded, two_ended, monkey
     outside the bonded part keep their own entry. The solve equals the dense
     one, from one end and from both, with pivoting; dense pair blocks take
     the plain schedule."""
-    from skfem_reissner import fast_kernels
-    from skfem_reissner.assembly import FactoredBlocks
+    from skfem_reissner.linalg.assembly import FactoredBlocks
 
-    if not fast_kernels.available:
-        pytest.skip("numba is not installed")
-    if two_ended and fast_kernels.numba.get_num_threads() < 2:
+    if two_ended and _jit.numba.get_num_threads() < 2:
         pytest.skip("needs numba with two threads")
     nel = 30
     nn = nel + 1
@@ -419,6 +404,6 @@ def test_sweep_sums_beam_blocks_within_the_pair_blocks(bonded, two_ended, monkey
         backward = np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max())
         assert backward < 1e-14
     with pytest.raises(ValueError, match="absorb"):
-        fast_kernels.band_sweep_solve(schedule, asm._locs, *asm._groups([K, pairs])[:1],
+        sweep_kernels.band_sweep_solve(schedule, asm._locs, *asm._groups([K, pairs])[:1],
                                       asm.half_bandwidth, asm.nfree, b, factors=factors,
                                       absorb=(0, (None, absorbed[:, :1])))

@@ -15,9 +15,9 @@ import pytest
 from skfem import MeshLine1
 
 import skfem_reissner as sr
-from skfem_reissner.interfaces import Region
-from skfem_reissner.laws import Linear, TanhAdhesive, TanhDamage, Unilateral
-from skfem_reissner.section import SectionShape, rectangle_torsion_constant
+from skfem_reissner.beam.section import SectionShape, rectangle_torsion_constant
+from skfem_reissner.interface.interfaces import Region
+from skfem_reissner.interface.laws import Linear, TanhAdhesive, TanhDamage, Unilateral
 
 NAN, INF = float("nan"), float("inf")
 S = (1.0, 1.0, 1.0, 1.0, 1.0, 1.0)
@@ -630,18 +630,18 @@ def test_distinct_components_of_a_node_may_be_prescribed_separately():
 
 def test_a_foundation_holds_what_its_points_hold():
     """No mechanism: an offset foundation on a curve, or a centroid one with the twist held."""
-    from skfem_reissner.solver import _Compiled, _mechanism_message
+    from skfem_reissner.solvers.system import DiscreteSystem, _mechanism_message
 
     beam = sr.Beam(sr.arc_mesh(1.0, np.pi / 2, 4), sr.Section(*S))
     model = sr.Model([beam])
     model.foundation(beam, Linear(100.0), offset=[0.0, 0.0, 0.1])
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     assert comp.interfaces[0].npoints == 8
     assert _mechanism_message(model, comp) == ""
     model, beam = _model(2)
     model.foundation(beam, Linear(10.0))
     model.fix(beam, 1, ["theta^1"])
-    assert _mechanism_message(model, _Compiled(model)) == ""
+    assert _mechanism_message(model, DiscreteSystem(model)) == ""
 
 
 def test_default_cutoff_bonds_facing_layers_and_not_the_overhang():
@@ -651,22 +651,22 @@ def test_default_cutoff_bonds_facing_layers_and_not_the_overhang():
     model.clamp(a, "start")
     model.clamp(b, "start")
     model.interface(a, b, Linear(1.0), offset_a=[0, 0, 0.05], offset_b=[0, 0, -0.05])
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    itf = _Compiled(model).interfaces[0]
+    itf = DiscreteSystem(model).interfaces[0]
     # the points of a up to one element length (0.5) beyond the end of b
     assert itf.arclength.max() <= 1.5 and itf.arclength.min() < 0.2
     explicit = sr.Model([a, b])
     explicit.interface(a, b, Linear(1.0), offset_a=[0, 0, 0.05], offset_b=[0, 0, -0.05],
                        cutoff=10.0)
-    assert _Compiled(explicit).interfaces[0].npoints == 8  # all of a's Gauss points
+    assert DiscreteSystem(explicit).interfaces[0].npoints == 8  # all of a's Gauss points
 
 
 def test_far_layers_bond_with_an_explicit_cutoff():
     model = _two_layers(dz=100.0, cutoff=200.0)()
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    assert _Compiled(model).interfaces[0].npoints == 4
+    assert DiscreteSystem(model).interfaces[0].npoints == 4
 
 
 def test_case_count():

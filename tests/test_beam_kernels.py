@@ -9,8 +9,8 @@ from numpy_beam import (
     interior_point_load,
 )
 
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import ElementGeometry, closure_rank_loss, element_geometry
+from skfem_reissner.beam.geometry import ElementGeometry, closure_rank_loss, element_geometry
+from skfem_reissner.math import rotations as rot
 from skfem_reissner.testing import check_element_tangent
 
 

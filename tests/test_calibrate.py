@@ -12,7 +12,7 @@ import pytest
 from scipy.interpolate import PchipInterpolator
 from strip_scene import scene_text
 
-from skfem_reissner.calibrate import (
+from skfem_reissner.apps.calibrate import (
     CalibrationResult,
     add_calibrate_arguments,
     branch_forces,
@@ -22,7 +22,7 @@ from skfem_reissner.calibrate import (
     parse_fit,
     read_measured,
 )
-from skfem_reissner.study import evaluate
+from skfem_reissner.apps.study import evaluate
 
 if sys.version_info >= (3, 11):
     import tomllib

@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 from skfem import BilinearForm, CellBasis, LinearForm
 
-from skfem_reissner.dofs import BEAM_DOFNAMES, ElementLineBeamP1, beam_basis, dof_index
-from skfem_reissner.mapping import MappingLine3D
-from skfem_reissner.meshes import arc_mesh, helix_mesh, line_mesh, mesh_length
+from skfem_reissner.mesh.dofs import BEAM_DOFNAMES, ElementLineBeamP1, beam_basis, dof_index
+from skfem_reissner.mesh.mapping import MappingLine3D
+from skfem_reissner.mesh.meshes import arc_mesh, helix_mesh, line_mesh, mesh_length
 
 
 def test_dofnames_and_counts():

@@ -1,18 +1,18 @@
-"""Error estimates (skfem_reissner.estimates): against known errors, maps, laziness."""
+"""Error estimates (skfem_reissner.solvers.estimates): against known errors, maps, laziness."""
 
 import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.estimates import (
+from skfem_reissner.interface.interfaces import Region
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.solvers.estimates import (
     EstimateNotAvailable,
     coarsen_model,
     estimate_error,
     refine_model,
 )
-from skfem_reissner.interfaces import Region
-from skfem_reissner.laws import Linear
 
 #: Mattiasson (1981), alpha = P L^2 / EI = 3: tip (w/L, u/L, theta), 5 decimals
 MATTIASSON3 = (0.60325, 0.25442, 0.98602)
@@ -108,9 +108,9 @@ def test_coarsening_keeps_supports_loads_and_region_ends():
     assert spec.region == model.interfaces[0].region
     assert cm.beams[0].name == "a" and cm.beams[0].length == pytest.approx(10.0)
     # its bond covers the same length
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    assert _Compiled(cm).interfaces[0].weight.sum() == pytest.approx(6.0)
+    assert DiscreteSystem(cm).interfaces[0].weight.sum() == pytest.approx(6.0)
 
 
 def test_coarsening_of_an_arc_keeps_the_exact_curve():
@@ -253,8 +253,8 @@ def test_refinement_carries_the_model_and_stays_on_the_helix():
 
 
 def test_outputs_carry_the_estimate(tmp_path):
-    from skfem_reissner.recorders import error_estimate_rows
-    from skfem_reissner.vtk import centerline_mesh
+    from skfem_reissner.post.recorders import error_estimate_rows
+    from skfem_reissner.post.vtk import centerline_mesh
 
     model, beam = _mattiasson(8)
     result = sr.solve(model)
@@ -277,7 +277,7 @@ def test_outputs_carry_the_estimate(tmp_path):
 def test_damage_history_is_carried_to_the_coarse_points():
     # a damage foundation loaded into its softening range, then partly unloaded: the
     # coarse solve needs the fine points' largest distances (carried along the bond)
-    from skfem_reissner.laws import TanhDamage
+    from skfem_reissner.interface.laws import TanhDamage
 
     def solve(n):
         beam = sr.Beam(sr.line_mesh([-5, 0, 0], [5, 0, 0], n),

@@ -7,7 +7,7 @@ import pytest
 from skfem import MeshLine1
 
 import skfem_reissner as sr
-from skfem_reissner.meshes import curve_geometry
+from skfem_reissner.mesh.meshes import curve_geometry
 
 SECTION = sr.Section(1e4, 1e4, 1e4, 50.0, 100.0, 100.0)
 

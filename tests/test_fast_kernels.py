@@ -13,12 +13,15 @@ from numpy_beam import (
 )
 
 import skfem_reissner as sr
-from skfem_reissner import fast_kernels
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import ElementGeometry, closure_rank_loss
+from skfem_reissner import _jit
+from skfem_reissner.beam import element as element_kernels
+from skfem_reissner.beam.geometry import ElementGeometry, closure_rank_loss
+from skfem_reissner.linalg import band as band_kernels
+from skfem_reissner.linalg import blocks as block_kernels
+from skfem_reissner.math import rotations as rot
 
 needs_numba = pytest.mark.skipif(
-    not fast_kernels.available, reason="numba is not installed (optional extra 'fast')"
+    not _jit.available, reason="numba is not installed (optional extra 'fast')"
 )
 
 BEND_SECTION = {"EA": 1e7, "GA2": 5e6, "GA3": 5e6, "GJ": 5e6 / 6, "EI2": 1e7 / 12,
@@ -78,7 +81,7 @@ def _reference(geometry, C_N, C_M, state, locked=None, compliance=None):
 
 
 def _fast(geometry, C_N, C_M, state, locked=None, compliance=None, **kw):
-    return fast_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in NAMES),
+    return element_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in NAMES),
                                        locked, compliance, **kw)
 
 
@@ -126,7 +129,7 @@ def test_matches_numpy_with_shared_section_and_stiff_beam():
 @needs_numba
 def test_matches_numpy_at_the_series_switches():
     # |phi|^2 on both sides of every switch point of rotations.py, down to 0
-    from skfem_reissner.rotations import _SERIES
+    from skfem_reissner.math.rotations import _SERIES
 
     switches = sorted({xs for _, xs in _SERIES.values()})
     x = [0.0, 1e-300, 1e-20, 1e-8]
@@ -201,7 +204,7 @@ def test_dense_lu_with_partial_pivoting_matches_lapack():
         A[0, 0] = 0.0
         B = rng.normal(size=(12, 13))
         X = np.empty((12, 13))
-        fast_kernels._lu_solve(A.copy(), B.copy(), X, 12, 13)
+        block_kernels._lu_solve(A.copy(), B.copy(), X, 12, 13)
         ref = np.linalg.solve(A, B)
         assert np.abs(X - ref).max() < 1e-14 * np.linalg.cond(A) * np.abs(ref).max()
 
@@ -222,7 +225,7 @@ def test_parallel_and_serial_loops_agree_exactly():
 def test_empty_batch():
     geometry = ElementGeometry(np.zeros(0), np.zeros((0, 3)), np.zeros((0, 3)))
     z3, z4 = np.zeros((0, 3)), np.zeros((0, 4))
-    g, K, f, X = fast_kernels.element_system(geometry, np.eye(3), np.eye(3), z3, z4, z3, z4,
+    g, K, f, X = element_kernels.element_system(geometry, np.eye(3), np.eye(3), z3, z4, z3, z4,
                                              z3, z3, z3, z3)
     assert g.shape == (0, 24) and K.shape == (0, 12, 12)
     assert f.shape == (0, 12) and X.shape == (0, 12, 13)
@@ -445,7 +448,7 @@ def test_band_lu_matches_lapack_dgbsv(n, k, diagonal):
     if n > 10:
         assert np.count_nonzero(ipiv - 1 != np.arange(n)) > n // 4  # pivoting happened
     for rhs, want in ((b, ref), (b[:, 0], ref[:, 0])):
-        x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, rhs, tau=1.0)
+        x, info = band_kernels.band_lu_solve(ab.copy(order="F"), k, rhs, tau=1.0)
         assert info == 0 and x.shape == rhs.shape
         assert np.allclose(x, want, rtol=0, atol=1e-11 * np.abs(want).max())
     # threshold pivoting (the default): fewer interchanges, residual at round-off
@@ -453,7 +456,7 @@ def test_band_lu_matches_lapack_dgbsv(n, k, diagonal):
     for j in range(n):
         for i in range(max(0, j - k), min(n, j + k + 1)):
             A[i, j] = ab[2 * k + i - j, j]
-    x, info = fast_kernels.band_lu_solve(ab.copy(order="F"), k, b)
+    x, info = band_kernels.band_lu_solve(ab.copy(order="F"), k, b)
     assert info == 0
     backward = np.abs(A @ x - b).max() / (np.abs(A).max() * np.abs(x).max() * n)
     assert backward < 1e-15
@@ -463,14 +466,14 @@ def test_band_lu_matches_lapack_dgbsv(n, k, diagonal):
 def test_band_lu_reports_a_zero_pivot_and_checks_input():
     ab = np.zeros((4, 3), order="F")
     ab[2] = [1.0, 0.0, 1.0]  # diagonal with a zero, nothing to pivot with
-    _, info = fast_kernels.band_lu_solve(ab, 1, np.ones(3))
+    _, info = band_kernels.band_lu_solve(ab, 1, np.ones(3))
     assert info == 2
     with pytest.raises(ValueError, match="Fortran"):
-        fast_kernels.band_lu_solve(np.zeros((4, 3)), 1, np.ones(3))
+        band_kernels.band_lu_solve(np.zeros((4, 3)), 1, np.ones(3))
     with pytest.raises(ValueError, match="shape"):
-        fast_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(4))
+        band_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(4))
     with pytest.raises(ValueError, match="tau"):
-        fast_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(3), tau=0.0)
+        band_kernels.band_lu_solve(np.zeros((4, 3), order="F"), 1, np.ones(3), tau=0.0)
 
 
 @needs_numba
@@ -479,8 +482,9 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
     partial pivoting swaps on many rows, threshold pivoting on fewer, and
     both solve to a backward error at round-off."""
     import skfem_reissner as sr
-    from skfem_reissner.laws import Linear
-    from skfem_reissner.solver import _Compiled, _linearize
+    from skfem_reissner.interface.laws import Linear
+    from skfem_reissner.solvers.iteration import _linearize
+    from skfem_reissner.solvers.system import DiscreteSystem
 
     n, h = 40, 0.02
     sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
@@ -491,7 +495,7 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
     model.clamp(bot, "start")
     model.interface(top, bot, Linear([1e5, 1e9, 1e9]), offset_a=[0, 0, -h / 2],
                     offset_b=[0, 0, h / 2])
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     lin = _linearize(comp, comp.initial, 1.0)
     asm = comp.assembler
     ab = asm.band([m for _, m in lin.groups]).copy(order="F")
@@ -505,7 +509,7 @@ def test_band_lu_threshold_pivoting_on_bonded_layers():
     swaps = {}
     for tau in (1.0, 0.1):
         xt = b[None, :].copy()
-        info, ku = fast_kernels._band_lu_solve(k, ab.copy(order="F").reshape(-1, order="F"),
+        info, ku = band_kernels._band_lu_solve(k, ab.copy(order="F").reshape(-1, order="F"),
                                                nf, 3 * k + 1, xt, ipiv, tau)
         swaps[tau] = np.count_nonzero(ipiv != np.arange(nf))
         assert info == 0 and k <= ku <= 2 * k
@@ -523,9 +527,9 @@ def test_add_at_sums_repeated_indices_like_numpy():
     want = rng.standard_normal(50)
     got = want.copy()
     np.add.at(want, dofs, values)
-    assert fast_kernels.add_at(got, dofs, values) is got
+    assert band_kernels.add_at(got, dofs, values) is got
     assert np.array_equal(got, want)
     with pytest.raises(IndexError):
-        fast_kernels.add_at(np.zeros(3), np.array([[0, 3]]), np.ones((1, 2)))
+        band_kernels.add_at(np.zeros(3), np.array([[0, 3]]), np.ones((1, 2)))
     with pytest.raises(ValueError, match="shapes"):
-        fast_kernels.add_at(np.zeros(3), np.array([[0, 1]]), np.ones((2, 1)))
+        band_kernels.add_at(np.zeros(3), np.array([[0, 1]]), np.ones((2, 1)))

@@ -3,14 +3,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skfem_reissner import rotations
-from skfem_reissner.frames import (
+from skfem_reissner.beam.frames import (
     frame_matrices,
     frames_from_matrices,
     node_frames,
     node_tangents,
 )
-from skfem_reissner.meshes import arc_mesh, helix_mesh, line_mesh, polyline_mesh
+from skfem_reissner.math import rotations
+from skfem_reissner.mesh.meshes import arc_mesh, helix_mesh, line_mesh, polyline_mesh
 
 
 def check_orthonormal(R):

@@ -1,7 +1,7 @@
 """One element wound k full turns about any axis, in one load step (issue 14).
 
 At ``|phi| = 2 pi k`` the closure map ``T(phi)`` loses rank and the element
-is *locked* (:func:`skfem_reissner.beam_kernels.closure_rank_loss`). For a
+is *locked* (:func:`skfem_reissner.beam.geometry.closure_rank_loss`). For a
 section isotropic in the plane normal to the axis, the weak constitutive
 law alone leaves the pure-moment solution a double root (the curvature axis
 is free to first order); the locked element's rows normal to ``phi`` come
@@ -19,15 +19,15 @@ from numpy_beam import condense, element_equations
 from scipy.linalg import expm
 
 import skfem_reissner as sr
-from skfem_reissner import fast_kernels
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import (
+from skfem_reissner.beam import element as element_kernels
+from skfem_reissner.beam.geometry import (
     LOCK_BAND,
     LOCK_FULL,
     ElementGeometry,
     closure_rank_loss,
     lock_weight,
 )
+from skfem_reissner.math import rotations as rot
 
 L = 10.0
 EI = 100.0
@@ -245,7 +245,6 @@ def test_locked_rows_have_the_consistent_tangent():
     assert np.abs(J - Jfd).max() < 1e-7 * np.abs(J).max()
 
 
-@pytest.mark.skipif(not fast_kernels.available, reason="numba not installed")
 def test_kernels_agree_on_locked_elements_in_the_blend():
     # locked elements with 0 < chi < 1 and chi = 1 next to ordinary ones;
     # the closure is far from singular in the blend, so both agree closely
@@ -269,7 +268,7 @@ def test_kernels_agree_on_locked_elements_in_the_blend():
         [np.linalg.norm(C_N, axis=(1, 2)), np.linalg.norm(C_M, axis=(1, 2))], axis=1)
     g, J = element_equations(geometry, C_N, C_M, **state)
     ref = (g, *condense(g, J, locked, compliance))
-    new = fast_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in (
+    new = element_kernels.element_system(geometry, C_N, C_M, *(state[k] for k in (
         "r_a", "q_a", "r_b", "q_b", "strain", "curvature", "force", "moment")),
         locked, compliance)
     for name, a, b in zip("gKfX", ref, new):

@@ -188,7 +188,7 @@ def test_prescribed_rotation_is_a_path(turn, axis, steps):
 # --- stiff foundations far from the origin ---------------------------------------
 
 def _stiff_foundation(origin, k=4e4, P=1.0, n=400):
-    from skfem_reissner.laws import Linear
+    from skfem_reissner.interface.laws import Linear
 
     lam = (k / 4.0) ** 0.25  # EI = 1: lambda = 10, the load's zone is 0.1 long
     L = 20.0 / lam

@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.laws import Linear
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.math import rotations as rot
 
 K_RATIOS = [1e2, 1e4, 1e6, 1e8, 1e10, 1e12]  # k L^2 / EA
 MESHES = [16, 32]
@@ -304,7 +304,7 @@ def test_curved_and_pretwisted_pairs_converge_at_second_order(case):
 
 def _bonded_pair(n_top, n_bottom):
     import skfem_reissner as sr
-    from skfem_reissner.laws import Linear
+    from skfem_reissner.interface.laws import Linear
 
     sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
     top = sr.Beam(sr.line_mesh([0, 0, 0.05], [1, 0, 0.05], n_top), sec, name="top")
@@ -324,11 +324,11 @@ def test_layers_whose_nodes_do_not_face_each_other_are_named(n_top, n_bottom, fa
     # layers"): the interface says so when it is compiled
     import warnings
 
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        comp = _Compiled(_bonded_pair(n_top, n_bottom))
+        comp = DiscreteSystem(_bonded_pair(n_top, n_bottom))
     assert comp.interfaces[0].meshes_face is face
     said = [str(w.message) for w in caught if "do not face each other" in str(w.message)]
     assert len(said) == (0 if face else 1)

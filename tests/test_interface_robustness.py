@@ -12,11 +12,8 @@ import pytest
 from numpy_interfaces import contribute as numpy_contribute
 
 import skfem_reissner as sr
-from skfem_reissner import interfaces
-from skfem_reissner.laws import Linear
-
-pytestmark = pytest.mark.skipif(not sr.fast_kernels.available,
-                                reason="numba is not installed")
+from skfem_reissner.interface import interfaces
+from skfem_reissner.interface.laws import Linear
 
 
 def _pair(law=None, n=4):
@@ -32,17 +29,17 @@ def _pair(law=None, n=4):
 
 
 def _contribute(model, state):
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     _, K, _, X = comp.element_system(comp.initial, 1.0)
     return comp.interfaces[0].contribute(comp, state, X, None, K.copy())
 
 
 def _initial(model):
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    s = _Compiled(model).initial
+    s = DiscreteSystem(model).initial
     return type(s)(*(np.array(v, copy=True) for v in (s.positions, s.quaternions, s.strains,
                                                        s.curvatures, s.forces, s.moments)))
 

@@ -8,9 +8,9 @@ import pytest
 from numpy_interfaces import contribute as numpy_contribute
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.interfaces import Region
-from skfem_reissner.laws import Linear
+from skfem_reissner.interface.interfaces import Region
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.math import rotations as rot
 from skfem_reissner.testing import check_law_tangent, check_reduced_tangent
 
 BIG = 1e9  # penalty: no uplift, shear-rigid layers
@@ -180,9 +180,9 @@ def test_three_layer_stack_full_composite_action():
 
 
 def _random_state(model, rng, scale=0.02):
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
-    s = _Compiled(model).initial
+    s = DiscreteSystem(model).initial
     q = rot.multiply(rot.from_rotation_vector(0.3 * rng.normal(size=(3, s.quaternions.shape[1]))),
                      s.quaternions)
     return type(s)(s.positions + scale * rng.normal(size=s.positions.shape), q,
@@ -295,7 +295,6 @@ def _compiled_vs_numpy_models():
     return out
 
 
-@pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
 @pytest.mark.parametrize("case", range(3))
 def test_compiled_interface_passes_match_numpy(case):
     """The numba passes (kinematics, per element, per pair) compute what the
@@ -303,12 +302,12 @@ def test_compiled_interface_passes_match_numpy(case):
     random element unknowns (curvatures up to ~1 rad per element)."""
     from numpy_beam import interior_point_kinematics
 
-    from skfem_reissner.interface_kernels import point_kinematics
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.interface.kernels import point_kinematics
+    from skfem_reissner.solvers.system import DiscreteSystem
 
     model = _compiled_vs_numpy_models()[case]
     rng = np.random.default_rng(11 + case)
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = _random_full_state(model, rng)
     _, K, _, X = comp.element_system(state, 1.0)
     itf = comp.interfaces[0]
@@ -339,7 +338,6 @@ def test_compiled_interface_passes_match_numpy(case):
         assert np.allclose(value, r, rtol=0, atol=1e-13 * np.abs(r).max()), key
 
 
-@pytest.mark.skipif(not sr.fast_kernels.available, reason="numba is not installed")
 @pytest.mark.parametrize("gap", [1e-3, 1e-8])
 def test_compiled_end_force_shift_near_a_rank_loss(gap):
     """The end-force shift of an element whose closure map is nearly singular
@@ -352,7 +350,7 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap):
     LU the round-off is amplified by the condition of T squared, 1 / gap^2
     (measured 1.4e-12 relative at gap 1e-3, 1.0e-8 at 1e-5); between two LUs
     (gap 1e-8) by about 1 / gap (measured 2.2e-10)."""
-    from skfem_reissner.solver import _Compiled
+    from skfem_reissner.solvers.system import DiscreteSystem
 
     sec = sr.Section(50, 40, 30, 5, 4, 3)
     b1 = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 3), sec)
@@ -360,7 +358,7 @@ def test_compiled_end_force_shift_near_a_rank_loss(gap):
     model = sr.Model([b1, b2])
     model.interface(b1, b2, Linear([3.0, 5.0, 7.0]), offset_a=[0, 0, 0.05],
                     offset_b=[0, 0, -0.05])
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = _random_full_state(model, np.random.default_rng(5))
     L = comp.geometry.length[0]
     state.curvatures[:, 0] = [0.0, 0.0, 2 * np.pi * (1 - gap) / L]

@@ -10,8 +10,8 @@ from skfem import (
 )
 from skfem.helpers import dot
 
-from skfem_reissner.mapping import MappingLine3D, line_basis
-from skfem_reissner.meshes import (
+from skfem_reissner.mesh.mapping import MappingLine3D, line_basis
+from skfem_reissner.mesh.meshes import (
     arc_mesh,
     element_lengths,
     helix_mesh,

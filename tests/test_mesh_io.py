@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 from skfem import MeshLine1
 
-from skfem_reissner.mesh_io import load_mesh, save_mesh
-from skfem_reissner.meshes import arc_mesh, helix_mesh, polyline_mesh, validate_line_mesh
+from skfem_reissner.mesh.files import load_mesh, save_mesh
+from skfem_reissner.mesh.meshes import arc_mesh, helix_mesh, polyline_mesh, validate_line_mesh
 
 # Points are numbered out of chain order, point 7 is unused, the cells are
 # listed out of order and cell 2 is reversed.  Chain: 1 - 3 - 2 - 5 - 4 - 6.

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from skfem import MeshLine1
 
-from skfem_reissner.meshes import (
+from skfem_reissner.mesh.meshes import (
     arc_mesh,
     chain_nodes,
     element_lengths,

@@ -1,8 +1,8 @@
-"""Invariants of the compiled Newton iteration (solver._Compiled and its glue).
+"""Invariants of the compiled Newton iteration (solver.DiscreteSystem and its glue).
 
 The Newton loop gathers, sums, tests and updates in compiled passes over
 arrays laid out once per model and reused between iterations and solves
-(``_Compiled._kernel_arrays``, the planned band sweep of ``Assembler``).
+(``DiscreteSystem._kernel_arrays``, the planned band sweep of ``Assembler``).
 These tests hold each pass against the numpy formula it replaced and check
 that reused buffers never leak from one model or solve into another.
 """
@@ -11,16 +11,11 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.beam_kernels import closure_rank_loss
-from skfem_reissner.solver import (
-    State,
-    _Compiled,
-    _linearize,
-    _recover,
-    _residual_check,
-    apply_increment,
-)
+from skfem_reissner.beam.geometry import closure_rank_loss
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.solvers.iteration import _linearize, _recover, _residual_check
+from skfem_reissner.solvers.state import State, apply_increment
+from skfem_reissner.solvers.system import DiscreteSystem
 
 BEND_SECTION = sr.Section(1e7, 5e6, 5e6, 5e6 / 6, 1e7 / 12, 1e7 / 12)
 
@@ -46,7 +41,7 @@ def test_locked_elements_as_closure_rank_loss():
     # |phi| at, near and away from multiples of 2 pi, and zero: the gathered
     # flags are closure_rank_loss's (the same formula, so exactly equal)
     _, model = _bend(6)
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     L = comp.geometry.length
     K0 = comp.geometry.curvature
     turns = np.array([0.0, 1.0, 1.0 + 1e-3, 2.0 - 1e-4, 0.5, 3.0])
@@ -69,7 +64,7 @@ def test_update_as_apply_increment(dlam):
     rng = np.random.default_rng(3)
     beam, model = _bend(5)
     model.distributed_force(beam, [0.0, 1.0, 2.0])
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = _random_state(comp, rng)
     lin = _linearize(comp, state, 0.5, load_rates=True)
     dx = 1e-2 * rng.standard_normal(model.ndofs)
@@ -118,7 +113,7 @@ def test_residual_norms_as_numpy():
     rng = np.random.default_rng(5)
     beam, model = _bend(7)
     model.prescribe(beam, "end", displacement=[np.nan, 2.0, np.nan])
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = _random_state(comp, rng)
     lin = _linearize(comp, state, 0.4)
     settings = sr.NewtonSettings()
@@ -135,7 +130,7 @@ def test_residual_norms_as_numpy():
 
 def test_residual_norms_nan_propagates():
     _, model = _bend(3)
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     state = comp.initial
     lin = _linearize(comp, state, 0.5)
     lin.R[6 * 2 + 1] = np.nan  # node 2, a free force row: the first part of the test
@@ -173,10 +168,10 @@ def test_buffers_do_not_leak_between_models_and_solves():
 def test_planned_sweep_reads_the_current_values():
     # Assembler.solve plans the sweep for the kernel's buffer once; refilled
     # with other values, the same array must give the new solution
-    from skfem_reissner.assembly import Assembler
+    from skfem_reissner.linalg.assembly import Assembler
 
     _, model = _bend(6)
-    comp = _Compiled(model)
+    comp = DiscreteSystem(model)
     K = comp.element_system(comp.initial, 0.0)[1]
     asm = comp.assembler
     rhs = np.linspace(1.0, 2.0, asm.nfree)
@@ -198,11 +193,11 @@ def test_fused_iteration_as_general_path(max_iterations):
     # back to back (_FusedIteration): those of the general path in the same
     # order, so iterates, histories and messages are the same to the bit,
     # converged (25) or not (2 iterations for the whole load in one step)
-    from skfem_reissner.solver import _newton
+    from skfem_reissner.solvers.newton import _newton
 
     _, model = _bend(5)
     model.distributed_force(model.beams[0], [0.0, 0.0, 1.0])
-    fused, general = _Compiled(model), _Compiled(model)
+    fused, general = DiscreteSystem(model), DiscreteSystem(model)
     general.__dict__["_fused"] = None  # the cached property, switched off
     assert fused._fused is not None
     settings = sr.NewtonSettings(max_iterations=max_iterations)
@@ -219,12 +214,12 @@ def test_fused_iteration_as_general_path(max_iterations):
 def test_fused_iteration_only_where_it_applies():
     # prescribed motions, follower loads or 256 elements and more take the general path
     _, model = _bend(4)
-    assert _Compiled(model)._fused is not None
+    assert DiscreteSystem(model)._fused is not None
     _, prescribed = _bend(4)
     prescribed.prescribe(prescribed.beams[0], "end", displacement=[np.nan, 1.0, np.nan])
-    assert _Compiled(prescribed)._fused is None
+    assert DiscreteSystem(prescribed)._fused is None
     _, follower = _bend(4)
     follower.force(follower.beams[0], "end", [0.0, 1.0, 0.0], follower=True)
-    assert _Compiled(follower)._fused is None
+    assert DiscreteSystem(follower)._fused is None
     _, large = _bend(256)
-    assert _Compiled(large)._fused is None
+    assert DiscreteSystem(large)._fused is None

@@ -10,9 +10,10 @@ import numba
 import numpy as np
 import pytest
 
-from skfem_reissner import fast_kernels, progress
+from skfem_reissner import progress
 from skfem_reissner._parallel import run_chunks, run_tasks
-from skfem_reissner.fast_kernels import _get, _put
+from skfem_reissner.linalg import blocks as block_kernels
+from skfem_reissner.linalg.blocks import _get, _put
 
 
 def _fill(A, B):
@@ -72,7 +73,7 @@ def test_block_helpers_compile_once_and_take_constant_offsets():
     assert fill(A, B) == B
     assert np.array_equal(A[3:, :3], np.arange(9.0).reshape(3, 3))
     assert np.array_equal(A[:3, 3:], np.arange(9.0).reshape(3, 3))
-    for helper in (fast_kernels._put, fast_kernels._get):
+    for helper in (block_kernels._put, block_kernels._get):
         assert len(helper.signatures) == 1
         assert all(t == numba.int64 for t in helper.signatures[0][1:3])
 
@@ -106,7 +107,7 @@ def test_a_free_beam_neither_compiles_nor_loads_the_interface_passes():
     # loaded from the cache), also when the kernels compile (on a fresh cache)
     code = (
         "import skfem_reissner as sr\n"
-        "from skfem_reissner import interface_kernels as ik\n"
+        "from skfem_reissner.interface import kernels as ik\n"
         "from numba.core.registry import CPUDispatcher\n"
         "beam = sr.Beam(sr.arc_mesh(1.0, 1.0, 6), sr.Section(1e4, 1e4, 1e4, 1, 1, 1))\n"
         "model = sr.Model([beam])\n"
@@ -115,7 +116,7 @@ def test_a_free_beam_neither_compiles_nor_loads_the_interface_passes():
         "assert sr.solve(model).converged\n"
         "used = [n for n, d in vars(ik).items() if isinstance(d, CPUDispatcher)\n"
         "        and d.py_func.__module__ == ik.__name__ and d.overloads]\n"
-        "from skfem_reissner import fast_kernels as fk\n"
+        "from skfem_reissner.beam import element as fk\n"
         "assert fk._element_loop.overloads\n"
         "print(used)\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner.solver import ArcLengthSettings, follow_path
+from skfem_reissner.solvers.path import ArcLengthSettings, follow_path
 
 
 class SnapBackTruss:

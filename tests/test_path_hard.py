@@ -11,8 +11,8 @@ from scipy.optimize import minimize_scalar
 from test_path import SnapBackTruss
 
 import skfem_reissner as sr
-from skfem_reissner.path import ArcLengthSettings, follow_path
-from skfem_reissner.shear_test import ShearTest, build_shear_test, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, build_shear_test, run_shear_test
+from skfem_reissner.solvers.path import ArcLengthSettings, follow_path
 
 # a short bonded patch (1 mm, two elements) between compliant adherends
 # (0.5 mm, E = 2e4) with a sharp adhesive (w = 1e-3 d0): the bond fails from

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner.frames import frame_matrices
-from skfem_reissner.meshes import curve_geometry
+from skfem_reissner.beam.frames import frame_matrices
+from skfem_reissner.mesh.meshes import curve_geometry
 
 SECTION = sr.Section(1e4, 1e4, 1e4, 50.0, 100.0, 100.0)
 # round-off of the closed forms and of element_geometry on lengths of order 1-10

@@ -1,4 +1,4 @@
-"""Pictures of results (skfem_reissner.plot)."""
+"""Pictures of results (skfem_reissner.post.plot)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import plot
+from skfem_reissner.post import plot
 
 
 def _png_size(path):

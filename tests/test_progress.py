@@ -274,11 +274,10 @@ def _write_index(module, name: str, *, stamp: bytes | None = None,
 
 
 def _kernel_modules():
-    from skfem_reissner import fast_kernels, interface_kernels
+    from skfem_reissner.beam import element as element_kernels
+    from skfem_reissner.interface import kernels as interface_kernels
 
-    if not fast_kernels.available:
-        pytest.skip("numba unavailable to the kernels")
-    return fast_kernels, interface_kernels
+    return element_kernels, interface_kernels
 
 
 @needs_numba
@@ -306,7 +305,7 @@ def test_fake_index_files_count_as_compiled(cache_env: Path) -> None:
 def test_stale_index_files_do_not_count(cache_env: Path) -> None:
     fast, _ = _kernel_modules()
     _write_index(fast, "_element", stamp=b"\x01" * 32)  # another source
-    _write_index(fast, "_dot", version="0.0.0")  # another numba
+    _write_index(fast, "_element_loop", version="0.0.0")  # another numba
     assert len(list(cache_env.rglob("*.nbi"))) == 2
     assert not pg.kernels_compiled()
 

@@ -1,4 +1,4 @@
-"""Refinement to a tolerance (skfem_reissner.adaptive): true errors, grading, failures."""
+"""Refinement to a tolerance (skfem_reissner.solvers.adaptive): true errors, grading, failures."""
 
 import itertools
 
@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner.adaptive import mark_bulk
-from skfem_reissner.laws import Linear
-from skfem_reissner.shear_test import ShearTest
+from skfem_reissner.apps.shear_test import ShearTest
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.solvers.adaptive import mark_bulk
 
 #: Mattiasson alpha = 3, tip (w/L, u/L): our model's converged value (Richardson of
 #: 16384 and 32768 elements, docs/precision.md; within 3.4e-6 of the published table)
@@ -248,14 +248,14 @@ def test_scene_tol_is_refused_when_bad(tmp_path):
 
 
 def test_shear_test_outputs_work_on_refined_meshes(tmp_path):
-    from skfem_reissner.estimates import refine_model
-    from skfem_reissner.runs import read_csv
-    from skfem_reissner.shear_test import (
+    from skfem_reissner.apps.shear_test import (
         _monitor,
         build_shear_test,
         shear_test_result,
         write_shear_test,
     )
+    from skfem_reissner.runs import read_csv
+    from skfem_reissner.solvers.estimates import refine_model
 
     p = ShearTest(nelems=8, pull=0.2, initial_increment=0.1)  # before the peak: a short path
     model, _, _ = build_shear_test(p)
@@ -296,7 +296,7 @@ def test_marks_on_a_bonded_layer_reach_the_facing_elements_of_the_other():
     # of the two-layer slip case alone, 64 elements against 32, made its
     # deflection 29 % too small): the marks of one layer are carried to the
     # elements its bond points face, so matching meshes stay matched
-    from skfem_reissner.adaptive import _pairs
+    from skfem_reissner.solvers.adaptive import _pairs
 
     sec = sr.Section(1e4, 1e9, 1e9, 1.0, 1.0, 1.0)
     top = sr.Beam(sr.line_mesh([0, 0, 0.05], [1, 0, 0.05], 8), sec)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner.laws import TanhDamage
+from skfem_reissner.interface.laws import TanhDamage
 
 
 @pytest.fixture(scope="module")

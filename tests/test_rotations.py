@@ -1,4 +1,4 @@
-"""Tests for :mod:`skfem_reissner.rotations`."""
+"""Tests for :mod:`skfem_reissner.math.rotations`."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skfem_reissner import rotations as rot
+from skfem_reissner.math import rotations as rot
 
 PI = np.pi
 SETTINGS = settings(max_examples=60, deadline=None)

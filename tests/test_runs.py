@@ -21,8 +21,8 @@ import pytest
 
 import skfem_reissner as sr
 from skfem_reissner import runs
-from skfem_reissner.laws import TanhDamage
-from skfem_reissner.recorders import StepsRecorder
+from skfem_reissner.interface.laws import TanhDamage
+from skfem_reissner.post.recorders import StepsRecorder
 from skfem_reissner.scene import load_scene
 
 #: A shear test that takes long enough (about 100 path points) to be interrupted.

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner.recorders import (
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.post.recorders import (
     CurveRecorder,
     ElementRecorder,
     InterfaceRecorder,

@@ -1,4 +1,4 @@
-"""Tests for :mod:`skfem_reissner.section`."""
+"""Tests for :mod:`skfem_reissner.beam.section`."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skfem_reissner.section import Section, SectionShape, rectangle_torsion_constant
+from skfem_reissner.beam.section import Section, SectionShape, rectangle_torsion_constant
 
 NAMES = ("EA", "GA2", "GA3", "GJ", "EI2", "EI3")
 
@@ -141,7 +141,7 @@ def test_torsion_constant_matches_direct_sum(ratio, b):
 
 def test_zeta_constant():
     scipy_special = pytest.importorskip("scipy.special")
-    from skfem_reissner import section
+    from skfem_reissner.beam import section
 
     assert section._ZETA5 == float(scipy_special.zeta(5))
 

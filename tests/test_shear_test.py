@@ -5,8 +5,8 @@ import pytest
 from scipy.interpolate import CubicSpline
 
 import skfem_reissner as sr
-from skfem_reissner.laws import Linear, TanhAdhesive, TanhDamage, Unilateral
-from skfem_reissner.shear_test import ShearTest, build_shear_test, run_shear_test
+from skfem_reissner.apps.shear_test import ShearTest, build_shear_test, run_shear_test
+from skfem_reissner.interface.laws import Linear, TanhAdhesive, TanhDamage, Unilateral
 from skfem_reissner.testing import check_law_tangent
 
 

@@ -9,9 +9,10 @@ import skfem
 from skfem import BilinearForm, LinearForm
 
 import skfem_reissner as sr
-from skfem_reissner import laws, testing
-from skfem_reissner import rotations as rot
-from skfem_reissner.solver import _Compiled
+from skfem_reissner import testing
+from skfem_reissner.interface import laws
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.solvers.system import DiscreteSystem
 
 SECTION = sr.Section(1e4, 1e4, 1e4, 50.0, 100.0, 100.0)
 
@@ -191,7 +192,7 @@ def test_a_foundation_written_as_forms_is_model_foundation():
     assert newton.iterations == newton_b.iterations
     # the springs act in full at every load factor: the load rate of path following is
     # the end force alone, and the arc-length path ends on the same state
-    rate = _Compiled(model).load_rate(newton.states[-1])
+    rate = DiscreteSystem(model).load_rate(newton.states[-1])
     expected = np.zeros(model.ndofs)
     expected[6 * 6 + 1: 6 * 6 + 3] = [30.0, 10.0]
     assert np.array_equal(rate, expected)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
+from skfem_reissner.math import rotations as rot
 from skfem_reissner.testing import check_model_tangent, rigid_motion_residual
 
 # Mattiasson (1981), Table 1: alpha -> (w/L, u/L, theta)

@@ -19,9 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from skfem_reissner.scene import SceneError, load_scene
-from skfem_reissner.study import curve_summaries, evaluate
-from skfem_reissner.sweep import (
+from skfem_reissner.apps.study import curve_summaries, evaluate
+from skfem_reissner.apps.sweep import (
     WORKER_ENV,
     add_sweep_arguments,
     latin_hypercube,
@@ -30,6 +29,7 @@ from skfem_reissner.sweep import (
     sweep,
     sweep_main,
 )
+from skfem_reissner.scene import SceneError, load_scene
 
 try:
     import cloudpickle
@@ -109,7 +109,7 @@ def numba_threads():
     import dask
     import numba
 
-    from skfem_reissner.study import evaluate_on_one_thread
+    from skfem_reissner.apps.study import evaluate_on_one_thread
 
     row = evaluate_on_one_thread(lambda: {"n": numba.get_num_threads()}, {}).row
     return row["n"], dask.config.get("distributed.worker.profile.enabled")
@@ -441,7 +441,7 @@ def test_the_peak_of_a_path_scene_is_located_not_sampled(tmp_path):
     with the path's step sizes)."""
     from strip_scene import scene_text
 
-    from skfem_reissner.study import evaluate
+    from skfem_reissner.apps.study import evaluate
 
     text = scene_text(1300.0, 0.065)
     scene = tmp_path / "strip.toml"

@@ -45,7 +45,7 @@ def test_solvers_run_blas_on_one_thread_and_restore_it(solver):
 def test_estimate_runs_blas_on_one_thread(monkeypatch):
     if not _blas_threads():
         pytest.skip("no BLAS library that threadpoolctl knows")
-    from skfem_reissner import estimates
+    from skfem_reissner.solvers import estimates
 
     result = sr.solve(_cantilever())
     seen = []

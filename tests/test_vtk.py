@@ -1,4 +1,4 @@
-"""ParaView output: meshes, .vtu files and .pvd series (skfem_reissner.vtk)."""
+"""ParaView output: meshes, .vtu files and .pvd series (skfem_reissner.post.vtk)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 import skfem_reissner as sr
-from skfem_reissner import rotations as rot
-from skfem_reissner import vtk as sv
-from skfem_reissner.laws import Linear
+from skfem_reissner.interface.laws import Linear
+from skfem_reissner.math import rotations as rot
+from skfem_reissner.post import vtk as sv
 
 W, H, NE = 0.1, 0.02, 16
 ELEMENT_KEYS = {
@@ -576,7 +576,7 @@ def test_names_from_model(tmp_path):
 
 
 def test_shear_test_interface_named(tmp_path):
-    from skfem_reissner.shear_test import ShearTest, build_shear_test
+    from skfem_reissner.apps.shear_test import ShearTest, build_shear_test
 
     model = build_shear_test(ShearTest(nelems=4))[0]
     assert model.interfaces[0].name == "adhesive"

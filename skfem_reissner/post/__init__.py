@@ -1,0 +1,1 @@
+"""Output: recorders of results, VTK files for ParaView, pictures."""

@@ -1,0 +1,209 @@
+"""The compiled passes of a Newton iteration over the arrays of a
+:class:`~skfem_reissner.solvers.system.DiscreteSystem`: the element kernel's
+inputs gathered from a state, the residual's sums and norms, the scatter of
+nodal rows, the recovery of the element unknowns and the update with the
+quaternions multiplied."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._jit import _JIT, njit
+from ..math.kernels import _coefficients, _qmul
+
+# ---------------------------------------------------------------------------
+# the rest of a Newton iteration: gathers, sums, norms and the update, each
+# one compiled pass over preallocated arrays (solver.DiscreteSystem calls them)
+# ---------------------------------------------------------------------------
+
+
+@njit(**_JIT)
+def _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, tol,
+                 r_a, q_a, r_b, q_b, G, kap, N, M, locked):  # pragma: no cover - compiled
+    """The element kernel's inputs from a state (component-first arrays):
+    the end nodes' positions and quaternions and the element unknowns,
+    element-first, and the elements whose closure map loses rank (what
+    ``beam.geometry.closure_rank_loss`` computes: ``|sinc(|phi| / 2 pi)| < tol``)."""
+    for e in range(ea.shape[0]):
+        a, b = ea[e], eb[e]
+        for i in range(3):
+            r_a[e, i] = r[i, a]
+            r_b[e, i] = r[i, b]
+            G[e, i] = strain[i, e]
+            kap[e, i] = curvature[i, e]
+            N[e, i] = force[i, e]
+            M[e, i] = moment[i, e]
+        for i in range(4):
+            q_a[e, i] = q[i, a]
+            q_b[e, i] = q[i, b]
+        t2 = 0.0
+        for i in range(3):
+            p = L[e] * (curvature[i, e] + K0[e, i])
+            t2 += p * p
+        y = np.pi * (np.sqrt(t2) / (2.0 * np.pi))
+        if y == 0.0:
+            y = np.pi * 1e-20  # numpy.sinc's substitute at 0
+        locked[e] = abs(np.sin(y) / y) < tol
+
+
+@njit(**_JIT)
+def _scatter_rows(out, dofs, a, b, subtract):  # pragma: no cover - compiled
+    """``out[dofs[e, j]] += a[e, j]`` (``- b[e, j]`` with ``subtract``) over the
+    first ``dofs.shape[1]`` columns of ``a`` and ``b``, in place."""
+    for e in range(dofs.shape[0]):
+        for j in range(dofs.shape[1]):
+            if subtract:
+                out[dofs[e, j]] += a[e, j] - b[e, j]
+            else:
+                out[dofs[e, j]] += a[e, j]
+
+
+@njit(**_JIT)
+def _max_abs_at(v, best, at, i):  # pragma: no cover - compiled
+    """Running largest ``|v|`` and its index; the first NaN sticks."""
+    a = abs(v)
+    if a > best or (np.isnan(a) and not np.isnan(best)):
+        return a, i
+    return best, at
+
+
+@njit(**_JIT)
+def _residual_norms(F, R, free, force, moment, g, L, targets, out, where):
+    # pragma: no cover - compiled
+    """Largest entries for the convergence test of ``solver._residual_check``.
+
+    ``out``: external force and moment, reaction force and moment (held
+    dofs), element end force and moment, free-dof force and moment
+    residuals, the element force, moment, position closure (over ``L``)
+    rows and the rotation closure rows, the targets' translations and
+    rotations; ``where`` the index of the six residuals (node or element
+    times 3 plus the component, -1 if there is none). NaN propagates.
+    """
+    for i in range(out.shape[0]):
+        out[i] = 0.0
+    for i in range(where.shape[0]):
+        where[i] = -1
+    for k in range(6):
+        out[6 + k] = -1.0
+    nn = F.shape[0] // 6
+    for n in range(nn):
+        for c in range(6):
+            d = 6 * n + c
+            h = c // 3  # 0 translation, 1 rotation
+            out[h], _ = _max_abs_at(F[d], out[h], 0, 0)
+            out[10 + h], _ = _max_abs_at(targets[d], out[10 + h], 0, 0)
+            # free dofs: the residual; held dofs: the reaction (0 in the other)
+            rf = R[d] if free[d] else 0.0
+            out[6 + h], where[h] = _max_abs_at(rf, out[6 + h], where[h], 3 * n + c - 3 * h)
+            out[2 + h], _ = _max_abs_at(R[d] - rf, out[2 + h], 0, 0)
+    ne = g.shape[0]
+    for e in range(ne):
+        for c in range(3):
+            out[4], _ = _max_abs_at(force[c, e], out[4], 0, 0)
+            out[5], _ = _max_abs_at(moment[c, e], out[5], 0, 0)
+            i = 3 * e + c
+            out[8], where[2] = _max_abs_at(g[e, 12 + c] / L[e], out[8], where[2], i)
+            out[9], where[3] = _max_abs_at(g[e, 15 + c] / L[e], out[9], where[3], i)
+            out[12], where[4] = _max_abs_at(g[e, 18 + c] / L[e], out[12], where[4], i)
+            out[13], where[5] = _max_abs_at(g[e, 21 + c], out[13], where[5], i)
+    for k in (6, 7, 8, 9, 12, 13):
+        if out[k] < 0.0:  # noqa: PLR1730 - nothing there (a NaN stays)
+            out[k] = 0.0
+
+
+@njit(**_JIT)
+def _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, dlam, coef, xs,
+                  r1, q1, strain1, curvature1, force1, moment1):  # pragma: no cover - compiled
+    """Recovery of the element increments and the update of ``solver.apply_increment``.
+
+    ``dy = -(X[:, :, 12] + X[:, :, :12] dx[dofs]) - dlam rate`` (``rate``
+    (n, 12) or empty), positions and element unknowns added, the
+    quaternions ``exp(dtheta / 2) o q`` renormalised, into the ``*1``
+    arrays. Returns the largest position and rotation increments.
+    """
+    nn = r.shape[1]
+    dr = 0.0
+    dt = 0.0
+    for n in range(nn):
+        for i in range(3):
+            v = dx[6 * n + i]
+            r1[i, n] = r[i, n] + v
+            a = abs(v)
+            if a > dr or np.isnan(a):
+                dr = a
+        t = (dx[6 * n + 3], dx[6 * n + 4], dx[6 * n + 5])
+        for i in range(3):
+            a = abs(t[i])
+            if a > dt or np.isnan(a):
+                dt = a
+        x = t[0] * t[0] + t[1] * t[1] + t[2] * t[2]
+        hs = _coefficients(x, coef, xs)[1]
+        p = _qmul((np.cos(0.5 * np.sqrt(x)), hs * t[0], hs * t[1], hs * t[2]),
+                  (q[0, n], q[1, n], q[2, n], q[3, n]))
+        s = np.sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] + p[3] * p[3])
+        for i in range(4):
+            q1[i, n] = p[i] / s
+    with_rate = rate.shape[0] == dofs.shape[0] and dlam != 0.0
+    for e in range(dofs.shape[0]):
+        for i in range(12):
+            v = X[e, i, 12]
+            for j in range(12):
+                v += X[e, i, j] * dx[dofs[e, j]]
+            v = -v
+            if with_rate:
+                v -= dlam * rate[e, i]
+            c = i % 3
+            if i < 3:
+                strain1[c, e] = strain[c, e] + v
+            elif i < 6:
+                curvature1[c, e] = curvature[c, e] + v
+            elif i < 9:
+                force1[c, e] = force[c, e] + v
+            else:
+                moment1[c, e] = moment[c, e] + v
+    return dr, dt
+
+
+@njit(**_JIT)
+def _beam_residual(lam, F_dead, dofs, g, free, force, moment, L, targets, F, R, norms,
+                   where):  # pragma: no cover - compiled
+    """The loads, nodal residual and convergence norms of a model of beams alone
+    (dead loads) after the element loop, in one call: ``F = lam F_dead``, ``R =
+    sum g - F`` (``solver.DiscreteSystem.nodal_residual``) and the norms of
+    ``_residual_check``, the same passes in the same order (so the same numbers
+    to the bit). The element kernel is called apart: compiled into a caller,
+    numba would optimise its code once more (seconds of a first run)."""
+    for i in range(F.shape[0]):
+        F[i] = lam * F_dead[i]
+        R[i] = -F[i]
+    _scatter_rows(R, dofs, g, g, False)
+    _residual_norms(F, R, free, force, moment, g, L, targets, norms, where)
+
+
+@njit(**_JIT)
+def _beam_rhs(R, g, f, dofs, fd, rhs, xt):  # pragma: no cover - compiled
+    """The right-hand side of ``solver._increment`` without prescribed increments
+    (``-R + sum (g - f)``) and its free rows into ``xt[0]``."""
+    for i in range(R.shape[0]):
+        rhs[i] = -R[i]
+    _scatter_rows(rhs, dofs, g, f, True)
+    for i in range(fd.shape[0]):
+        xt[0, i] = rhs[fd[i]]
+
+
+@njit(**_JIT)
+def _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X, dofs, rate, coef, xs,
+                 r1, q1, strain1, curvature1, force1, moment1):  # pragma: no cover - compiled
+    """After the band sweep: whether its solution ``xt[0]`` (free rows) is finite
+    and, if so, the update of ``solver._recover`` with ``dx`` (zero at the held
+    dofs). Returns ``(finite, dr, dt)``."""
+    for i in range(fd.shape[0]):
+        if not np.isfinite(xt[0, i]):
+            return False, 0.0, 0.0
+    for i in range(dx.shape[0]):
+        dx[i] = 0.0
+    for i in range(fd.shape[0]):
+        dx[fd[i]] = xt[0, i]
+    dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, 0.0,
+                           coef, xs, r1, q1, strain1, curvature1, force1, moment1)
+    return True, dr, dt

@@ -427,9 +427,9 @@ def solve(
 
 #: Names that ``skfem_reissner.solver`` (the module this one was part of, still
 #: importable under that name) held, and the modules they live in now.
-_MOVED = {"ArcLengthSettings": "path", "follow_path": "path", "solve_path": "path",
-          "load_result": "result", "apply_increment": "state", "DOF_NAMES": "..model",
-          "DiscreteSystem": "system"}
+_MOVED = {"ArcLengthSettings": ".path", "follow_path": ".path", "solve_path": ".path",
+          "load_result": ".result", "apply_increment": ".state", "DOF_NAMES": "..model",
+          "DiscreteSystem": ".system"}
 
 
 def __getattr__(name: str):
@@ -437,5 +437,5 @@ def __getattr__(name: str):
     if name in _MOVED:
         import importlib
 
-        return getattr(importlib.import_module(f".{_MOVED[name]}", __package__), name)
+        return getattr(importlib.import_module(_MOVED[name], __package__), name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

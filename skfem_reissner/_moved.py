@@ -22,6 +22,7 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
     def __init__(self, package: str, moved: dict[str, str]) -> None:
         self.package = package
         self.moved = {f"{package}.{old}": f"{package}.{new}" for old, new in moved.items()}
+        self._specs: dict[str, importlib.machinery.ModuleSpec] = {}
 
     def find_spec(self, fullname: str, path=None, target=None):
         if fullname not in self.moved:
@@ -29,11 +30,16 @@ class _Alias(importlib.abc.MetaPathFinder, importlib.abc.Loader):
         return importlib.machinery.ModuleSpec(fullname, self)
 
     def create_module(self, spec) -> types.ModuleType:
-        # the module of the new name, which keeps its own __name__ and __spec__
-        return importlib.import_module(self.moved[spec.name])
+        # the module of the new name; the import system then sets its __spec__
+        # to the old name's, which exec_module puts back
+        module = importlib.import_module(self.moved[spec.name])
+        self._specs[spec.name] = module.__spec__
+        return module
 
     def exec_module(self, module: types.ModuleType) -> None:
-        pass  # already executed under its new name
+        # already executed under its new name: it keeps its own spec (whose
+        # parent is its __package__, which relative imports check)
+        module.__spec__ = self._specs.pop(module.__spec__.name, module.__spec__)
 
 
 def install(package: str, moved: dict[str, str]) -> None:

@@ -148,7 +148,7 @@ def _end_force_terms(itf, comp, state, PsTf, J):
     return mu, G
 
 
-def _pairs(itf, Jp, X, m, D, fA, RxT, Cth):
+def _pairs(itf, Jp, X, m, K_G, f_A_G, RxT, Cth):
     """Numpy version of :func:`~skfem_reissner.interface.kernels.pair_terms`."""
     Xp = X[itf._elems, 0:6, :]
     Ps = Jp[:, :, 12:18]
@@ -161,8 +161,8 @@ def _pairs(itf, Jp, X, m, D, fA, RxT, Cth):
     else:
         Pc = np.concatenate([Pt[:m], -Pt[m:]], axis=2)
         dd = cp[m:] - cp[:m]
-    DP = D @ Pc
-    rhs = np.einsum("nij,nj->ni", D, dd)
+    DP = K_G @ Pc
+    rhs = np.einsum("nij,nj->ni", K_G, dd)
     if RxT is not None:
         St = -RxT @ X[itf.elem_a, 3:6, :12]
         St[:, :, 3:6] += np.eye(3)
@@ -171,7 +171,7 @@ def _pairs(itf, Jp, X, m, D, fA, RxT, Cth):
         rhs += np.einsum("nij,nj->ni", Cth, cth)
     PcT = np.swapaxes(Pc, 1, 2)
     s = itf._pairing.sum
-    return (s(PcT @ DP), s(-np.einsum("nki,nk->ni", Pc, fA)),
+    return (s(PcT @ DP), s(-np.einsum("nki,nk->ni", Pc, f_A_G)),
             s(-np.einsum("nki,nk->ni", Pc, rhs)))
 
 
@@ -219,20 +219,20 @@ def contribute(itf, comp, state, X, J, K=None):
         Kt = RA @ dt_law @ np.swapaxes(RA, 1, 2)
     else:
         t, Kt = t_law, dt_law
-    fA = w * t
-    D = itf.weight[:, None, None] * Kt
+    f_A_G = w * t
+    K_G = itf.weight[:, None, None] * Kt
     m = itf.npoints
-    # both sides at once: points of A, then of B (force -fA), spread on
+    # both sides at once: points of A, then of B (force -f_A_G), spread on
     # the end points of their elements
-    f = fA if itf.foundation else np.concatenate([fA, -fA])
+    f = f_A_G if itf.foundation else np.concatenate([f_A_G, -f_A_G])
     fe = itf.ends.spread(f)
     # per element: Q = d(P^T f) - G(mu), Kg = -W^T Q W, W = [I; -X1]
     grouping = itf.group
     uel = grouping.unique
     if itf.local:
-        # rotation of the frame of A: d(w t) = D dd + Cth dtheta_A
+        # rotation of the frame of A: d(w t) = K_G dd + Cth dtheta_A
         RxT = kA["x"][:, None, None] * kA["RaT_x"]
-        Cth = D @ skew_b(d) - w[:, :, None] * skew_b(t)
+        Cth = K_G @ skew_b(d) - w[:, :, None] * skew_b(t)
     else:
         RxT = Cth = None
     Ps = kin["Jp"][:, :, 12:18]
@@ -243,7 +243,7 @@ def contribute(itf, comp, state, X, J, K=None):
     Kg, cel = _project(Q, X, uel)
     geo = [(uel, Kg)]
     Jp = itf.ends.interpolate(kin["Jp"][:, :, :18])
-    pair, res, const = _pairs(itf, Jp, X, m, D, fA, RxT, Cth)
+    pair, res, const = _pairs(itf, Jp, X, m, K_G, f_A_G, RxT, Cth)
     return {"geo": geo, "const_elem": [(uel, cel)], "mu": [(uel, mu)],
             "pair": pair, "res": res, "pair_const": const}
 

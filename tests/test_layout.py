@@ -79,6 +79,9 @@ def test_old_module_names_give_the_module_itself(old):
     new = importlib.import_module(f"skfem_reissner.{sr.MOVED_MODULES[old]}")
     assert importlib.import_module(f"skfem_reissner.{old}") is new
     assert getattr(sr, old) is new
+    # it keeps its own spec: relative imports inside its functions check that
+    # the spec's parent is the module's package (an ImportWarning otherwise)
+    assert new.__spec__.name == new.__name__ and new.__spec__.parent == new.__package__
 
 
 def test_the_old_solver_module_keeps_its_names():

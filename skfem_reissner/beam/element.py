@@ -39,7 +39,7 @@ other elements is unchanged:
 * its ``kappa`` rows normal to ``phi`` are replaced by the blend ``w + chi P
   (s - w)`` of the weak rows ``w`` with the end-moment form ``s = L (C_M
   kappa - R_a^T Mbar)`` of the constitutive law (:func:`_locked_rows`, the
-  twin of ``geometry._locked_rows`` of :mod:`skfem_reissner.beam.geometry`). Without it, a section isotropic
+  twin of ``_locked_rows`` of :mod:`skfem_reissner.beam.geometry`). Without it, a section isotropic
   in that plane leaves the pure-moment solution a double root for every
   axis (the tilt of the curvature axis is free to first order), found only
   to ``sqrt(eps)``; these rows make it a simple root. They break the
@@ -260,7 +260,7 @@ def _element_loads(L, Om, a, Ra, material, p0, p1, dl_x, dl_f, dl_m, coef, xs):
 
 
 @njit(**_JIT)
-def _global_terms(L, phi, x, Ra, CN, G, coef, xs):
+def _global_terms(L, phi, x, Ra, CN, Gamma, coef, xs):
     """The energy terms of an element with the global-basis strain.
 
     Energy ``L/2 gamma . K_m gamma``, ``K_m = R_m C_N R_m^T`` at the
@@ -278,12 +278,12 @@ def _global_terms(L, phi, x, Ra, CN, G, coef, xs):
     sh, _hh, alh, beh, a1h, b1h, _a2h, _b2h, _gh = _coefficients(xh, coef, xs)
     Rm = _mm(Ra, _spin(1.0 - alh * xh, sh, alh, half))
     Km = _mm(_mm(Rm, CN), _tr(Rm))
-    Nm = _mv(Km, G)
-    v = _cross(Nm, G)
+    Nm = _mv(Km, Gamma)
+    v = _cross(Nm, Gamma)
     Th = _spin(sh, alh, beh, half)
     Smk = _msc(0.5 * L, _mm(Ra, Th))
     Smkv = _mtv(Smk, v)
-    Sg = _skew(G)
+    Sg = _skew(Gamma)
     SNm = _skew(Nm)
     A = _msub(_mm(Km, Sg), SNm)  # dN_m / dtheta_m
     B1 = _madd(_msc(-1.0, _mm(Sg, Km)), SNm)  # dv / dgamma
@@ -357,8 +357,8 @@ def _force_blocks(L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Q
 
 
 @njit(**_JIT)
-def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_all, N_all,
-             M_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy,
+def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, Gamma_all, kappa_M_all,
+             N_G_all, M_G_all, locked, compliance, g_out, K_out, f_out, X_out, coef, xs, band, Rs, Jyy,
              glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr_out, Z_out, Xw):
     L = L_all[e]
     L2 = L * L
@@ -366,18 +366,21 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
           CN_all[e, 1, 2], CN_all[e, 2, 0], CN_all[e, 2, 1], CN_all[e, 2, 2])
     CM = (CM_all[e, 0, 0], CM_all[e, 0, 1], CM_all[e, 0, 2], CM_all[e, 1, 0], CM_all[e, 1, 1],
           CM_all[e, 1, 2], CM_all[e, 2, 0], CM_all[e, 2, 1], CM_all[e, 2, 2])
-    G = (G_all[e, 0], G_all[e, 1], G_all[e, 2])
-    kap = (kap_all[e, 0], kap_all[e, 1], kap_all[e, 2])
-    N = (N_all[e, 0], N_all[e, 1], N_all[e, 2])
-    M = (M_all[e, 0], M_all[e, 1], M_all[e, 2])
+    # the element unknowns: strain Gamma (material basis, global where glob[e]),
+    # curvature kappa_M, end force N_G and moment M_G (global basis)
+    Gamma = (Gamma_all[e, 0], Gamma_all[e, 1], Gamma_all[e, 2])
+    kappa_M = (kappa_M_all[e, 0], kappa_M_all[e, 1], kappa_M_all[e, 2])
+    N_G = (N_G_all[e, 0], N_G_all[e, 1], N_G_all[e, 2])
+    M_G = (M_G_all[e, 0], M_G_all[e, 1], M_G_all[e, 2])
     qa = (q_a[e, 0], q_a[e, 1], q_a[e, 2], q_a[e, 3])
     qb = (q_b[e, 0], q_b[e, 1], q_b[e, 2], q_b[e, 3])
 
-    Om = (kap[0] + K0[e, 0], kap[1] + K0[e, 1], kap[2] + K0[e, 2])
+    Om = (kappa_M[0] + K0[e, 0], kappa_M[1] + K0[e, 1], kappa_M[2] + K0[e, 2])
     phi = (L * Om[0], L * Om[1], L * Om[2])
     material = not glob[e]
     if material:
-        a = ((1.0 + cho[e, 0]) + G[0], (0.0 + cho[e, 1]) + G[1], (0.0 + cho[e, 2]) + G[2])
+        a = ((1.0 + cho[e, 0]) + Gamma[0], (0.0 + cho[e, 1]) + Gamma[1],
+             (0.0 + cho[e, 2]) + Gamma[2])
     else:  # global-basis strain: r' = gamma + R (E1 + c)
         a = (1.0 + cho[e, 0], 0.0 + cho[e, 1], 0.0 + cho[e, 2])
     x = _dot(phi, phi)
@@ -390,8 +393,8 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     eq = _closure_mismatch(qa, qb, phi, x, hs)
     we = eq[0]
     ve = (eq[1], eq[2], eq[3])
-    ybar = _mtv(Ra, N)
-    u = _vadd((we * M[0], we * M[1], we * M[2]), _cross(ve, M))
+    ybar = _mtv(Ra, N_G)
+    u = _vadd((we * M_G[0], we * M_G[1], we * M_G[2]), _cross(ve, M_G))
     Re = _to_matrix(eq)
     z = _mtv(Re, u)
     mbar = _mtv(Ra, z)
@@ -399,15 +402,15 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
 
     # ---- residual
     g = g_out[e]
-    Nw = _cross(N, w)
+    Nw = _cross(N_G, w)
     TtY = _mtv(T, ybar)
-    CMk = _mv(CM, kap)
+    CMk = _mv(CM, kappa_M)
     DtY = _mtv(D, ybar)
     TtM = _mtv(T, mbar)
     for i in range(3):
-        g[i] = -N[i]
+        g[i] = -N_G[i]
         g[3 + i] = L * Nw[i] - z[i]
-        g[6 + i] = N[i]
+        g[6 + i] = N_G[i]
         g[9 + i] = u[i]
         g[15 + i] = L * (CMk[i] - L * DtY[i] - TtM[i])
         g[18 + i] = r_b[e, i] - r_a[e, i] - L * w[i]
@@ -415,17 +418,17 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     # the global-basis strain's blocks (set for those elements only)
     GAGG = GAGK = GAKG = GRG_ta = GJtaG = dKtata = dJtak = dRk_ta = dAKK = _ZERO33
     if material:
-        CNG = _mv(CN, G)
+        CNG = _mv(CN, Gamma)
         for i in range(3):
             g[12 + i] = L * (CNG[i] - TtY[i])
     else:
         Nm, v, Smkv, GAGG, GAGK, GAKG, GRG_ta, GJtaG, dKtata, dJtak, dRk_ta, dAKK = \
-            _global_terms(L, phi, x, Ra, CN, G, coef, xs)
+            _global_terms(L, phi, x, Ra, CN, Gamma, coef, xs)
         for i in range(3):
-            g[12 + i] = L * (Nm[i] - N[i])
+            g[12 + i] = L * (Nm[i] - N_G[i])
             g[3 + i] += L * v[i]
             g[15 + i] += L * Smkv[i]
-            g[18 + i] -= L * G[i]
+            g[18 + i] -= L * Gamma[i]
 
     # ---- tangent blocks
     P = (we, ve[2], -ve[1], -ve[2], we, ve[0], ve[1], -ve[0], we)  # we I - [ve]
@@ -435,7 +438,7 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
     Qk = _msc(L, _mm(Re, RaT))
     # the blocks its end forces carry (shared with the interfaces' end-force pass)
     Z, Ktata, Ktatb, Ktbta, Jtak, Jtbk, JtaG, AGK, RG_ta, AKKf, Rk_ta, Rk_tb = _force_blocks(
-        L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, N, M, w, ybar,
+        L, phi, a, x, alpha, beta, a1, b1, a2, b2, Ra, RaT, RaD, Re, Qk, P, ve, N_G, M_G, w, ybar,
         u, z, mbar)
     # element block [[A, C^T], [C, -S]]
     AKK = _madd(_msc(L, CM), AKKf)
@@ -527,9 +530,8 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
         _put_col(Rs, 0, 12, gG)
         _put_col(Rs, 6, 12, gN)
         _put_col(Rs, 9, 12, gM)
-        gk = _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]),
-                                                      (r_a[e, 0], r_a[e, 1], r_a[e, 2])),
-                          N, M, gk, Jyy, Rs)
+        chord = _vsub((r_b[e, 0], r_b[e, 1], r_b[e, 2]), (r_a[e, 0], r_a[e, 1], r_a[e, 2]))
+        gk = _locked_rows(L, phi, x, hs, band, CM, CMk, Ra, chord, N_G, M_G, gk, Jyy, Rs)
         if loaded:
             gk = (gk[0] + lam * lk[0], gk[1] + lam * lk[1], gk[2] + lam * lk[2])
             _put(Jyy, 0, 3, _madd(_get(Jyy, 0, 3), _msc(lam, LGk)))
@@ -638,16 +640,16 @@ def _element(e, L_all, K0, cho, CN_all, CM_all, r_a, q_a, r_b, q_b, G_all, kap_a
 
 
 @njit(**_JIT)
-def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                  g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate, fr, Z,
-                  start, stop):
+def _element_loop(L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, Gamma, kappa_M, N_G, M_G, locked,
+                  compliance, g, K, f, X, coef, xs, band, glob, dl_ptr, dl_x, dl_f, dl_m, lam,
+                  rate, fr, Z, start, stop):
     Rs = np.empty((12, 14))
     Jyy = np.empty((12, 12))
     Xw = np.empty((12, 14))
     for e in range(start, stop):
-        _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, G, kap, N, M, locked, compliance,
-                 g, K, f, X, coef, xs, band, Rs, Jyy, glob, dl_ptr, dl_x, dl_f, dl_m, lam, rate,
-                 fr, Z, Xw)
+        _element(e, L, K0, cho, CN, CM, r_a, q_a, r_b, q_b, Gamma, kappa_M, N_G, M_G, locked,
+                 compliance, g, K, f, X, coef, xs, band, Rs, Jyy, glob, dl_ptr, dl_x, dl_f, dl_m,
+                 lam, rate, fr, Z, Xw)
 
 
 def _band():

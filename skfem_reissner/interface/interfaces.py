@@ -646,21 +646,21 @@ class CompiledInterface:
             Kt = RA @ dt_law @ np.swapaxes(RA, 1, 2)
         else:
             t, Kt = t_law, dt_law
-        fA = w * t
-        D = self.weight[:, None, None] * Kt
+        f_A_G = w * t
+        K_G = self.weight[:, None, None] * Kt
         m = self.npoints
-        # both sides at once: points of A, then of B (force -fA), spread on
+        # both sides at once: points of A, then of B (force -f_A_G), spread on
         # the end points of their elements
-        f = fA if self.foundation else np.concatenate([fA, -fA])
+        f = f_A_G if self.foundation else np.concatenate([f_A_G, -f_A_G])
         fe = self.ends.spread(f)
         elems = self._elems
         # per element: Q = d(P^T f) - G(mu), Kg = -W^T Q W, W = [I; -X1]
         grouping = self.group
         uel = grouping.unique
         if self.local:
-            # rotation of the frame of A: d(w t) = D dd + Cth dtheta_A
+            # rotation of the frame of A: d(w t) = K_G dd + Cth dtheta_A
             RxT = kA["x"][:, None, None] * kA["RaT_x"]
-            Cth = D @ skew_b(d) - w[:, :, None] * skew_b(t)
+            Cth = K_G @ skew_b(d) - w[:, :, None] * skew_b(t)
         else:
             RxT = Cth = None
         X = np.ascontiguousarray(X, dtype=float)
@@ -678,7 +678,7 @@ class CompiledInterface:
                                            not self.foundation, self._store)
         interface_kernels.interpolate_rows(ends, rows, self.ends.first, self.ends.c, m)
         pair, res, const = interface_kernels.pair_terms(
-            rows, X, elems, m, not self.foundation, D, fA, RxT, Cth,
+            rows, X, elems, m, not self.foundation, K_G, f_A_G, RxT, Cth,
             self._pairing.ptr, self._pairing.order, self._store)
         return {"geo": geo, "const_elem": [(uel, cel)], "mu": [(uel, mu)],
                 "pair": pair, "res": res, "pair_const": const}

@@ -321,7 +321,8 @@ def point_kinematics(geometry, ea: np.ndarray, state, elems: np.ndarray, xi: np.
     # combination of dtypes and memory layouts: 13 s for each one more)
     c = np.ascontiguousarray
     run_chunks(
-        _kinematics_loop, m, _chunks(m), c(elems, dtype=np.int64), c(xi, dtype=float), c(offsets, dtype=float),
+        _kinematics_loop, m, _chunks(m), c(elems, dtype=np.int64), c(xi, dtype=float),
+        c(offsets, dtype=float),
         geometry.length, geometry.curvature, geometry.chord_offset, glob, c(ea, dtype=np.int64),
         c(state.positions, dtype=float), c(state.quaternions, dtype=float),
         c(state.strains, dtype=float), c(state.curvatures, dtype=float), _COEF, _XS,
@@ -834,15 +835,15 @@ def element_terms(kin: dict, force: np.ndarray, ptr: np.ndarray, order: np.ndarr
 
 
 @njit(**_JITC)
-def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left, cp,
+def _pair_loop(X, elems, m, two_sided, K_G, f_A_G, local, RxT, Cth, ptr, order, left, cp,
                right, middle, res, const, start, stop):  # pragma: no cover - compiled
     nc = 24 if two_sided else 12
     dd = np.empty(3)
     rhs = np.empty(3)
     for q in range(start, stop):
         # the rows Pc of the pair's points (from the per-element pass), and
-        # D of each point (global frame: the block is Pc^T D Pc) or DP
-        # (interface frame: D Pc - [Cth St, 0]; the block is left^T right)
+        # K_G of each point (global frame: the block is Pc^T K_G Pc) or DP
+        # (interface frame: K_G Pc - [Cth St, 0]; the block is left^T right)
         PcS = left[q]
         for i in range(nc):
             res[q, i] = 0.0
@@ -853,18 +854,18 @@ def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
             for i in range(3):  # Delta varies by -Pc dx + dd
                 dd[i] = cp[n + m, i] - cp[n, i] if two_sided else -cp[n, i]
             for i in range(3):
-                rhs[i] = D[n, i, 0] * dd[0] + D[n, i, 1] * dd[1] + D[n, i, 2] * dd[2]
+                rhs[i] = K_G[n, i, 0] * dd[0] + K_G[n, i, 1] * dd[1] + K_G[n, i, 2] * dd[2]
             if not local:
                 Mq = middle[q, t - ptr[q]]
                 for i in range(3):
                     for j in range(3):
-                        Mq[i, j] = D[n, i, j]
+                        Mq[i, j] = K_G[n, i, j]
             else:
                 DP = right[q, 3 * (t - ptr[q]) : 3 * (t - ptr[q]) + 3]
                 for i in range(3):
                     for j in range(nc):
-                        DP[i, j] = D[n, i, 0] * Pc[0, j] + D[n, i, 1] * Pc[1, j] \
-                            + D[n, i, 2] * Pc[2, j]
+                        DP[i, j] = K_G[n, i, 0] * Pc[0, j] + K_G[n, i, 1] * Pc[1, j] \
+                            + K_G[n, i, 2] * Pc[2, j]
                 e = elems[n]
                 for i in range(3):
                     # St = [0 I 0 0] - RxT X[3:6, :12],  cth = -RxT X[3:6, 12]
@@ -885,7 +886,7 @@ def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
                             ct -= RxT[n, r, s] * X[e, 3 + s, 12]
                         acc += Cth[n, i, r] * ct
                     rhs[i] += acc
-            f0, f1, f2 = fA[n, 0], fA[n, 1], fA[n, 2]
+            f0, f1, f2 = f_A_G[n, 0], f_A_G[n, 1], f_A_G[n, 2]
             for i in range(nc):
                 p0, p1, p2 = Pc[0, i], Pc[1, i], Pc[2, i]
                 res[q, i] -= p0 * f0 + p1 * f1 + p2 * f2
@@ -893,20 +894,20 @@ def _pair_loop(X, elems, m, two_sided, D, fA, local, RxT, Cth, ptr, order, left,
 
 
 def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: bool,
-               D: np.ndarray, fA: np.ndarray, RxT: np.ndarray | None, Cth: np.ndarray | None,
+               K_G: np.ndarray, f_A_G: np.ndarray, RxT: np.ndarray | None, Cth: np.ndarray | None,
                ptr: np.ndarray, order: np.ndarray, store: dict | None = None):
     """Force stiffness, residual and constants of every element pair.
 
     Per point: ``Pc = [PtA, -PtB]`` with ``Pt = P_x - P_s X1`` on each side
     (the rows that :func:`element_terms` wrote into ``rows``), ``pair =
-    Pc^T (D Pc - [Cth St, 0])``, ``res = -Pc^T fA`` and ``const = -Pc^T (D
+    Pc^T (K_G Pc - [Cth St, 0])``, ``res = -Pc^T f_A_G`` and ``const = -Pc^T (K_G
     dd + Cth cth)`` with ``dd = cp_B - cp_A`` (the frame terms with ``RxT``
     and ``Cth``, the interface frame only), summed over the points
     ``order[ptr[q]:ptr[q + 1]]`` of pair ``q``. The blocks are returned as
     their factors: ``pair[q] = PcS^T DPS`` over the stacked rows ``Pc`` and
-    ``D Pc - [Cth St, 0]`` of the pair's points, which the band assembly
+    ``K_G Pc - [Cth St, 0]`` of the pair's points, which the band assembly
     multiplies out while it sums them (half the data of the blocks for two
-    points per pair). In the global frame ``DPS`` is ``D Pc``: ``D`` of each
+    points per pair). In the global frame ``DPS`` is ``K_G Pc``: ``K_G`` of each
     point is kept instead (a ``FactoredBlocks`` with a ``middle``, an eighth
     of the data of ``DPS``), and the band assembly multiplies it in.
 
@@ -922,7 +923,7 @@ def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: 
         Number of points of side A.
     two_sided : bool
         Two layers, or a foundation.
-    D, fA : ndarray, shapes (m, 3, 3), (m, 3)
+    K_G, f_A_G : ndarray, shapes (m, 3, 3), (m, 3)
         Force stiffness and force on side A of each point (global basis,
         quadrature weight included).
     RxT, Cth : ndarray (m, 3, 3) or None
@@ -969,8 +970,8 @@ def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: 
     left = rows["left"]
     maxpts = left.shape[1] // 3
     local = RxT is not None
-    # the interface frame needs DP (its block is not Pc^T D Pc); the global
-    # frame keeps D of each point, 1/8 of the data of DP
+    # the interface frame needs DP (its block is not Pc^T K_G Pc); the global
+    # frame keeps K_G of each point, 1/8 of the data of DP
     name, rshape = ("pair_right", left.shape) if local else \
         ("pair_middle", (npairs, maxpts, 3, 3))
     if store.get(name) is None or store[name].shape != rshape:
@@ -982,7 +983,7 @@ def pair_terms(rows: dict, X: np.ndarray, elems: np.ndarray, m: int, two_sided: 
     if not local:
         RxT = Cth = np.zeros((1, 3, 3))
     run_chunks(_pair_loop, npairs, _chunks(npairs), X, elems, m, two_sided,
-               np.ascontiguousarray(D), np.ascontiguousarray(fA), local,
+               np.ascontiguousarray(K_G), np.ascontiguousarray(f_A_G), local,
                np.ascontiguousarray(RxT), np.ascontiguousarray(Cth), ptr, order, left,
                rows["cp"], right, middle, res, const)
     _finite("pair residual", res, const)

@@ -19,7 +19,8 @@ from ..math.kernels import _coefficients, _qmul
 
 @njit(**_JIT)
 def _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, tol,
-                 r_a, q_a, r_b, q_b, G, kap, N, M, locked):  # pragma: no cover - compiled
+                 r_a, q_a, r_b, q_b, Gamma, kappa_M, N_G, M_G,
+                 locked):  # pragma: no cover - compiled
     """The element kernel's inputs from a state (component-first arrays):
     the end nodes' positions and quaternions and the element unknowns,
     element-first, and the elements whose closure map loses rank (what
@@ -29,10 +30,10 @@ def _gather_ends(r, q, strain, curvature, force, moment, ea, eb, L, K0, tol,
         for i in range(3):
             r_a[e, i] = r[i, a]
             r_b[e, i] = r[i, b]
-            G[e, i] = strain[i, e]
-            kap[e, i] = curvature[i, e]
-            N[e, i] = force[i, e]
-            M[e, i] = moment[i, e]
+            Gamma[e, i] = strain[i, e]
+            kappa_M[e, i] = curvature[i, e]
+            N_G[e, i] = force[i, e]
+            M_G[e, i] = moment[i, e]
         for i in range(4):
             q_a[e, i] = q[i, a]
             q_b[e, i] = q[i, b]

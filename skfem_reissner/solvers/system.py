@@ -551,12 +551,12 @@ def _rigid_modes(model: Model, comp: DiscreteSystem):
         K = -fl.matrices(comp.initial)
         K = 0.5 * (K + np.swapaxes(K, 1, 2))
         nodes = fl.dofs[:, ::6] // 6  # (nelems, 2) global nodes
-        G = np.zeros(nodes.shape + (6, 6))
-        G[:, :, :3, :] = motion(p[:, nodes.ravel()].T).reshape(nodes.shape + (3, 6))
-        G[:, :, 3:, 3:] = np.eye(3) / size
-        G = G.reshape(nodes.shape[0], 12, 6)
+        A = np.zeros(nodes.shape + (6, 6))
+        A[:, :, :3, :] = motion(p[:, nodes.ravel()].T).reshape(nodes.shape + (3, 6))
+        A[:, :, 3:, 3:] = np.eye(3) / size
+        A = A.reshape(nodes.shape[0], 12, 6)
         b = index[id(fl.load.beam)]
-        Q[6 * b:6 * b + 6, 6 * b:6 * b + 6] += np.einsum("nia,nij,njb->ab", G, K, G)
+        Q[6 * b:6 * b + 6, 6 * b:6 * b + 6] += np.einsum("nia,nij,njb->ab", A, K, A)
     return C, Q, centre, size
 
 

@@ -20,9 +20,9 @@ of the whole ``solve``) and then times the parts of one iteration on the
 converged state: element kernels (equations + condensation, or the fused
 compiled kernel), assembly (the element matrices summed into LAPACK
 band storage) and the linear solve (the compiled banded LU of
-``band_kernels.band_lu_solve``, ``dgbsv`` without numba), and what
+``linalg.band.band_lu_solve``, ``dgbsv`` without numba), and what
 ``Assembler.solve`` does instead with numba: both in one sweep
-(``sweep_kernels.band_sweep_solve``, no band storage). Each part is the median of
+(``linalg.band_sweep.band_sweep_solve``, no band storage). Each part is the median of
 several runs in this process. Results go to ``benchmarks/results/beam.json``
 and ``docs/performance.md``.
 """
@@ -89,7 +89,7 @@ def _band(asm, K, buffer):
 
 
 class _NewtonTimer:
-    """Wraps ``newton_module._newton`` to add up the time spent in Newton loops."""
+    """Wraps ``skfem_reissner.solvers.newton._newton`` to add up the time spent in Newton loops."""
 
     def __init__(self):
         self.inner = newton_module._newton
@@ -148,7 +148,7 @@ def measure(case, n, kernel, solve_repeats, part_repeats):
         t_asm = float("nan")
         t_solve = _median_time(lambda: asm.solve(K, rhs), part_repeats)
     # what Assembler.solve does: with numba the elements are summed in the
-    # elimination sweep (sweep_kernels.band_sweep_solve), no band storage
+    # elimination sweep (linalg.band_sweep.band_sweep_solve), no band storage
     t_sweep = _median_time(lambda: asm.solve(K, rhs), part_repeats)
     tip = result.positions(beam)[:, -1]
     return {
@@ -287,14 +287,14 @@ Columns:
 * *assembly*: the element matrices summed into LAPACK band storage
   (one compiled sweep along the band, `Assembler.band`).
 * *solve*: the banded LU with threshold partial pivoting of the assembled
-  system and its triangular solves (`band_kernels.band_lu_solve`, compiled;
+  system and its triangular solves (`linalg.band.band_lu_solve`, compiled;
   `dgbsv` without numba).
 * *Assembler.solve*: what the solver does instead with numba: assembly and
   solve in one sweep, each element summed into a ring of band columns just
   before the elimination reaches it and only U kept, from both ends at once
   (one thread each) above `Assembler.TWO_ENDED_MIN` unknowns
-  (`sweep_kernels.band_sweep_solve`); without numba, assembly then `dgbsv`.
-* *Newton iteration*: time spent in the Newton loops (`newton_module._newton`)
+  (`linalg.band_sweep.band_sweep_solve`); without numba, assembly then `dgbsv`.
+* *Newton iteration*: time spent in the Newton loops (`skfem_reissner.solvers.newton._newton`)
   divided by the number of iterations: the parts above plus the residual
   checks, the right-hand side, the recovery of the element unknowns and the
   update, and the extra linearisation that confirms convergence at the end

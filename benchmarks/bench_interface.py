@@ -237,7 +237,7 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
           "the elimination reaches it and keeps only U, so no band storage is written "
           "and read back, and above "
           f"{Assembler.TWO_ENDED_MIN} unknowns it eliminates from both ends at once, one "
-          "thread each (`sweep_kernels.band_sweep_solve`): "
+          "thread each (`linalg.band_sweep.band_sweep_solve`): "
           f"{1e3 * bo['solve_s']:.1f} ms bonded against {1e3 * fr['solve_s']:.1f} ms free "
           f"(ratio {bo['solve_s'] / fr['solve_s']:.2f})."),
           ("* *Interface terms.* A point positioned by the element's interior kinematics "

@@ -15,7 +15,7 @@ also records ``resource.getrusage(RUSAGE_CHILDREN).ru_maxrss`` (the largest
 child so far). The child then times the Newton iteration with
 ``bench_beam.measure`` (numba kernel; kernels, band assembly, banded LU, and
 the whole in-loop iteration) and splits the banded LU into the factorisation
-and the triangular solves (the compiled LU of ``band_kernels.band_lu_solve``
+and the triangular solves (the compiled LU of ``linalg.band.band_lu_solve``
 that ``Assembler.solve`` uses).
 
 Case: ``rollup`` (default; straight cantilever rolled up into a full circle,
@@ -103,7 +103,7 @@ def child(case, n):
     ipiv = np.empty(nf, dtype=np.int64)
     none = np.zeros((0, nf))
 
-    tau = 0.1  # the default of band_kernels.band_lu_solve (Assembler.solve)
+    tau = 0.1  # the default of linalg.band.band_lu_solve (Assembler.solve)
 
     def factor():  # the compiled banded LU of Assembler.solve, without the solves
         work[...] = ab
@@ -167,7 +167,7 @@ def markdown(report):
          f"{report.get('mem_total_gib', 0):.1f} GiB memory; numba "
          f"{info.get('numba')} ({info.get('numba_threads')} threads)."), "",
          "## Time per Newton iteration", "",
-         ("*Newton iteration*: time in the Newton loops (`solver._newton`) over the "
+         ("*Newton iteration*: time in the Newton loops (`skfem_reissner.solvers.newton._newton`) over the "
          "iterations; *solve() wall*: the whole `sr.solve` (set-up included) over the "
          "iterations; the parts are medians on the converged state (`bench_beam.measure`): "
          "*kernel* (element equations + condensation), *assembly* (band storage), "

@@ -416,7 +416,7 @@ class DiscreteSystem:
     def element_system(self, state: State, lam: float, rate: bool = False):
         """Residual and condensed element system ``(g, K, f, X)`` at a state.
 
-        One fused compiled pass (the loop of :func:`element_kernels.element_system`),
+        One fused compiled pass (the loop of :func:`skfem_reissner.beam.element.element_system`),
         the distributed loads included, on arrays laid out once per model
         (:attr:`_kernel_arrays`); the state's end values and the locked
         elements (:func:`~skfem_reissner.beam.geometry.closure_rank_loss`) are
@@ -440,7 +440,7 @@ class DiscreteSystem:
         tail = (*bufs[:4], *ka["tables"], ka["global"], *ka["loads"], float(lam), rate, fr, Z)
         nthreads = _jit.numba.get_num_threads() if n >= 256 else 1
         try:
-            if nthreads > 1:  # chunks on the package's threads, as element_kernels.element_system
+            if nthreads > 1:  # chunks on the package's threads, as skfem_reissner.beam.element.element_system
                 _parallel.run_chunks(element_kernels._element_loop, n, nthreads, *head, *tail)
             else:
                 element_kernels._element_loop(*head, *tail, 0, n)

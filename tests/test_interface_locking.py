@@ -318,10 +318,12 @@ def _bonded_pair(n_top, n_bottom):
 
 
 @pytest.mark.parametrize(("n_top", "n_bottom", "face"),
-                         [(8, 8, True), (16, 8, False), (8, 16, False), (8, 12, False)])
-def test_layers_whose_nodes_do_not_face_each_other_are_named(n_top, n_bottom, face):
-    # a stiff bond between such meshes locks (docs/index.md, "Meshes of bonded
-    # layers"): the interface says so when it is compiled
+                         [(8, 8, True), (16, 8, False), (8, 16, True), (8, 12, False),
+                          (12, 8, False)])
+def test_nodes_of_layer_a_inside_elements_of_layer_b_are_named(n_top, n_bottom, face):
+    # a stiff bond locks where a node of A (top) faces the inside of an element
+    # of B (docs/index.md, "Meshes of bonded layers"): the interface says so
+    # when it is compiled; B refining A (8 against 16) is free of locking
     import warnings
 
     from skfem_reissner.solvers.system import DiscreteSystem
@@ -330,7 +332,48 @@ def test_layers_whose_nodes_do_not_face_each_other_are_named(n_top, n_bottom, fa
         warnings.simplefilter("always")
         comp = DiscreteSystem(_bonded_pair(n_top, n_bottom))
     assert comp.interfaces[0].meshes_face is face
-    said = [str(w.message) for w in caught if "do not face each other" in str(w.message)]
+    said = [str(w.message) for w in caught if "face the inside of" in str(w.message)]
     assert len(said) == (0 if face else 1)
     if not face:
-        assert "beam 'top'" in said[0] and "beam 'bottom'" in said[0]
+        assert "A, beam 'top'" in said[0] and "B, beam 'bottom'" in said[0]
+        assert "pass the coarser layer as A" in said[0]
+
+
+def _slip_error(n_a, n_b, k_ratio=1e6, a_on_top=True):
+    """Newmark's slip case (layers stacked in z) with n_a elements on layer A
+    and n_b on layer B: midspan deflection / Newmark - 1."""
+    EA_, EI_, span, q_load = 1e4, 1.0, 1.0, 1e-6
+    h = np.sqrt(12 * EI_ / EA_)
+    sec = sr.Section(EA_, BIG, BIG, 1.0, EI_, EI_)
+    n_top, n_bot = (n_a, n_b) if a_on_top else (n_b, n_a)
+    top = sr.Beam(sr.line_mesh([0, 0, h / 2], [span, 0, h / 2], n_top), sec)
+    bot = sr.Beam(sr.line_mesh([0, 0, -h / 2], [span, 0, -h / 2], n_bot), sec)
+    model = sr.Model([top, bot])
+    model.fix(bot, "start", ["r^1", "r^2", "r^3", "theta^1"])
+    model.fix(bot, "end", ["r^2", "r^3"])
+    model.fix(top, "start", ["theta^1"])
+    K = k_ratio * EA_ / span**2
+    law = Linear([K, BIG, BIG])
+    if a_on_top:
+        model.interface(top, bot, law, offset_a=[0, 0, -h / 2], offset_b=[0, 0, h / 2])
+    else:
+        model.interface(bot, top, law, offset_a=[0, 0, h / 2], offset_b=[0, 0, -h / 2])
+    model.distributed_force(top, np.array([0, 0, -q_load]))
+    result = sr.solve(model)
+    assert result.converged
+    w = -result.displacements(bot)[2, n_bot // 2]
+    return w / newmark(K, q_load, span, EA_, EA_, EI_, EI_, h) - 1.0
+
+
+def test_the_coarser_layer_as_a_bonds_non_matching_meshes_without_locking():
+    # measured: matched 32/32 -7.5e-4; A 32 against B 64 (B refines A) -6.5e-4;
+    # A 64 against B 32 -0.14 (A's mid nodes tied to B's chords), whichever
+    # beam is on top
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        matched = _slip_error(32, 32)
+        for a_on_top in (True, False):
+            assert abs(_slip_error(32, 64, a_on_top=a_on_top)) < 1.5 * abs(matched)
+            assert _slip_error(64, 32, a_on_top=a_on_top) < -0.1

@@ -263,12 +263,17 @@ def _initial_points(geometry: ElementGeometry, beam, elems, xi, offset, p0, q0):
         jacobian=False)
 
 
-def _meshes_face(spec, geom_a, elems_a: np.ndarray, elems_b: np.ndarray) -> bool:
-    """Whether the nodes of layers A and B face each other where they are bonded.
+def _meshes_face(spec, geom_a, elems_a: np.ndarray) -> bool:
+    """Whether every node of layer A faces a node of layer B where they are bonded.
 
     The ends of the bonded elements of A (at A's offset) are projected on B
-    (at B's offset): they must land on nodes of B, and the elements of B
-    that A's bond points reach must have both their nodes among those.
+    (at B's offset): they must land on nodes of B. B's mesh then contains
+    A's nodes there (it matches A's or refines it), and the bond is free of
+    locking: its points tie the end points of A's elements to points of B
+    that B's elements can follow. A node of A inside an element of B is tied
+    to B's interpolation between that element's ends, which a stiff bond
+    enforces against A's bending (measured in
+    ``tests/test_interface_locking.py``).
     """
     beam_a, beam_b = spec.beam_a, spec.beam_b
     ua = np.unique(elems_a)
@@ -276,14 +281,9 @@ def _meshes_face(spec, geom_a, elems_a: np.ndarray, elems_b: np.ndarray) -> bool
     xi = np.concatenate([np.zeros(ua.size), np.ones(ua.size)])
     p = _initial_points(geom_a, beam_a, ends, xi, spec.offset_a, beam_a.mesh.p,
                         beam_a.frames)["p"]
-    found, eb, xib, _ = _closest_points(beam_b, spec.offset_b, p, None)
+    found, _, xib, _ = _closest_points(beam_b, spec.offset_b, p, None)
     on_node = np.minimum(xib, 1.0 - xib) < 1e-6
-    if not (np.all(found) and np.all(on_node)):
-        return False
-    t = beam_b.mesh.t
-    landed = set(np.where(xib < 0.5, t[0, eb], t[1, eb]).tolist())
-    ub = np.unique(elems_b)
-    return all(int(t[0, e]) in landed and int(t[1, e]) in landed for e in ub)
+    return bool(np.all(found) and np.all(on_node))
 
 
 def _closest_points(beam, offset, targets, cutoff):
@@ -490,16 +490,16 @@ class CompiledInterface:
             self.elem_b = ob + eb[mask]
             self.xi_b = xib[mask]
             self.offset_b = np.broadcast_to(spec.offset_b, (self.npoints, 3)).copy()
-            self.meshes_face = _meshes_face(spec, geom_a, elems[mask], eb[mask])
+            self.meshes_face = _meshes_face(spec, geom_a, elems[mask])
             if not self.meshes_face:
                 warnings.warn(
-                    f"{label}: the nodes of {model._label(beam_a)} and "
-                    f"{model._label(spec.beam_b)} do not "
-                    "face each other in the bonded region; a bond much stiffer than the "
-                    "layers locks between such meshes (too stiff: the two-layer slip case "
-                    "with 64 elements against 32 is 29 % off); give the layers meshes whose "
-                    "nodes face each other there (docs/index.md, 'Meshes of bonded layers')",
-                    UserWarning, stacklevel=2)
+                    f"{label}: nodes of layer A, {model._label(beam_a)}, face the inside of "
+                    f"elements of layer B, {model._label(spec.beam_b)}, in the bonded region; "
+                    "a bond much stiffer than the layers locks there (the two-layer slip "
+                    "case with 64 elements on A against 32 on B is 14 % too stiff); give B "
+                    "a mesh that contains A's nodes there (the same, or a refinement of it), "
+                    "or pass the coarser layer as A (docs/index.md, 'Meshes of bonded "
+                    "layers')", UserWarning, stacklevel=2)
         if spec.frame not in ("global", "interface"):
             raise ValueError(f"frame must be 'global' or 'interface', got {spec.frame!r}")
         self.local = spec.frame == "interface"

@@ -21,7 +21,10 @@ load stretches the wall time far more than it.
 
 ``--against DIR`` runs the same pairs on another checkout of the package (its
 own script, ``PYTHONPATH=DIR``), alternating with this one, and reports this
-checkout's cold time over the other's.
+checkout's cold time over the other's; ``--without-helper`` does the same
+with this checkout without its compile helper (``SKFEM_REISSNER_PRECOMPILE=0``,
+see ``skfem_reissner/_precompile.py``). The processor time counts the helper
+process too.
 
 Writes ``benchmarks/results/cold_start.json`` (``--no-write``: print only).
 """
@@ -42,10 +45,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _run(script: Path, cache: Path, out: Path, source: Path = ROOT) -> tuple[float, float]:
+def _run(script: Path, cache: Path, out: Path, source: Path = ROOT,
+         extra: dict | None = None) -> tuple[float, float]:
     """Wall and processor time of one ``python script out`` with numba's cache
-    in ``cache``, the package taken from ``source``."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(source))
+    in ``cache``, the package taken from ``source`` (``extra``: more environment)."""
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(source), **(extra or {}))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t = time.perf_counter()
     proc = subprocess.run([sys.executable, str(script), str(out)], cwd=source, env=env,
@@ -58,14 +62,14 @@ def _run(script: Path, cache: Path, out: Path, source: Path = ROOT) -> tuple[flo
     return elapsed, cpu
 
 
-def pair(script: str, source: Path = ROOT) -> dict:
+def pair(script: str, source: Path = ROOT, extra: dict | None = None) -> dict:
     """One cold run and one warm run of ``script`` with a fresh, private cache."""
     with tempfile.TemporaryDirectory(dir=ROOT / "benchmarks") as tmp:
         cache, out = Path(tmp) / "numba-cache", Path(tmp) / "out"
         cache.mkdir()
         load = os.getloadavg()[0]
-        cold, cold_cpu = _run(source / script, cache, out, source)
-        warm, warm_cpu = _run(source / script, cache, out, source)
+        cold, cold_cpu = _run(source / script, cache, out, source, extra)
+        warm, warm_cpu = _run(source / script, cache, out, source, extra)
     return {"cold_s": cold, "warm_s": warm, "ratio": cold / warm, "cold_cpu_s": cold_cpu,
             "warm_cpu_s": warm_cpu, "load_average": load}
 
@@ -84,6 +88,9 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--no-write", action="store_true", help="print only")
     parser.add_argument("--against", type=Path, default=None,
                         help="another checkout to time alternately (before/after)")
+    parser.add_argument("--without-helper", action="store_true",
+                        help="time this checkout alternately without the compile helper "
+                        "(SKFEM_REISSNER_PRECOMPILE=0) instead of another checkout")
     args = parser.parse_args(argv)
     if args.repeat < 1:
         parser.error("--repeat must be at least 1")
@@ -94,6 +101,9 @@ def main(argv: list[str] | None = None) -> dict:
         if args.against:
             others.append(pair(args.script, args.against.resolve()))
             _say("other", i, others[-1])
+        elif args.without_helper:
+            others.append(pair(args.script, extra={"SKFEM_REISSNER_PRECOMPILE": "0"}))
+            _say("without helper", i, others[-1])
     med = statistics.median
     report = {
         "script": args.script,
@@ -108,12 +118,13 @@ def main(argv: list[str] | None = None) -> dict:
           f"{report['warm_s']:.1f} s, ratio {report['ratio']:.1f} (targets: at most 30 s and 6x)")
     if others:
         report["against"] = {
-            "source": str(args.against), "pairs": others,
+            "source": str(args.against) if args.against else "this, without the helper",
+            "pairs": others,
             "cold_over_other": med(p["cold_s"] / o["cold_s"] for p, o in zip(pairs, others)),
             "cold_cpu_over_other": med(p["cold_cpu_s"] / o["cold_cpu_s"]
                                        for p, o in zip(pairs, others)),
         }
-        print(f"cold over the other checkout's: wall {report['against']['cold_over_other']:.2f}"
+        print(f"cold over the other's: wall {report['against']['cold_over_other']:.2f}"
               f", cpu {report['against']['cold_cpu_over_other']:.2f}")
     if not args.no_write:
         path = ROOT / "benchmarks" / "results" / "cold_start.json"

@@ -21,7 +21,8 @@ class _CompileNotice(numba.core.event.Listener):
     """At the first compilation of a kernel of the package (numba's
     ``numba:compile`` event, which a cache hit does not raise): the notice of
     :func:`skfem_reissner.progress.announce_compilation`, unless that said it
-    already; and at the first of each module, its helpers of :func:`typed`."""
+    already, and the helper process of :mod:`skfem_reissner._precompile`; and
+    at the first of each module, its helpers of :func:`typed`."""
 
     def on_start(self, event) -> None:
         disp = event.data.get("dispatcher")
@@ -33,9 +34,11 @@ class _CompileNotice(numba.core.event.Listener):
             # no event first): it compiles for that caller's types, as numba
             # would; compiling the helpers now would recurse into it
             return
+        from . import _precompile
         from .progress import _compiling
 
         _compiling()
+        _precompile.start(func.__module__)  # once: the run's later kernels on a second core
         if func.__module__ not in _typed_started:
             _compile_typed(func.__module__)
 

@@ -14,7 +14,7 @@ PACKAGE = Path(sr.__file__).parent
 
 # Layers from the bottom up (docs/index.md, "Package layout"): a module may
 # import from its own layer and the layers below it.
-LAYER = {"_jit": 0, "_parallel": 0, "_threads": 0, "_checks": 0, "_modules": 0, "_moved": 0,
+LAYER = {"_jit": 0, "_precompile": 0, "_parallel": 0, "_threads": 0, "_checks": 0, "_modules": 0, "_moved": 0,
          "progress": 0, "math": 1, "mesh": 2, "linalg": 3, "beam": 4, "interface": 5,
          "model": 6, "solvers": 7, "post": 8, "scene": 9, "runs": 9, "testing": 9,
          "examples": 9, "apps": 10, "cli": 11, "__init__": 12, "__main__": 12}

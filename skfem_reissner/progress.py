@@ -57,7 +57,7 @@ __all__ = ["COMPILATION_NOTICE", "THROTTLE", "Progress", "announce_compilation",
 
 #: The line :func:`announce_compilation` prints, and stderr gets when the first
 #: kernel compiles in a process that was not told (numba's compile event).
-COMPILATION_NOTICE = "compiling the kernels (first run only, about a minute) ..."
+COMPILATION_NOTICE = "compiling the kernels (first run only, about half a minute) ..."
 
 #: Least time (seconds) between two plain progress lines of the same kind
 #: (steps, output files) unless ``verbose``.

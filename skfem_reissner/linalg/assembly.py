@@ -7,12 +7,12 @@ once (:class:`Assembler`) and every iteration only sums values into slots with
 
 * banded solves when the bandwidth of the free dofs is small (a chain of
   beam elements numbered along the chain has a half-bandwidth of 11), which
-  is several times faster than a general sparse LU on these problems: with
-  numba, :func:`~skfem_reissner.linalg.band_sweep.band_sweep_solve` sums each
+  is several times faster than a general sparse LU on these problems:
+  :func:`~skfem_reissner.linalg.band_sweep.band_sweep_solve` sums each
   element into a ring of band columns just before its LU (threshold
   partial pivoting) reaches it and keeps only U, from both ends at once on
-  two threads for large systems; without numba, LAPACK band storage
-  (:meth:`Assembler.band`) and ``dgbsv``;
+  two threads for large systems (:meth:`Assembler.band` forms the LAPACK
+  band storage, for checks);
 * CSR for SuperLU otherwise.
 """
 
@@ -23,7 +23,6 @@ import math
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.linalg import lapack
 
 from .. import _jit
 from . import band as band_kernels
@@ -241,7 +240,6 @@ class Assembler:
             order = np.argsort(first, kind="stable")
             self._schedule = (np.concatenate(sched_g)[order], np.concatenate(sched_e)[order],
                               first[order], np.concatenate(last)[order])
-            self._buffer = None  # band storage of the dgbsv path, reused
             self._work = {}  # arrays of the compiled band solve, reused
             self._reverse = None  # plan of the two-ended solve, on first use
             self._plan_kept = None  # (blocks, planned sweep) of _planned_sweep
@@ -403,8 +401,7 @@ class Assembler:
         more than one thread and there are at least :attr:`TWO_ENDED_MIN`
         free unknowns, else None."""
 
-        if not (self.nfree >= self.TWO_ENDED_MIN and _jit.available
-                and _jit.numba.get_num_threads() > 1):
+        if not (self.nfree >= self.TWO_ENDED_MIN and _jit.numba.get_num_threads() > 1):
             return None
         return self._two_ended_plan()
 
@@ -508,25 +505,16 @@ class Assembler:
             planned = self._planned_sweep(element_matrices)
             if planned is not None:
                 x, info = planned(rhs_free)
-            elif _jit.available:
+            else:
                 mats, factors = self._groups(element_matrices)
                 schedule, reverse, absorb = self._sweep_plan(factors)
                 x, info = sweep_kernels.band_sweep_solve(
                     schedule, self._locs, mats, k, self.nfree, rhs_free, factors=factors,
                     reverse=reverse, work=self._work, absorb=absorb)
-            else:
-                # the band storage is reused across calls (no fresh pages for
-                # every Newton iteration); dgbsv overwrites it with the factors
-                if self._buffer is None:
-                    self._buffer = np.empty(self._nslots + 1)
-                ab = self._band_into(element_matrices, self._buffer)
-                _, _, x, info = lapack.dgbsv(
-                    k, k, ab, rhs_free, overwrite_ab=True, overwrite_b=False
-                )
             if info > 0:
                 raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
             if info < 0:  # pragma: no cover - argument error
-                raise ValueError(f"dgbsv argument {-info} invalid")
+                raise ValueError(f"band sweep argument {-info} invalid")
             # the sum is finite when every entry is (the full test only otherwise)
             if not math.isfinite(float(x.sum())) and not np.all(np.isfinite(x)):
                 raise SingularMatrixError("non-finite solution")

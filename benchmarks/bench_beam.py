@@ -250,10 +250,12 @@ def speedups(rows):
 
 
 def targets(rows):
-    """The issue's targets at 1e4 and 1e5 elements, per case and kernel."""
+    """The targets at 1e4 and 1e5 elements, per case and kernel: the first
+    one's (5 µs per element, kernel and assembly no slower than the solve)
+    and the compiled iteration's (1.5 µs per element)."""
     head = ("| case | elements | kernel | Newton iteration <= 5 µs/element | "
-            "kernel + assembly <= solve |")
-    lines = [head, "|---|---|---|---|---|"]
+            "kernel + assembly <= solve | Newton iteration <= 1.5 µs/element |")
+    lines = [head, "|---|---|---|---|---|---|"]
     for r in rows:
         n = r["nelems"]
         if n < 10000:
@@ -262,11 +264,15 @@ def targets(rows):
         ratio = (r["kernel_s"] + r["assembly_s"]) / r["solve_s"]
         lines.append(f"| {r['case']} | {n:g} | {r['kernel']} | "
                      f"{'met' if total <= 5.0 else 'not met'} ({total:.2f}) | "
-                     f"{'met' if ratio <= 1.0 else 'not met'} ({ratio:.2f}) |")
+                     f"{'met' if ratio <= 1.0 else 'not met'} ({ratio:.2f}) | "
+                     f"{'met' if total <= 1.5 else 'not met'} ({total:.2f}) |")
     return "\n".join(lines)
 
 
 def write_markdown(path, info, rows):
+    speedup_text = ("" if not any(r["kernel"] == "numpy" for r in rows) else
+                    "\nSpeed-up of the compiled kernel over numpy (same iterations, same tip):"
+                    f"\n\n{speedups(rows)}\n")
     text = f"""# Performance
 
 Time per Newton iteration of `sr.solve`, in µs per element, measured by
@@ -282,27 +288,25 @@ Columns:
 
 * *it/step*: Newton iterations per load step (rollup: 1 step, bend45: 4 steps).
 * *kernel*: element equations and static condensation, `(g, K, f, X)` per
-  element: `element_equations` + `condense` (numpy) or the fused compiled
-  loop of `skfem_reissner.beam.element` (numba).
+  element: the fused compiled loop of `skfem_reissner.beam.element` (numba,
+  the only element kernel; its numpy oracle lives in `tests/numpy_beam.py`).
 * *assembly*: the element matrices summed into LAPACK band storage
   (one compiled sweep along the band, `Assembler.band`).
 * *solve*: the banded LU with threshold partial pivoting of the assembled
-  system and its triangular solves (`linalg.band.band_lu_solve`, compiled;
-  `dgbsv` without numba).
-* *Assembler.solve*: what the solver does instead with numba: assembly and
+  system and its triangular solves (`linalg.band.band_lu_solve`, compiled).
+* *Assembler.solve*: what the solver does instead: assembly and
   solve in one sweep, each element summed into a ring of band columns just
   before the elimination reaches it and only U kept, from both ends at once
   (one thread each) above `Assembler.TWO_ENDED_MIN` unknowns
-  (`linalg.band_sweep.band_sweep_solve`); without numba, assembly then `dgbsv`.
+  (`linalg.band_sweep.band_sweep_solve`).
 * *Newton iteration*: time spent in the Newton loops (`skfem_reissner.solvers.newton._newton`)
   divided by the number of iterations: the parts above plus the residual
   checks, the right-hand side, the recovery of the element unknowns and the
   update, and the extra linearisation that confirms convergence at the end
   of each step.
 * *solve() wall / it*: wall time of the whole `sr.solve` per iteration; it
-  also holds the set-up (model compilation, the initial linearisation with
-  the numpy kernel and the mechanism check), which weighs most when there
-  are few iterations.
+  also holds the set-up (the discrete system of the model, the mechanism
+  check), which weighs most when there are few iterations.
 
 Each part is the median of several runs on the converged state, in one
 process; the Newton columns are medians of one to three complete solves.
@@ -312,20 +316,17 @@ means another process shared the cores, which slows the two-thread numba
 kernel most (the numbers are then upper bounds).
 
 The *Newton iteration* column minus kernel, assembly and solve is the rest
-of the iteration in `newton.py`: residual scales and convergence checks,
+of the iteration in `skfem_reissner.solvers`: residual scales and convergence checks,
 right-hand side, recovery of the element increments, state update, and the
 allocation of the large per-iteration arrays (element matrices and band
 storage, page faults at 1e5 elements). The in-loop kernel and assembly times
 are therefore somewhat higher than the isolated medians above.
 
 {table(rows)}
-
-Speed-up of the compiled kernel over numpy (same iterations, same tip):
-
-{speedups(rows)}
-
+{speedup_text}
 Targets (per Newton iteration at 1e4 and 1e5 elements): at most 5 µs per
-element in total, and kernel + assembly no slower than the linear solve:
+element in total, and kernel + assembly no slower than the linear solve;
+for the compiled Newton iteration, at most 1.5 µs per element:
 
 {targets(rows)}
 """

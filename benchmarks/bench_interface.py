@@ -265,10 +265,10 @@ def write_section(path: Path, rows, shear, loadavg) -> None:
            f"({1e3 * big['free_s']:.0f} ms), the element kernel and the solve take "
            f"{1e3 * (fr['element_s'] + fr['solve_s']):.0f} ms; the other "
            f"{1e3 * shared:.0f} ms (the right-hand side, the recovery of the element "
-           "unknowns and the update of the state, in numpy) are the same in both cases. "
-           "Were that part compiled too, the same added time would give a ratio of "
-           f"{(big['bonded_s'] - shared) / (big['free_s'] - shared):.2f}: the target is "
-           "met with the free iteration as it is, not with a faster one."),
+           "unknowns and the update of the state, compiled passes) are the same in both "
+           "cases. Without that part the same added time would give a ratio of "
+           f"{(big['bonded_s'] - shared) / (big['free_s'] - shared):.2f}: the faster the "
+           "free iteration, the harder the target."),
           ""]
     text = path.read_text() if path.exists() else "# Performance\n"
     rest = ""

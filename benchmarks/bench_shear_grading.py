@@ -114,8 +114,18 @@ def main(argv: list[str] | None = None) -> dict:
         lx, ux = meshes(graded[1], graded[2], f)
         sequence.append({"factor": f, "elements_per_beam": len(lx) - 1,
                          "relative_error": peak(lx, ux) / reference - 1.0})
+    # the shares of the three parts at 0.5 mm (second order: a part refined to
+    # 0.125 mm keeps 1/16 of its share, to 0.25 mm 1/4), least squares over
+    # the rows that refine one part at a time
+    by = {r["mesh"]: r["relative_error"] for r in rows}
+    a_rows = [[1, 1, 1], [1 / 16, 1, 1], [1, 1 / 4, 1], [1, 1, 1 / 4]]
+    b_rows = [by[CASES[0][0]], by[CASES[1][0]], by[CASES[4][0]], by[CASES[6][0]]]
+    shares = np.linalg.lstsq(np.array(a_rows), np.array(b_rows), rcond=None)[0]
     report = {"reference_peak_N": reference, "uniform_0.25_0.125_N": fine, "rows": rows,
-              "graded_refined": sequence, "seconds": time.perf_counter() - t0}
+              "graded_refined": sequence,
+              "shares_at_0.5mm": dict(zip(("end_zones", "interior", "free_parts"),
+                                          map(float, shares))),
+              "seconds": time.perf_counter() - t0}
     lines = ["| mesh (both layers) | elements per beam | peak force error |", "|---|---|---|"]
     lines += [f"| {r['mesh']} | {r['elements_per_beam']} | {r['relative_error']:+.2e} |"
               for r in rows]
@@ -124,6 +134,8 @@ def main(argv: list[str] | None = None) -> dict:
     lines += [f"| {s['factor']} | {s['elements_per_beam']} | {s['relative_error']:+.2e} |"
               for s in sequence]
     print(f"reference {reference:.4f} N (Richardson of the uniform 0.25 and 0.125 mm meshes)")
+    print("shares of the peak force error at 0.5 mm: end zones {end_zones:+.2e}, interior "
+          "{interior:+.2e}, free parts {free_parts:+.2e}".format(**report["shares_at_0.5mm"]))
     print("\n".join(lines))
     if not args.no_write:
         path = ROOT / "benchmarks" / "results" / "shear_grading.json"

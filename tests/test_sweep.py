@@ -96,23 +96,26 @@ def client():
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         cluster = local_cluster(2)
         c = Client(cluster)
-    # one numba thread per worker, set before the worker imported numba; no profiler
+    # one numba thread per worker, set before the worker imported numba; no profiler;
+    # no compile helper (the workers use every core)
     assert {c.submit(numba_threads, pure=False, workers=[w]).result()
-            for w in c.scheduler_info()["workers"]} == {(1, False)}
+            for w in c.scheduler_info()["workers"]} == {(1, False, False)}
     yield c
     c.close()
     cluster.close()
 
 
 def numba_threads():
-    """numba's threads in a run on a worker, and whether the worker profiles."""
+    """numba's threads in a run on a worker, whether the worker profiles, and whether
+    a first compilation there would start the compile helper."""
     import dask
     import numba
 
+    from skfem_reissner import _precompile
     from skfem_reissner.apps.study import evaluate_on_one_thread
 
     row = evaluate_on_one_thread(lambda: {"n": numba.get_num_threads()}, {}).row
-    return row["n"], dask.config.get("distributed.worker.profile.enabled")
+    return row["n"], dask.config.get("distributed.worker.profile.enabled"), _precompile.enabled()
 
 
 def records(table):

@@ -61,7 +61,11 @@ log = logging.getLogger(__name__)
 #: Environment of the worker processes of the cluster that :func:`sweep` starts.
 #: (numba's threads are limited per run, :func:`~skfem_reissner.apps.study.evaluate_on_one_thread`:
 #: a NUMBA_NUM_THREADS set here would reach numba's configuration in this process too)
-WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+#: The environment of the worker processes: one thread each, and no compile
+#: helper (skfem_reissner/_precompile.py: the workers, one per core, use every
+#: core already).
+WORKER_ENV = {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+              "SKFEM_REISSNER_PRECOMPILE": "0"}
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 SUMMARY_PNG = "summary.png"
@@ -410,7 +414,7 @@ def local_cluster(workers: int | None = None, **options: Any) -> Any:
     """A ``LocalCluster`` for studies: one single-threaded process per core.
 
     The worker processes get :data:`WORKER_ENV` (one numba, OpenMP, MKL
-    and OpenBLAS thread each) through dask's
+    and OpenBLAS thread each, and no compile helper) through dask's
     ``distributed.nanny.pre-spawn-environ``, so that it is set before the
     process imports anything (a worker process imports the main module of
     the program that started it, and numba reads its thread count when it

@@ -82,7 +82,8 @@ def plan_for(module: str) -> str:
 
 
 def enabled() -> bool:
-    """Whether a helper may start: not turned off, two cores, numba's own cache.
+    """Whether a helper may start: not turned off, two cores, numba's own cache,
+    a Python executable to start it with.
 
     Examples
     --------
@@ -100,7 +101,7 @@ def enabled() -> bool:
     if os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES") or os.environ.get("NUMBA_DISABLE_JIT",
                                                                        "0") not in ("", "0"):
         return False
-    return not getattr(sys, "frozen", False)
+    return bool(sys.executable) and not getattr(sys, "frozen", False)
 
 
 def load_record(path: Path = RECORD) -> dict:

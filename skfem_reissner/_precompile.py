@@ -178,12 +178,15 @@ def launch(keys: list[tuple[str, str]]) -> Helper:
 
     env.pop("NUMBA_CACHE_DIR", None)
     if numba.config.CACHE_DIR:
-        env["NUMBA_CACHE_DIR"] = numba.config.CACHE_DIR
+        env["NUMBA_CACHE_DIR"] = os.path.abspath(numba.config.CACHE_DIR)
+    # started in the folder that holds this package, so that ``-m`` imports this
+    # copy of it (the one whose kernels this run loads), not another one
+    home = str(Path(__file__).resolve().parent.parent)
     process = subprocess.Popen(
         [sys.executable, "-m", "skfem_reissner._precompile",
          *(f"{module}:{name}" for module, name in keys)],
         stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
-        text=True, env=env)
+        text=True, env=env, cwd=home)
     helper = Helper(process)
     atexit.register(helper.stop)
     return helper

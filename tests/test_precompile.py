@@ -124,3 +124,15 @@ def test_an_unreadable_record_means_no_helper(tmp_path):
                                               ("skfem_reissner.beam.element", "beams")])
 def test_the_plan_follows_the_first_kernel(module, plan):
     assert pc.plan_for(module) == plan
+
+
+def test_a_launched_helper_imports_this_copy_and_reports(tmp_path, monkeypatch):
+    # started from another folder: the helper still finds this package (it runs
+    # in the folder that holds it) and reports the kernel done
+    monkeypatch.chdir(tmp_path)
+    key = ("skfem_reissner.solvers.passes", "_scatter_rows")
+    helper = pc.launch([key])
+    try:
+        assert helper.wait(key, limit=300)
+    finally:
+        helper.stop()

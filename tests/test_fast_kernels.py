@@ -533,3 +533,32 @@ def test_add_at_sums_repeated_indices_like_numpy():
         band_kernels.add_at(np.zeros(3), np.array([[0, 3]]), np.ones((1, 2)))
     with pytest.raises(ValueError, match="shapes"):
         band_kernels.add_at(np.zeros(3), np.array([[0, 1]]), np.ones((2, 1)))
+
+
+def test_two_gauss_points_integrate_a_distributed_load_to_far_below_the_element_error(
+        monkeypatch):
+    # a quarter arc (radius 1) clamped at one end under a dead uniform force and
+    # moment: the tip with the load's two Gauss points per element and with three
+    # differ by far less than either's discretisation error (measured: 5.3e-2
+    # and 5.35e-2 on 2 elements, the same to 3 digits from 4 elements on)
+    from skfem_reissner.solvers import system
+
+    def tip(n):
+        beam = sr.Beam(sr.arc_mesh(1.0, np.pi / 2, n), sr.Section(1e4, 1e4, 1e4, 1.0, 1.0, 1.0))
+        model = sr.Model([beam])
+        model.clamp(beam, "start")
+        model.distributed_force(beam, [0.0, 0.0, -2.0])
+        model.distributed_moment(beam, [0.1, 0.0, 0.0])
+        result = sr.solve(model, steps=4)
+        assert result.converged
+        return result.positions(beam)[:, -1]
+
+    assert system.DISTRIBUTED_LOAD_POINTS == 2
+    reference = tip(512)
+    for n in (4, 8):
+        two = tip(n)
+        monkeypatch.setattr(system, "DISTRIBUTED_LOAD_POINTS", 3)
+        three = tip(n)
+        monkeypatch.setattr(system, "DISTRIBUTED_LOAD_POINTS", 2)
+        error = np.linalg.norm(three - reference)
+        assert np.linalg.norm(two - three) < 0.01 * error, (n, two, three, error)

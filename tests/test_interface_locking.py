@@ -366,9 +366,9 @@ def _slip_error(n_a, n_b, k_ratio=1e6, a_on_top=True):
 
 
 def test_the_coarser_layer_as_a_bonds_non_matching_meshes_without_locking():
-    # measured: matched 32/32 -7.5e-4; A 32 against B 64 (B refines A) -6.5e-4;
-    # A 64 against B 32 -0.14 (A's mid nodes tied to B's chords), whichever
-    # beam is on top
+    # measured: matched 32/32 -7.7e-4; A 32 against B 64 (B refines A) -6.8e-4
+    # (A on top) and -7.3e-4 (A below); A 64 against B 32 -0.135 (A's mid nodes
+    # tied to B's chords), whichever beam is on top
     import warnings
 
     with warnings.catch_warnings():

@@ -496,7 +496,7 @@ class CompiledInterface:
                     f"{label}: nodes of layer A, {model._label(beam_a)}, face the inside of "
                     f"elements of layer B, {model._label(spec.beam_b)}, in the bonded region; "
                     "a bond much stiffer than the layers locks there (the two-layer slip "
-                    "case with 64 elements on A against 32 on B is 14 % too stiff); give B "
+                    "case with 64 elements on A against 32 on B is 13.5 % too stiff); give B "
                     "a mesh that contains A's nodes there (the same, or a refinement of it), "
                     "or pass the coarser layer as A (docs/index.md, 'Meshes of bonded "
                     "layers')", UserWarning, stacklevel=2)

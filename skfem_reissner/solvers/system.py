@@ -27,6 +27,12 @@ class MechanismError(RuntimeError):
     """The supports leave rigid-body modes free."""
 
 
+#: Gauss points per element of a distributed load: its virtual work along the
+#: element's arc (a smooth function of the position along it) is integrated
+#: to O((L |Omega|)^4) relative, far below the element's own O(h^2) error.
+DISTRIBUTED_LOAD_POINTS = 2
+
+
 class DiscreteSystem:
     """The discrete system of a model: the arrays the Newton loop works on.
 
@@ -132,7 +138,7 @@ class DiscreteSystem:
         )
         # distributed loads -> quadrature points
         pts_e, pts_xi, pts_w, pts_f, pts_m = [], [], [], [], []
-        xg, wg = _GAUSS[3]
+        xg, wg = _GAUSS[DISTRIBUTED_LOAD_POINTS]
         for dl in model.distributed_loads:
             ge = model.element_slice(dl.beam).start + dl.elements
             Le = self.geometry.length[ge]

@@ -17,6 +17,7 @@ __all__ = ["available", "typed"]
 #: compiled kernels are always there.
 available = True
 
+
 class _CompileNotice(numba.core.event.Listener):
     """At the first compilation of a kernel of the package (numba's
     ``numba:compile`` event, which a cache hit does not raise): the notice of

@@ -128,6 +128,7 @@ class Helper:
     def __init__(self, process: subprocess.Popen) -> None:
         self.process = process
         self.done: set[tuple[str, str]] = set()
+        self.abandoned = False  # a wait ran out: no more waiting for this helper
         self._changed = threading.Condition()
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
@@ -149,12 +150,13 @@ class Helper:
 
     def wait(self, key: tuple[str, str], limit: float = WAIT_LIMIT) -> bool:
         """Wait until the helper reports ``key`` done (True) or ends, or
-        ``limit`` seconds have passed (False)."""
+        ``limit`` seconds have passed (False; later waits then return at once)."""
         end = time.monotonic() + limit
         with self._changed:
-            while key not in self.done and self.alive():
+            while key not in self.done and self.alive() and not self.abandoned:
                 left = end - time.monotonic()
                 if left <= 0:
+                    self.abandoned = True
                     return False
                 self._changed.wait(min(left, 0.5))
             return key in self.done

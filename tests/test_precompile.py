@@ -77,6 +77,10 @@ def test_waiting_is_bounded():
         t0 = time.perf_counter()
         assert not helper.wait(("a", "b"), limit=0.2)
         assert time.perf_counter() - t0 < 5
+        # one wait that ran out is enough: the next ones do not wait
+        t0 = time.perf_counter()
+        assert not helper.wait(("c", "d"), limit=10)
+        assert time.perf_counter() - t0 < 1
     finally:
         helper.stop()
     assert helper.process.poll() is not None

@@ -50,20 +50,11 @@ def nodes(parts: list[tuple[float, float, float]], factor: int = 1) -> np.ndarra
 def peak(lower_x: np.ndarray, upper_x: np.ndarray) -> float:
     """The located peak force of the shear test on these meshes (a path to just
     past the peak)."""
-    sec = sr.Section.rectangle(width=P.width, height=P.thickness, E=P.E, nu=P.nu)
+    def mesh(x, z):
+        return sr.polyline_mesh(np.stack([x, np.zeros_like(x), np.full_like(x, z)], axis=1))
 
-    def layer(x, z, name):
-        points = np.stack([x, np.zeros_like(x), np.full_like(x, z)], axis=1)
-        return sr.Beam(sr.polyline_mesh(points), sec, name=name)
-
-    lower, upper = layer(lower_x, 0.0, "lower"), layer(upper_x, P.thickness, "upper")
-    model = sr.Model([lower, upper])
-    model.clamp(lower, "start")
-    model.prescribe(upper, "end", displacement=[P.pull, 0.0, 0.0], rotation=[0.0, 0.0, 0.0])
-    h = P.thickness / 2
-    model.interface(lower, upper, sr.laws.TanhAdhesive(P.k, P.d0, P.w), offset_a=[0, 0, h],
-                    offset_b=[0, 0, -h], region=(X0, L), cutoff=0.1 * P.thickness,
-                    order=P.order)
+    model, lower, upper = st.build_shear_test(P, meshes=(mesh(lower_x, 0.0),
+                                                         mesh(upper_x, P.thickness)))
     with warnings.catch_warnings():
         warnings.simplefilter("error", UserWarning)  # the nodes must face each other
         result = st._path(P, model, None, st._PastThePeak())

@@ -181,3 +181,24 @@ def test_work_equals_stored_energy_along_the_path():
     steps = len(fine.imposed) / len(coarse.imposed)
     assert err_fine < 1e-5
     assert np.log(err_coarse / err_fine) / np.log(steps) > 3.0
+
+
+def test_the_shear_test_takes_graded_meshes_and_refuses_misplaced_ones():
+    from skfem_reissner import _checks
+
+    p = ShearTest(nelems=8)
+    x0 = p.length - p.overlap
+
+    def mesh(x, z):
+        return sr.polyline_mesh(np.stack([x, np.zeros_like(x), np.full_like(x, z)], axis=1))
+
+    lower_x = np.r_[np.linspace(0.0, x0, 5), np.linspace(x0, p.length, 9)[1:]]
+    upper_x = np.r_[np.linspace(x0, p.length, 9), np.linspace(p.length, x0 + p.length, 5)[1:]]
+    model, lower, upper = build_shear_test(p, meshes=(mesh(lower_x, 0.0),
+                                                      mesh(upper_x, p.thickness)))
+    assert (lower.nelems, upper.nelems) == (12, 12)
+    assert model.interfaces[0].beam_a is lower
+    with pytest.raises(_checks.InputError, match="the upper beam's mesh runs from"):
+        build_shear_test(p, meshes=(mesh(lower_x, 0.0), mesh(upper_x, 0.0)))
+    with pytest.raises(_checks.InputError, match="must be a pair"):
+        build_shear_test(p, meshes=mesh(lower_x, 0.0))

@@ -252,8 +252,19 @@ class ShearTestResult:
                    for loc in self.located)
 
 
-def build_shear_test(p: ShearTest) -> tuple[Model, Beam, Beam]:
+def build_shear_test(p: ShearTest, meshes=None) -> tuple[Model, Beam, Beam]:
     """The model of the shear test.
+
+    Parameters
+    ----------
+    p : ShearTest
+        The test's parameters.
+    meshes : tuple of two skfem.MeshLine1, optional
+        Meshes of the lower and the upper beam instead of the uniform ones of
+        ``p.nelems`` elements (graded meshes, say): each must run along its
+        beam, the lower from ``(0, 0, 0)`` to ``(length, 0, 0)``, the upper
+        from ``(x0, 0, thickness)`` to ``(x0 + length, 0, thickness)``,
+        ``x0 = length - overlap``.
 
     Examples
     --------
@@ -263,10 +274,23 @@ def build_shear_test(p: ShearTest) -> tuple[Model, Beam, Beam]:
     """
     sec = Section.rectangle(width=p.width, height=p.thickness, E=p.E, nu=p.nu)
     n = int(p.nelems)
-    lower = Beam(line_mesh([0.0, 0.0, 0.0], [p.length, 0.0, 0.0], n), sec, name="lower")
     x0 = p.length - p.overlap
-    upper = Beam(line_mesh([x0, 0.0, p.thickness], [x0 + p.length, 0.0, p.thickness], n), sec,
-                 name="upper")
+    ends = (([0.0, 0.0, 0.0], [p.length, 0.0, 0.0]),
+            ([x0, 0.0, p.thickness], [x0 + p.length, 0.0, p.thickness]))
+    if meshes is None:
+        meshes = tuple(line_mesh(a, b, n) for a, b in ends)
+    elif not (isinstance(meshes, (tuple, list)) and len(meshes) == 2):
+        raise _checks.InputError("build_shear_test: meshes must be a pair (lower, upper) of "
+                                 f"line meshes, got {type(meshes).__name__}")
+    for name, mesh, (a, b) in zip(("lower", "upper"), meshes, ends):
+        p0, p1 = np.asarray(mesh.p)[:, 0], np.asarray(mesh.p)[:, -1]
+        if not (np.allclose(p0, a, atol=1e-9 * p.length)
+                and np.allclose(p1, b, atol=1e-9 * p.length)):
+            raise _checks.InputError(
+                f"build_shear_test: meshes: the {name} beam's mesh runs from {p0.tolist()} to "
+                f"{p1.tolist()}; the shear test needs {a} to {b}")
+    lower = Beam(meshes[0], sec, name="lower")
+    upper = Beam(meshes[1], sec, name="upper")
     model = Model([lower, upper])
     model.clamp(lower, "start")
     model.prescribe(upper, "end", displacement=[p.pull, 0.0, 0.0], rotation=[0.0, 0.0, 0.0])

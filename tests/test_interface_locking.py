@@ -195,26 +195,33 @@ def newmark(K, q, span, EA1, EA2, EI1, EI2_, r):
             + (EIinf - EI0) / EIinf * q / (EI0 * alpha**4) * bracket)
 
 
-def _newmark(n, k_ratio, angle, q_load=1e-6):
+def _newmark(n, k_ratio, angle, q_load=1e-6, n_b=None, a_on_top=True):
     """Midspan deflection / Newmark - 1; the layers stacked in z turned by
-    ``angle`` about their axis (y for pi/2)."""
+    ``angle`` about their axis (y for pi/2); ``n`` elements on layer A (the
+    top one, or with ``a_on_top=False`` the bottom one), ``n_b`` (default
+    ``n``) on layer B."""
     EA_, EI_, span = 1e4, 1.0, 1.0
     h = np.sqrt(12 * EI_ / EA_)
     sec = sr.Section(EA_, BIG, BIG, 1.0, EI_, EI_)
     q = rot.from_rotation_vector(np.array([angle, 0.0, 0.0]))
-    top = _layer((0, 0, h / 2), (span, 0, h / 2), n, sec, q)
-    bot = _layer((0, 0, -h / 2), (span, 0, -h / 2), n, sec, q)
+    n_b = n if n_b is None else n_b
+    n_top, n_bot = (n, n_b) if a_on_top else (n_b, n)
+    top = _layer((0, 0, h / 2), (span, 0, h / 2), n_top, sec, q)
+    bot = _layer((0, 0, -h / 2), (span, 0, -h / 2), n_bot, sec, q)
     model = sr.Model([top, bot])
     model.fix(bot, "start", ["r^1", "r^2", "r^3", "theta^1"])
     model.fix(bot, "end", ["r^2", "r^3"])
     model.fix(top, "start", ["theta^1"])
     K = k_ratio * EA_ / span**2
-    model.interface(top, bot, Linear([K, BIG, BIG]), offset_a=[0, 0, -h / 2],
-                    offset_b=[0, 0, h / 2])
+    law = Linear([K, BIG, BIG])
+    if a_on_top:
+        model.interface(top, bot, law, offset_a=[0, 0, -h / 2], offset_b=[0, 0, h / 2])
+    else:
+        model.interface(bot, top, law, offset_a=[0, 0, h / 2], offset_b=[0, 0, -h / 2])
     model.distributed_force(top, rot.rotate(q, np.array([0, 0, -q_load])))
     result = sr.solve(model)
     assert result.converged
-    w = -rot.rotate(rot.conjugate(q), result.displacements(bot)[:, n // 2])[2]
+    w = -rot.rotate(rot.conjugate(q), result.displacements(bot)[:, n_bot // 2])[2]
     return w / newmark(K, q_load, span, EA_, EA_, EI_, EI_, h) - 1.0
 
 
@@ -342,27 +349,7 @@ def test_nodes_of_layer_a_inside_elements_of_layer_b_are_named(n_top, n_bottom, 
 def _slip_error(n_a, n_b, k_ratio=1e6, a_on_top=True):
     """Newmark's slip case (layers stacked in z) with n_a elements on layer A
     and n_b on layer B: midspan deflection / Newmark - 1."""
-    EA_, EI_, span, q_load = 1e4, 1.0, 1.0, 1e-6
-    h = np.sqrt(12 * EI_ / EA_)
-    sec = sr.Section(EA_, BIG, BIG, 1.0, EI_, EI_)
-    n_top, n_bot = (n_a, n_b) if a_on_top else (n_b, n_a)
-    top = sr.Beam(sr.line_mesh([0, 0, h / 2], [span, 0, h / 2], n_top), sec)
-    bot = sr.Beam(sr.line_mesh([0, 0, -h / 2], [span, 0, -h / 2], n_bot), sec)
-    model = sr.Model([top, bot])
-    model.fix(bot, "start", ["r^1", "r^2", "r^3", "theta^1"])
-    model.fix(bot, "end", ["r^2", "r^3"])
-    model.fix(top, "start", ["theta^1"])
-    K = k_ratio * EA_ / span**2
-    law = Linear([K, BIG, BIG])
-    if a_on_top:
-        model.interface(top, bot, law, offset_a=[0, 0, -h / 2], offset_b=[0, 0, h / 2])
-    else:
-        model.interface(bot, top, law, offset_a=[0, 0, h / 2], offset_b=[0, 0, -h / 2])
-    model.distributed_force(top, np.array([0, 0, -q_load]))
-    result = sr.solve(model)
-    assert result.converged
-    w = -result.displacements(bot)[2, n_bot // 2]
-    return w / newmark(K, q_load, span, EA_, EA_, EI_, EI_, h) - 1.0
+    return _newmark(n_a, k_ratio, 0.0, n_b=n_b, a_on_top=a_on_top)
 
 
 def test_the_coarser_layer_as_a_bonds_non_matching_meshes_without_locking():

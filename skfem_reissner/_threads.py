@@ -32,7 +32,9 @@ def single_threaded_blas() -> Iterator[None]:
     """Limit BLAS to one thread inside the block (the previous limits come back after).
 
     The libraries are looked up once, on first use (all BLAS libraries that
-    numpy and scipy load are loaded by then); a limit costs about 0.1 ms.
+    numpy and scipy load are loaded by then); then each library's thread
+    count is read, set to one where it is not, and set back after the block
+    (a few microseconds: it runs around every solve).
 
     Examples
     --------
@@ -46,9 +48,15 @@ def single_threaded_blas() -> Iterator[None]:
     if _controller is None:
         from threadpoolctl import ThreadpoolController
 
-        _controller = ThreadpoolController()
-    with _controller.limit(limits=1, user_api="blas"):
+        _controller = ThreadpoolController().select(user_api="blas").lib_controllers
+    changed = [(lib, n) for lib in _controller if (n := lib.num_threads) != 1]
+    for lib, _ in changed:
+        lib.set_num_threads(1)
+    try:
         yield
+    finally:
+        for lib, n in changed:
+            lib.set_num_threads(n)
 
 
 def with_single_threaded_blas(func: F) -> F:

@@ -188,13 +188,18 @@ class Beam:
             raise type(err)(f"{context} {err}".replace(" items (", " nodes (")) from None
 
     def element_dofs(self) -> np.ndarray:
-        """Local dof numbers of each element, (nelems, 12), numbered by skfem."""
-        from skfem import Dofs
+        """Local dof numbers of each element, (nelems, 12), numbered by skfem
+        (made once per mesh; a copy is returned)."""
+        kept = getattr(self, "_element_dofs", None)
+        if kept is None or kept[0] is not self.mesh:
+            from skfem import Dofs
 
-        from .mesh.dofs import ElementLineBeamP1
+            from .mesh.dofs import ElementLineBeamP1
 
-        dofs = Dofs(self.mesh, ElementLineBeamP1())
-        return np.asarray(dofs.element_dofs.T, dtype=np.int64)
+            dofs = Dofs(self.mesh, ElementLineBeamP1())
+            kept = (self.mesh, np.asarray(dofs.element_dofs.T, dtype=np.int64))
+            self._element_dofs = kept
+        return kept[1].copy()
 
 
 def _warn_chord_only(mesh: MeshLine1, where: str) -> None:

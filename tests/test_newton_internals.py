@@ -223,3 +223,90 @@ def test_fused_iteration_only_where_it_applies():
     assert DiscreteSystem(follower)._fused is None
     _, large = _bend(256)
     assert DiscreteSystem(large)._fused is None
+
+
+def test_compiled_newton_loop_is_the_pass_by_pass_loop():
+    # the whole Newton loop of a load step in one compiled call
+    # (_FusedIteration.newton, passes._beam_newton) gives the iterates of the
+    # pass-by-pass loop to the bit: the same passes, tests and order
+    from skfem_reissner.solvers.newton import _newton
+
+    _, model = _bend(5)
+    model.distributed_force(model.beams[0], [0.0, 0.0, 1.0])
+    fused, general = DiscreteSystem(model), DiscreteSystem(model)
+    general.__dict__["_fused"] = None
+    settings = sr.NewtonSettings()
+    state, lam_from = fused.initial, 0.0
+    for lam in (0.4, 0.8, 1.0):
+        a = fused._fused.newton(state, lam, settings)
+        b = _newton(general, state, lam, settings, lam_from)
+        assert a is not None and a[2] and b[2]
+        assert a[1] == b[1] >= 2 and a[4] == b[4] and a[5] == b[5] == "converged"
+        assert np.array_equal(a[3], b[3])
+        for name in State.__dataclass_fields__:
+            assert np.array_equal(getattr(a[0], name), getattr(b[0], name))
+        state, lam_from = a[0], lam
+
+
+def test_compiled_newton_loop_hands_a_failed_step_back():
+    # a step the compiled loop does not converge (too few iterations, a NaN
+    # state) returns None; _newton then runs it pass by pass and words why
+    from skfem_reissner.solvers.newton import _newton
+
+    _, model = _bend(4)
+    comp = DiscreteSystem(model)
+    few = sr.NewtonSettings(max_iterations=2)
+    assert comp._fused.newton(comp.initial, 1.0, few) is None
+    out = _newton(comp, comp.initial, 1.0, few, 0.0)
+    assert not out[2] and out[5].startswith("no convergence in 2 iterations")
+    s = comp.initial
+    bad = State(s.positions.copy(), s.quaternions, s.strains, s.curvatures, s.forces,
+                s.moments)
+    bad.positions[1, 2] = np.nan
+    assert comp._fused.newton(bad, 0.5, sr.NewtonSettings()) is None
+    out = _newton(comp, bad, 0.5, sr.NewtonSettings(), 0.0)
+    assert not out[2] and "non-finite residual" in out[5]
+
+
+@pytest.mark.parametrize("where", [0, 6, 8, 9, 12, 13])
+def test_residual_test_propagates_nan_from_any_part(where):
+    # a NaN in any largest entry (scale or residual) makes the scaled
+    # residual NaN, whatever the order of the parts (no finite maximum that
+    # skipped it)
+    from skfem_reissner.solvers import passes
+
+    v = np.full(14, 1e-3)
+    v[where] = np.nan
+    parts = np.empty(6)
+    scaled, at_floor, _, _ = passes._residual_test(
+        v, 1.0, 0.0, 0.0, 1.0, 1e-10, 1e-10, 1e-10, 1e-10, 0.0, 1.0, 0.1, parts)
+    assert np.isnan(scaled) and not at_floor
+    v[where] = 1e-3
+    v[8] = 2e-3  # the element force rows: twice the nodal force rows
+    scaled, at_floor, _, worst = passes._residual_test(
+        v, 1.0, 0.0, 0.0, 1.0, 1e-10, 1e-10, 1e-10, 1e-10, 0.0, 1.0, 0.1, parts)
+    # force scale 1e-3 (the loads, reactions and end forces): the element force
+    # part is 2e-3 / (1e-10 * 1e-3), the largest, ahead of the nodal one (1e10)
+    assert worst == 2 and scaled == parts[2] == pytest.approx(2e10)
+    assert parts[0] == pytest.approx(1e10) and parts[4] == pytest.approx(1e7)
+    assert not at_floor  # far above the round-off of these magnitudes
+
+
+def test_a_clamp_on_every_beam_holds_every_rigid_mode():
+    # the mechanism check's shortcut (a node with all six dofs held on every
+    # beam) agrees with its rank test: the support rows then have full rank
+    from skfem_reissner.solvers.system import _mechanism_message, _rigid_modes
+
+    _, model = _bend(3)
+    other = sr.Beam(sr.line_mesh([0, 1, 0], [1, 1, 0], 2), BEND_SECTION)
+    model = sr.Model([model.beams[0], other])
+    model.clamp(model.beams[0], "start")
+    model.clamp(other, "end")
+    comp = DiscreteSystem(model)
+    C = _rigid_modes(model, comp)[0]
+    assert np.linalg.matrix_rank(C) == 12
+    assert _mechanism_message(model, comp) == ""
+    model2 = sr.Model([model.beams[0], other])
+    model2.clamp(model2.beams[0], "start")
+    model2.fix(other, "end", ["r^1", "r^2", "r^3", "theta^1", "theta^2"])
+    assert "rotation about axis" in _mechanism_message(model2, DiscreteSystem(model2))

@@ -206,13 +206,15 @@ class Assembler:
         nf = self.nfree
         # half-bandwidth from each element's extreme free dofs (no pair arrays)
         hb = 0
+        extremes = []  # per group: (largest, smallest free index) of each element
         for loc in locs:
-            if loc.size:
-                big = np.where(loc >= 0, loc, -1).max(axis=1)
-                small = np.where(loc >= 0, loc, np.iinfo(np.int64).max).min(axis=1)
-                ok = big >= 0
-                if np.any(ok):
-                    hb = max(hb, int(np.max(big[ok] - small[ok])))
+            big = np.where(loc >= 0, loc, -1).max(axis=1, initial=-1)
+            small = np.where(loc >= 0, loc, np.iinfo(np.int64).max).min(
+                axis=1, initial=np.iinfo(np.int64).max)
+            extremes.append((big, small))
+            ok = big >= 0
+            if ok.any():
+                hb = max(hb, int((big[ok] - small[ok]).max()))
         self.half_bandwidth = hb
         self.banded = self.half_bandwidth <= max_bandwidth
         if self.banded:
@@ -228,9 +230,7 @@ class Assembler:
             # column: one sweep along the band zeroes and sums it while the
             # columns at hand are in cache
             sched_g, sched_e, first, last = [], [], [], []
-            for g, loc in enumerate(locs):
-                big = np.where(loc >= 0, loc, -1).max(axis=1)
-                small = np.where(loc >= 0, loc, np.iinfo(np.int64).max).min(axis=1)
+            for g, (big, small) in enumerate(extremes):
                 ok = np.flatnonzero(big >= 0)
                 sched_g.append(np.full(ok.size, g, dtype=np.int64))
                 sched_e.append(ok)
@@ -275,17 +275,19 @@ class Assembler:
         from scipy.sparse.csgraph import reverse_cuthill_mckee
 
         nnodes = -(-ndofs // 6)
+        natural = np.flatnonzero(free)
+        # groups hold whole nodes (6 dofs each); the node spread of an element
+        # bounds the node bandwidth of the natural order
+        nodes = [d[:, ::6] // 6 for d in groups if d.size]
+        if not nodes or max(int((n.max(axis=1) - n.min(axis=1)).max()) for n in nodes) <= 2:
+            return natural
         rows, cols = [], []
-        for d in groups:
-            nodes = d[:, ::6] // 6  # groups hold whole nodes (6 dofs each)
-            m = nodes.shape[1]
-            rows.append(np.repeat(nodes, m, axis=1).ravel())
-            cols.append(np.tile(nodes, (1, m)).ravel())
+        for n in nodes:
+            m = n.shape[1]
+            rows.append(np.repeat(n, m, axis=1).ravel())
+            cols.append(np.tile(n, (1, m)).ravel())
         r = np.concatenate(rows)
         c = np.concatenate(cols)
-        natural = np.flatnonzero(free)
-        if r.size == 0 or np.max(np.abs(r - c)) <= 2:
-            return natural
         graph = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(nnodes, nnodes))
         perm = np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True))
         rank = np.empty(nnodes, dtype=np.int64)

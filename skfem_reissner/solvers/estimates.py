@@ -48,6 +48,7 @@ from ..interface.kernels import point_kinematics
 from ..math import rotations as rot
 from ..mesh.meshes import _carry, chain_nodes, curve_geometry
 from ..model import Beam, Model, Where, _DistributedLoad, _PointLoad, _Support
+from .passes import ROUNDOFF
 
 __all__ = ["CoarseModel", "ErrorEstimate", "EstimateNotAvailable", "RefinedModel",
            "coarsen_model", "estimate_error", "refine_model"]
@@ -909,7 +910,7 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
         rotation=float(d_rot.max()), iterations=int(its),
         coarse=coarse, _model=model, _nodes=d_nodes, _node_rotations=d_rot,
         _elements=elem_ind, _reactions=reactions, _interfaces=interfaces)
-    est._roundoff = 1e3 * np.finfo(float).eps * comp_c.coordinate_scale
+    est._roundoff = ROUNDOFF * comp_c.coordinate_scale
     if check_order:
         est._next_maker = lambda: estimate_error(
             _coarse_result(coarse, comp_c, state_c, lam, R_c), 0, order, settings,

@@ -4,6 +4,7 @@ and the fused iteration of small models of beams alone."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -60,6 +61,34 @@ class _FusedIteration:
         self.rhs, self.dx = np.empty(nd), np.empty(nd)
         self.xt = np.empty((1, self.fd.size))
         self.update = (ka["dofs"], ka["no_rates"], math_kernels._COEF, math_kernels._XS)
+        self.F = np.empty(nd)
+
+    def newton(self, state: State, lam: float, settings: NewtonSettings):
+        """The Newton loop of ``newton._newton`` for one load step in one compiled
+        call (``passes._beam_newton``): its outcome when the step converges, None
+        when it does not (the caller then runs the step pass by pass, which repeats
+        these iterates to the bit and words the failure)."""
+        comp = self.comp
+        ka = comp._kernel_arrays
+        nd = comp.model.ndofs
+        R = np.empty(nd)
+        history = np.empty(settings.max_iterations + 1)
+        test = (*comp._test_scales, settings.force_tol, settings.moment_tol,
+                settings.displacement_tol, settings.rotation_tol, comp.coordinate_scale,
+                comp.shortest_element)
+        head, tail = self.sweep
+        sizes, ring = self.back
+        try:
+            status, its, _, _, arrays = passes._beam_newton(
+                _state_arrays(state), self.gather, self.loop, self.loop_tail,
+                (*self.residual, self.zero_targets), self.F, R, ka["norms"], ka["parts"],
+                head, self.xt, tail, sizes, ring, self.fd, self.rhs, self.dx, self.update,
+                float(lam), test, settings.max_iterations, history)
+        except ArithmeticError:  # a singular element: worded by the step pass by pass
+            return None
+        if status != 0:
+            return None
+        return (State(*arrays), its, True, R, history[:its + 1].tolist(), "converged", None)
 
     def linearize(self, state: State, lam: float) -> _Linearization:
         """:func:`_linearize` at ``state`` and the norms of :func:`_residual_check`."""
@@ -169,17 +198,9 @@ def _linearize(comp: DiscreteSystem, state: State, lam: float,
                           rate_nodal=rate_nodal, rate_interior=rate_interior, comp=comp)
 
 
-#: Round-off allowance: a residual counts as at the floor of double precision
-#: below this many machine epsilons times the magnitudes that enter it.
-_ROUNDOFF = 1e3 * np.finfo(float).eps
-
-
-def _max_abs(a: np.ndarray) -> tuple[float, int]:
-    """Largest absolute entry of a flat array and its index (``(0, -1)`` if empty)."""
-    if a.size == 0:
-        return 0.0, -1
-    i = int(np.argmax(np.abs(a)))
-    return float(abs(a[i])), i
+#: The kinds of the six scaled residuals of ``passes._residual_test``, in its order.
+_KINDS = ("force", "moment", "element force", "element moment", "element position closure",
+          "element rotation closure")
 
 
 def _residual_check(comp: DiscreteSystem, state: State, lam: float, lin: _Linearization,
@@ -205,7 +226,7 @@ def _residual_check(comp: DiscreteSystem, state: State, lam: float, lin: _Linear
     No stiffness enters a scale: a stiff component cannot widen the
     tolerance of a compliant one. ``at_floor`` is true when every residual
     is below the larger of its tolerance and the round-off level of the
-    terms it sums (``_ROUNDOFF`` times the magnitudes: the scales, the
+    terms it sums (``passes.ROUNDOFF`` times the magnitudes: the scales, the
     penalty forces ``k |x|`` of stiff interfaces, the coordinates), which
     only matters for tolerances near machine precision or for very stiff
     interfaces. The worst residual is described in ``lin.worst``.
@@ -230,56 +251,25 @@ def _residual_check(comp: DiscreteSystem, state: State, lam: float, lin: _Linear
             ka["free"], np.ascontiguousarray(state.forces, dtype=float),
             np.ascontiguousarray(state.moments, dtype=float), g, ka["static"][0],
             np.ascontiguousarray(targets, dtype=float), v, at)
-    (ext_f, ext_m, reac_f, reac_m, end_f, end_m, rf, rm, rcf, rcm, tgt_r, tgt_q, res_kr,
-     res_kq) = v.tolist()
-    i_rf, i_rm, i_cf, i_cm, i_kr, i_kq = at.tolist()
-    fscale = max(ext_f, reac_f, end_f, abs(lam) * comp.dl_force_scale)
-    mscale = max(ext_m, reac_m, end_m, abs(lam) * comp.dl_moment_scale)
-    size = comp.size
-    fscale = max(fscale, mscale / size, 1e-300)
-    mscale = max(mscale, fscale * size)
-    tgt_ok = tgt_r <= settings.displacement_tol * size and tgt_q <= settings.rotation_tol
-    tol_f = settings.force_tol * fscale
-    tol_m = settings.moment_tol * mscale
-    parts = [
-        (rf / tol_f, "force", i_rf), (rm / tol_m, "moment", i_rm),
-        (rcf / tol_f, "element force", i_cf), (rcm / tol_m, "element moment", i_cm),
-        (res_kr / settings.displacement_tol, "element position closure", i_kr),
-        (res_kq / settings.rotation_tol, "element rotation closure", i_kq),
-    ]
-    scaled = max(p[0] for p in parts)
-    at_floor = scaled <= 1.0
-    if scaled > 1.0 and np.isfinite(scaled):
-        # round-off levels: the mixed element's rows sum terms of the size of
-        # the scales; penalty-like interfaces add k |x| (x the coordinates)
-        xmax = comp.coordinate_scale
+    parts = ka["parts"]
+    test = (float(lam), *comp._test_scales, settings.force_tol, settings.moment_tol,
+            settings.displacement_tol, settings.rotation_tol)
+    xmax, Lmin = comp.coordinate_scale, comp.shortest_element
+    scaled, at_floor, tgt_ok, worst = passes._residual_test(v, *test, 0.0, xmax, Lmin, parts)
+    if len(groups) > 1 and scaled > 1.0 and math.isfinite(scaled):
+        # penalty-like interfaces add k |x| (x the coordinates) to the round-off
         kitf = 0.0
         for dofs, mat in groups[1:]:
             d = np.abs(mat.diagonal(axis1=1, axis2=2))
             trans = (dofs % 6) < 3
             if trans.shape == d.shape:
                 kitf = max(kitf, float(d[trans].max(initial=0.0)))
-        floor_f = _ROUNDOFF * (fscale + kitf * xmax)
-        floor_m = _ROUNDOFF * (mscale + (fscale + kitf * xmax) * xmax)
-        Lmin = comp.shortest_element
-        floors = [floor_f, floor_m, floor_f, floor_m, _ROUNDOFF * xmax / Lmin, _ROUNDOFF]
-        at_floor = all(p[0] * tol <= max(tol, fl) for p, tol, fl in zip(
-            parts, [tol_f, tol_m, tol_f, tol_m, settings.displacement_tol,
-                    settings.rotation_tol], floors))
-    worst = max(parts, key=lambda p: p[0])
-    lin.worst_at = (worst[1], worst[2], worst[0])
+        if kitf > 0.0:
+            scaled, at_floor, tgt_ok, worst = passes._residual_test(v, *test, kitf, xmax, Lmin,
+                                                                    parts)
+    lin.worst_at = (_KINDS[worst], int(at[worst]), float(parts[worst]))
     lin.comp = comp
-    return scaled, at_floor, targets, tgt_ok
-
-
-def _increments_small(comp: DiscreteSystem, dprev, settings: NewtonSettings) -> bool:
-    """Whether the last Newton increment is below the increment tolerances
-    (or at the round-off level of the coordinates)."""
-    if dprev is None:
-        return False
-    return bool(dprev[0] <= max(settings.displacement_tol * comp.size,
-                                _ROUNDOFF * comp.coordinate_scale)
-                and dprev[1] <= max(settings.rotation_tol, _ROUNDOFF))
+    return float(scaled), bool(at_floor), targets, bool(tgt_ok)
 
 
 def _accept(comp: DiscreteSystem, scaled: float, at_floor: bool, dprev,
@@ -289,29 +279,21 @@ def _accept(comp: DiscreteSystem, scaled: float, at_floor: bool, dprev,
     Equilibrium decides together with the last increment: the scaled
     residual (:func:`_residual_check`) at most 1, or at the round-off floor,
     with a last increment below the increment tolerances; or the increment
-    itself at round-off (no iteration can improve the state). A small
-    residual alone is not enough: at a singular point (a bifurcation, a beam
-    closed into full loops with its end rotation prescribed) every state of a
-    whole family is an equilibrium, and the increments along it, round-off
-    amplified by the condition number, tell the iteration has not settled
-    on one.
+    itself at round-off (no iteration can improve the state: Newton's
+    increment is ``K^-1 R``, so an increment this small bounds the error of
+    the nodal unknowns by the precision they are stored to, whatever the
+    residual's scale). A small residual alone is not enough: at a singular
+    point (a bifurcation, a beam closed into full loops with its end rotation
+    prescribed) every state of a whole family is an equilibrium, and the
+    increments along it, round-off amplified by the condition number, tell
+    the iteration has not settled on one. One compiled test
+    (``passes._accepted``), the one of the compiled Newton loop.
     """
-    if _increments_at_roundoff(comp, dprev):
-        return True
-    return _increments_small(comp, dprev, settings) and (scaled <= 1.0 or at_floor)
-
-
-def _increments_at_roundoff(comp: DiscreteSystem, dprev) -> bool:
-    """Whether the last Newton increment is at the round-off level of the
-    coordinates and angles: no further iteration can improve the state.
-
-    Newton's increment is ``K^-1 R``, so an increment this small bounds the
-    error of the nodal unknowns by the precision they are stored to,
-    whatever the residual's scale (a problem without loads or reactions,
-    such as a prescribed rigid motion, has no force scale of its own).
-    """
-    return dprev is not None and bool(dprev[0] <= _ROUNDOFF * comp.coordinate_scale
-                                      and dprev[1] <= _ROUNDOFF)
+    if dprev is None:
+        return False
+    return bool(passes._accepted(float(scaled), bool(at_floor), float(dprev[0]),
+                                 float(dprev[1]), settings.displacement_tol,
+                                 settings.rotation_tol, comp.size, comp.coordinate_scale))
 
 
 def _increment(comp: DiscreteSystem, lin: _Linearization, dx: np.ndarray,
@@ -342,13 +324,21 @@ def _increment(comp: DiscreteSystem, lin: _Linearization, dx: np.ndarray,
     return x[:, 1]
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
 def _state_arrays(state: State) -> tuple:
     """The arrays of a state as the compiled passes take them (writable C-ordered
     float64; those of the solver's states already are, and are passed as they are)."""
     out = (state.positions, state.quaternions, state.strains, state.curvatures,
            state.forces, state.moments)
-    if all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
-           and a.flags.writeable for a in out):
+    for a in out:
+        if type(a) is not np.ndarray or a.dtype is not _FLOAT64:
+            break
+        flags = a.flags
+        if not (flags.c_contiguous and flags.writeable):
+            break
+    else:
         return out
     return tuple(np.array(a, dtype=float, order="C") for a in out)
 

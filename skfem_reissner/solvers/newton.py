@@ -45,10 +45,14 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
     Returns (state, iterations, converged, reactions, history, message, mu),
     ``mu`` the end-force corrections of interface elements at the last state.
     """
+    fused = comp._fused
+    if fused is not None:  # the whole loop compiled; pass by pass when it fails
+        out = fused.newton(state, lam, settings)
+        if out is not None:
+            return out
     history: list[float] = []
     dprev = None
     lin = None
-    fused = comp._fused
     for it in range(settings.max_iterations + 1):
         try:
             lin = _linearize(comp, state, lam) if fused is None else fused.linearize(state, lam)

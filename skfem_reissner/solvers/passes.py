@@ -1,15 +1,22 @@
 """The compiled passes of a Newton iteration over the arrays of a
 :class:`~skfem_reissner.solvers.system.DiscreteSystem`: the element kernel's
-inputs gathered from a state, the residual's sums and norms, the scatter of
-nodal rows, the recovery of the element unknowns and the update with the
-quaternions multiplied."""
+inputs gathered from a state, the residual's sums and norms, the convergence
+test, the scatter of nodal rows, the recovery of the element unknowns and the
+update with the quaternions multiplied; and the whole Newton loop of one load
+step of a small model of beams alone (:func:`_beam_newton`)."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .._jit import _JIT, njit
+from ..beam.element import _element_loop
+from ..linalg.band_sweep import _sweep_back, _sweep_factor
 from ..math.kernels import _coefficients, _qmul
+
+#: Round-off allowance: a residual counts as at the floor of double precision
+#: below this many machine epsilons times the magnitudes that enter it.
+ROUNDOFF = 1e3 * np.finfo(float).eps
 
 # ---------------------------------------------------------------------------
 # the rest of a Newton iteration: gathers, sums, norms and the update, each
@@ -208,3 +215,129 @@ def _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X, dofs, ra
     dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, 0.0,
                            coef, xs, r1, q1, strain1, curvature1, force1, moment1)
     return True, dr, dt
+
+
+@njit(**_JIT)
+def _larger(a, b):  # pragma: no cover - compiled
+    """The larger of two numbers, NaN if either is."""
+    if np.isnan(a) or a > b:
+        return a
+    return b
+
+
+@njit(**{**_JIT, "error_model": "numpy"})
+def _residual_test(v, lam, dl_force_scale, dl_moment_scale, size, force_tol, moment_tol,
+                   displacement_tol, rotation_tol, kitf, xmax, Lmin,
+                   parts):  # pragma: no cover - compiled
+    """The convergence test of ``iteration._residual_check`` on the largest entries
+    ``v`` of :func:`_residual_norms`: returns ``(scaled, at_floor, targets_ok,
+    worst)`` and the six scaled residuals in ``parts`` (force, moment, element
+    force, element moment, position closure, rotation closure; ``worst`` the
+    first largest of them). NaN anywhere gives a NaN ``scaled``.
+
+    The scales: ``F_s`` the largest external force, reaction, element end force
+    or distributed force (times ``|lam|``), ``M_s`` the same of the moments, with
+    ``F_s >= M_s / size`` and ``M_s >= F_s size``. The round-off floors (when
+    ``scaled > 1``): ``ROUNDOFF`` times the magnitudes a row sums, ``kitf |x|``
+    added for penalty-like interfaces of stiffness ``kitf``, ``xmax`` the
+    coordinate scale, ``Lmin`` the shortest element.
+    """
+    fscale = _larger(_larger(v[0], v[2]), _larger(v[4], abs(lam) * dl_force_scale))
+    mscale = _larger(_larger(v[1], v[3]), _larger(v[5], abs(lam) * dl_moment_scale))
+    fscale = _larger(_larger(fscale, mscale / size), 1e-300)
+    mscale = _larger(mscale, fscale * size)
+    tol_f = force_tol * fscale
+    tol_m = moment_tol * mscale
+    parts[0] = v[6] / tol_f
+    parts[1] = v[7] / tol_m
+    parts[2] = v[8] / tol_f
+    parts[3] = v[9] / tol_m
+    parts[4] = v[12] / displacement_tol
+    parts[5] = v[13] / rotation_tol
+    worst = 0
+    for k in range(1, 6):
+        if parts[k] > parts[worst] or (np.isnan(parts[k]) and not np.isnan(parts[worst])):
+            worst = k
+    scaled = parts[worst]
+    targets_ok = v[10] <= displacement_tol * size and v[11] <= rotation_tol
+    at_floor = scaled <= 1.0
+    if scaled > 1.0 and np.isfinite(scaled):
+        floor_f = ROUNDOFF * (fscale + kitf * xmax)
+        floor_m = ROUNDOFF * (mscale + (fscale + kitf * xmax) * xmax)
+        at_floor = (parts[0] * tol_f <= max(tol_f, floor_f)
+                    and parts[1] * tol_m <= max(tol_m, floor_m)
+                    and parts[2] * tol_f <= max(tol_f, floor_f)
+                    and parts[3] * tol_m <= max(tol_m, floor_m)
+                    and parts[4] * displacement_tol <= max(displacement_tol,
+                                                           ROUNDOFF * xmax / Lmin)
+                    and parts[5] * rotation_tol <= max(rotation_tol, ROUNDOFF))
+    return scaled, at_floor, targets_ok, worst
+
+
+@njit(**_JIT)
+def _accepted(scaled, at_floor, dr, dt, displacement_tol, rotation_tol, size,
+              xmax):  # pragma: no cover - compiled
+    """The acceptance of ``iteration._accept`` after an increment of largest
+    position ``dr`` and rotation ``dt``: the increment at round-off, or below its
+    tolerances with the residual within its own (``scaled <= 1``) or at its floor."""
+    if dr <= ROUNDOFF * xmax and dt <= ROUNDOFF:
+        return True
+    small = (dr <= max(displacement_tol * size, ROUNDOFF * xmax)
+             and dt <= max(rotation_tol, ROUNDOFF))
+    return small and (scaled <= 1.0 or at_floor)
+
+
+@njit(**_JIT)
+def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, sweep_head,
+                 xt, sweep_tail, back_sizes, back_ring, fd, rhs, dx, update, lam, test,
+                 max_iterations, history):  # pragma: no cover - compiled
+    """The Newton loop of one load step of a small model of beams alone, compiled
+    whole: ``iteration._FusedIteration``'s passes (``_gather_ends``, the element
+    loop, :func:`_beam_residual` with the test of :func:`_residual_test`;
+    :func:`_beam_rhs`, the planned band sweep, :func:`_beam_update`) and the
+    acceptance of :func:`_accepted`, in the order of ``newton._newton``.
+
+    ``state`` the six arrays of the state to start from (left as they are),
+    ``test`` the scalars of :func:`_residual_test` from ``dl_force_scale`` to
+    ``Lmin`` (``kitf`` zero) and ``history`` at least ``max_iterations + 1``
+    long, given the scaled residuals. Returns ``(status, iterations, dr, dt,
+    state)``: status 0 converged (``state`` the accepted one, ``R`` its nodal
+    residual), else 1 non-finite residual, 2 zero pivot, 3 non-finite solution,
+    4 no convergence in ``max_iterations`` (``state`` the last iterate).
+    """
+    r, q, strain, curvature, force, moment = state
+    L = loop[0]
+    dl_f, dl_m, size, force_tol, moment_tol, displacement_tol, rotation_tol, xmax, Lmin = test
+    F_dead, dofs, g, free, targets = residual
+    f, X = loop[17], loop[18]  # after the static (5), ends (9), compliance, g, K
+    dr = 0.0
+    dt = 0.0
+    for it in range(max_iterations + 1):
+        _gather_ends(r, q, strain, curvature, force, moment, *gather)
+        _element_loop(*loop, lam, *loop_tail)
+        _beam_residual(lam, F_dead, dofs, g, free, force, moment, L, targets, F, R, norms[0],
+                       norms[1])
+        scaled, at_floor, targets_ok, _ = _residual_test(
+            norms[0], lam, dl_f, dl_m, size, force_tol, moment_tol, displacement_tol,
+            rotation_tol, 0.0, xmax, Lmin, parts)
+        history[it] = scaled
+        if not np.isfinite(scaled):
+            return 1, it, dr, dt, (r, q, strain, curvature, force, moment)
+        if it > 0 and targets_ok and _accepted(scaled, at_floor, dr, dt, displacement_tol,
+                                               rotation_tol, size, xmax):
+            return 0, it, dr, dt, (r, q, strain, curvature, force, moment)
+        if it == max_iterations:
+            break
+        _beam_rhs(R, g, f, dofs, fd, rhs, xt)
+        if _sweep_factor(*sweep_head, xt, *sweep_tail) != 0:
+            return 2, it, dr, dt, (r, q, strain, curvature, force, moment)
+        _sweep_back(*back_sizes, xt, *back_ring)
+        r1, q1 = np.empty_like(r), np.empty_like(q)
+        strain1, curvature1 = np.empty_like(strain), np.empty_like(curvature)
+        force1, moment1 = np.empty_like(force), np.empty_like(moment)
+        finite, dr, dt = _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X,
+                                      *update, r1, q1, strain1, curvature1, force1, moment1)
+        if not finite:
+            return 3, it, dr, dt, (r, q, strain, curvature, force, moment)
+        r, q, strain, curvature, force, moment = r1, q1, strain1, curvature1, force1, moment1
+    return 4, max_iterations, dr, dt, (r, q, strain, curvature, force, moment)

@@ -278,6 +278,11 @@ class DiscreteSystem:
         return float(self.geometry.length.min())
 
     @cached_property
+    def _test_scales(self) -> tuple[float, float, float]:
+        """``(dl_force_scale, dl_moment_scale, size)`` as ``passes._residual_test`` takes them."""
+        return (float(self.dl_force_scale), float(self.dl_moment_scale), float(self.size))
+
+    @cached_property
     def coordinate_scale(self) -> float:
         """Largest absolute coordinate of the initial nodes (sets the round-off of positions)."""
         return max(float(np.abs(self.initial.positions).max(initial=0.0)), self.size)
@@ -390,6 +395,7 @@ class DiscreteSystem:
             "no_rate": np.empty((1, 12)),
             "no_rates": np.zeros((0, 12)),  # of the update, without a load-factor step
             "norms": (np.empty(14), np.empty(6, dtype=np.int64)),
+            "parts": np.empty(6),  # the scaled residuals of passes._residual_test
             "dofs": c(self.edofs, dtype=np.int64),
             "free": c(self.free, dtype=np.bool_),
         }
@@ -588,6 +594,12 @@ def _mechanism_message(model: Model, comp: DiscreteSystem) -> str:
     """
     import scipy.linalg as sla
 
+    # a node with all six dofs held holds every rigid mode of its beam (its
+    # translation rows fix t + w x r, its rotation rows w): with one on every
+    # beam, nothing is free, whatever the interfaces
+    held = ~comp.free.reshape(-1, 6).any(axis=1)
+    if all(held[model.node_slice(b)].any() for b in model.beams):
+        return ""
     C, Q, centre, size = _rigid_modes(model, comp)
     n = Q.shape[0]
     N = sla.null_space(C) if C.size else np.eye(n)

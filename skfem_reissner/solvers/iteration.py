@@ -24,17 +24,22 @@ if TYPE_CHECKING:
 
 class _FusedIteration:
     """The Newton iteration of a small model of beams alone, its compiled passes
-    called back to back.
+    called back to back, and the whole Newton loop of a load step compiled.
 
-    :meth:`linearize` is :func:`_linearize` with the norms of
-    :func:`_residual_check`, :meth:`step` is :func:`_increment` followed by
-    :func:`_recover`: the same compiled passes in the same order on the same
-    arrays (``passes._gather_ends``, the element loop,
-    ``_beam_residual``; ``_beam_rhs``, the planned band sweep,
-    ``_beam_update``), so the iterates are those of the general path to the
-    bit, without the Python work between the passes (most of the iteration of
-    a model of a few elements). See :attr:`DiscreteSystem._fused` for the models it
-    takes.
+    :meth:`newton` runs the loop of ``newton._newton`` for one load step in one
+    compiled call (``passes._beam_newton``): per iteration ``passes._gather_ends``,
+    the element loop, ``_beam_residual`` and the convergence test
+    (``passes._residual_test``, ``passes._accepted``: the functions the
+    general path calls too), then ``_beam_rhs``, the planned band sweep and
+    ``_beam_update``. A step it does not converge (too many iterations, a
+    zero pivot, a non-finite residual or solution, a singular element) is run
+    again pass by pass, :meth:`linearize` (:func:`_linearize` with the norms of
+    :func:`_residual_check`) and :meth:`step` (:func:`_increment` followed by
+    :func:`_recover`), which repeats the same iterates and words the failure.
+    The passes are those of the general path, in the same order on the same
+    arrays, so the iterates are the same to the bit, without the Python work
+    between the passes (most of the iteration of a model of a few elements).
+    See :attr:`DiscreteSystem._fused` for the models it takes.
     """
 
     def __init__(self, comp: DiscreteSystem) -> None:

@@ -44,6 +44,9 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
 
     Returns (state, iterations, converged, reactions, history, message, mu),
     ``mu`` the end-force corrections of interface elements at the last state.
+    A small model of beams alone runs the whole loop compiled
+    (:meth:`~skfem_reissner.solvers.iteration._FusedIteration.newton`) and
+    comes here pass by pass only for a step that does not converge there.
     """
     fused = comp._fused
     if fused is not None:  # the whole loop compiled; pass by pass when it fails
@@ -242,8 +245,12 @@ def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> 
     if unknown:
         raise _checks.InputTypeError(
             f"solve: unknown settings {unknown}; NewtonSettings has {sorted(fields)}")
-    base = settings or NewtonSettings()
+    base = settings or _DEFAULT_SETTINGS
     return replace(base, **overrides) if overrides else base
+
+
+#: The settings of a solve that is given none (frozen: shared by every such solve).
+_DEFAULT_SETTINGS = NewtonSettings()
 
 
 @with_single_threaded_blas
@@ -357,7 +364,8 @@ def solve(
     if msg:
         raise MechanismError(msg)
     if resume is None:
-        lin0 = _linearize(comp, state, 0.0)
+        fused = comp._fused  # the same passes as _linearize, back to back
+        lin0 = _linearize(comp, state, 0.0) if fused is None else fused.linearize(state, 0.0)
         result = Result(model, progress=progress, observer=observer)
         result._compiled = comp
         _store(result, comp, state, 0.0, 0, lin0.R, [], lin0.mu)

@@ -94,9 +94,6 @@ class DiscreteSystem:
             [np.broadcast_to(b.section.C_M, (b.nelems, 3, 3)) for b in beams]
         )
         Lg = self.geometry.length
-        # magnitudes for the residual scales (a bound of |C x|, cheap per iteration)
-        self.C_N_norm = float(np.abs(self.C_N).max()) * 3.0
-        self.C_M_norm = float(np.abs(self.C_M).max()) * 3.0
         self.compliance = 1e-8 * Lg[:, None] / np.stack(
             [np.linalg.norm(self.C_N, axis=(1, 2)), np.linalg.norm(self.C_M, axis=(1, 2))],
             axis=1,

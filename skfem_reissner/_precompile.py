@@ -51,8 +51,8 @@ _INTERFACE = "skfem_reissner.interface.kernels"
 PLANS = {
     "beams": [
         (_PASSES, "_scatter_rows"), (_PASSES, "_beam_residual"), (_PASSES, "_residual_norms"),
-        (_PASSES, "_beam_rhs"), (_SWEEP, "_sweep_factor"), (_SWEEP, "_sweep_back"),
-        (_PASSES, "_beam_update"), (_PASSES, "_update_state"), (_BAND, "_add_at"),
+        (_PASSES, "_residual_test"), (_PASSES, "_accepted"), (_SWEEP, "_sweep_factor"),
+        (_SWEEP, "_sweep_back"), (_PASSES, "_update_state"), (_BAND, "_add_at"),
         (_BAND, "_add_at_two"),
     ],
     "interfaces": [
@@ -60,7 +60,7 @@ PLANS = {
         (_INTERFACE, "_interpolate_rows_loop"), (_INTERFACE, "_pair_loop"),
         (_BAND, "_add_at_two"), (_BAND, "_add_at"), (_SWEEP, "_sweep_factor"),
         (_SWEEP, "_sweep_back"), (_PASSES, "_update_state"), (_PASSES, "_residual_norms"),
-        (_PASSES, "_beam_residual"), (_PASSES, "_beam_rhs"), (_PASSES, "_beam_update"),
+        (_PASSES, "_beam_residual"),
     ],
 }
 

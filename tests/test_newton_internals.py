@@ -189,10 +189,10 @@ def test_planned_sweep_reads_the_current_values():
 
 @pytest.mark.parametrize("max_iterations", [25, 2])
 def test_fused_iteration_as_general_path(max_iterations):
-    # a small model of beams alone runs its Newton iteration's compiled passes
-    # back to back (_FusedIteration): those of the general path in the same
-    # order, so iterates, histories and messages are the same to the bit,
-    # converged (25) or not (2 iterations for the whole load in one step)
+    # a small model of beams alone runs the Newton loop of a load step compiled
+    # whole (_FusedIteration.newton): the passes of the general path in the
+    # same order, so iterates, histories and messages are the same to the
+    # bit, converged (25) or not (2 iterations for the whole load in one step)
     from skfem_reissner.solvers.newton import _newton
 
     _, model = _bend(5)
@@ -205,6 +205,8 @@ def test_fused_iteration_as_general_path(max_iterations):
     b = _newton(general, general.initial, 1.0, settings, 0.0)
     assert a[1:3] == b[1:3] and a[4:6] == b[4:6]  # iterations, converged, history, message
     assert a[2] == (max_iterations == 25)
+    if not a[2]:
+        assert a[5].startswith("no convergence in 2 iterations; largest residual: ")
     for name in State.__dataclass_fields__:
         assert np.array_equal(getattr(a[0], name), getattr(b[0], name))
     if a[2]:
@@ -248,24 +250,47 @@ def test_compiled_newton_loop_is_the_pass_by_pass_loop():
         state, lam_from = a[0], lam
 
 
-def test_compiled_newton_loop_hands_a_failed_step_back():
-    # a step the compiled loop does not converge (too few iterations, a NaN
-    # state) returns None; _newton then runs it pass by pass and words why
+@pytest.mark.parametrize("where, words", [
+    ("strain", "moment residual at beam node 2 (theta^1)"),
+    ("position", "element position closure residual at beam element 1 (component 2)")])
+def test_compiled_newton_loop_words_a_non_finite_residual_as_the_general_loop(where, words):
+    # a NaN in the state: the compiled loop stops at once, with the general
+    # loop's iterations, history and words, which name the residual the NaN
+    # reached first (not one whose scale it made NaN): a strain of element 2
+    # reaches the moment rows of its end node 2, a position of node 2 the
+    # closure of element 1, which ends there
     from skfem_reissner.solvers.newton import _newton
 
     _, model = _bend(4)
+    fused, general = DiscreteSystem(model), DiscreteSystem(model)
+    general.__dict__["_fused"] = None
+    s = fused.initial
+    bad = State(s.positions.copy(), s.quaternions, s.strains.copy(), s.curvatures,
+                s.forces, s.moments)
+    (bad.strains if where == "strain" else bad.positions)[1, 2] = np.nan
+    a = _newton(fused, bad, 0.5, sr.NewtonSettings(), 0.0)
+    b = _newton(general, bad, 0.5, sr.NewtonSettings(), 0.0)
+    assert not a[2] and a[1] == b[1] == 0 and a[5] == b[5]
+    assert np.isnan(a[4]).tolist() == np.isnan(b[4]).tolist() == [True]  # the history
+    assert a[5].startswith(f"non-finite residual ({words}, nan times its tolerance)")
+
+
+def test_compiled_newton_loop_words_a_zero_pivot():
+    # the sweep's zero pivot (its info) comes back in the general loop's words,
+    # "singular tangent (zero pivot at free dof i)", with the history so far:
+    # here the sweep is given zero blocks in place of the element kernel's
+    _, model = _bend(3)
     comp = DiscreteSystem(model)
-    few = sr.NewtonSettings(max_iterations=2)
-    assert comp._fused.newton(comp.initial, 1.0, few) is None
-    out = _newton(comp, comp.initial, 1.0, few, 0.0)
-    assert not out[2] and out[5].startswith("no convergence in 2 iterations")
-    s = comp.initial
-    bad = State(s.positions.copy(), s.quaternions, s.strains, s.curvatures, s.forces,
-                s.moments)
-    bad.positions[1, 2] = np.nan
-    assert comp._fused.newton(bad, 0.5, sr.NewtonSettings()) is None
-    out = _newton(comp, bad, 0.5, sr.NewtonSettings(), 0.0)
-    assert not out[2] and "non-finite residual" in out[5]
+    fused = comp._fused
+    head, tail = fused.sweep
+    K = fused.outputs[1]
+    assert head[5][0] is K  # the planned sweep reads the element kernel's blocks
+    fused.sweep = (head[:5] + ((np.zeros_like(K),),) + head[6:], tail)
+    out = fused.newton(comp.initial, 0.5, sr.NewtonSettings())
+    assert not out[2] and out[1] == 0 and len(out[4]) == 1
+    assert out[5].startswith("singular tangent (zero pivot at free dof 0)")
+    fused.sweep = (head, tail)
+    assert fused.newton(comp.initial, 0.5, sr.NewtonSettings())[2]
 
 
 @pytest.mark.parametrize("where", [0, 6, 8, 9, 12, 13])
@@ -278,9 +303,11 @@ def test_residual_test_propagates_nan_from_any_part(where):
     v = np.full(14, 1e-3)
     v[where] = np.nan
     parts = np.empty(6)
-    scaled, at_floor, _, _ = passes._residual_test(
+    scaled, at_floor, _, worst = passes._residual_test(
         v, 1.0, 0.0, 0.0, 1.0, 1e-10, 1e-10, 1e-10, 1e-10, 0.0, 1.0, 0.1, parts)
     assert np.isnan(scaled) and not at_floor
+    # a NaN residual is the worst part (where the NaN is), a NaN scale the first
+    assert worst == {0: 0, 6: 0, 8: 2, 9: 3, 12: 4, 13: 5}[where]
     v[where] = 1e-3
     v[8] = 2e-3  # the element force rows: twice the nodal force rows
     scaled, at_floor, _, worst = passes._residual_test(

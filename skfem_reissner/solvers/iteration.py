@@ -11,8 +11,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..beam import element as element_kernels
-from ..linalg import band_sweep as sweep_kernels
-from ..linalg.assembly import SingularMatrixError, block_matvec
+from ..linalg.assembly import block_matvec
 from ..math import kernels as math_kernels
 from . import passes
 from .state import State
@@ -23,23 +22,21 @@ if TYPE_CHECKING:
 
 
 class _FusedIteration:
-    """The Newton iteration of a small model of beams alone, its compiled passes
-    called back to back, and the whole Newton loop of a load step compiled.
+    """The Newton loop of a load step of a small model of beams alone, compiled
+    whole, on the arrays of its discrete system laid out once.
 
     :meth:`newton` runs the loop of ``newton._newton`` for one load step in one
     compiled call (``passes._beam_newton``): per iteration ``passes._gather_ends``,
     the element loop, ``_beam_residual`` and the convergence test
     (``passes._residual_test``, ``passes._accepted``: the functions the
     general path calls too), then ``_beam_rhs``, the planned band sweep and
-    ``_beam_update``. A step it does not converge (too many iterations, a
-    zero pivot, a non-finite residual or solution, a singular element) is run
-    again pass by pass, :meth:`linearize` (:func:`_linearize` with the norms of
-    :func:`_residual_check`) and :meth:`step` (:func:`_increment` followed by
-    :func:`_recover`), which repeats the same iterates and words the failure.
-    The passes are those of the general path, in the same order on the same
-    arrays, so the iterates are the same to the bit, without the Python work
-    between the passes (most of the iteration of a model of a few elements).
-    See :attr:`DiscreteSystem._fused` for the models it takes.
+    ``_beam_update``; the general path's passes in its order on the same
+    arrays, so the iterates are those of the general path to the bit, without
+    the Python work between the passes (most of the iteration of a model of a
+    few elements). A failure is worded from the status the loop returns, as
+    ``newton._newton`` words it. :meth:`linearize` is :func:`_linearize` with the
+    norms of :func:`_residual_check` (the first linearisation of a solve). See
+    :attr:`DiscreteSystem._fused` for the models it takes.
     """
 
     def __init__(self, comp: DiscreteSystem) -> None:
@@ -70,9 +67,9 @@ class _FusedIteration:
 
     def newton(self, state: State, lam: float, settings: NewtonSettings):
         """The Newton loop of ``newton._newton`` for one load step in one compiled
-        call (``passes._beam_newton``): its outcome when the step converges, None
-        when it does not (the caller then runs the step pass by pass, which repeats
-        these iterates to the bit and words the failure)."""
+        call (``passes._beam_newton``), with its outcome: ``(state, iterations,
+        converged, reactions, history, message, mu)``, the failures worded as
+        ``newton._newton`` words them."""
         comp = self.comp
         ka = comp._kernel_arrays
         nd = comp.model.ndofs
@@ -84,16 +81,35 @@ class _FusedIteration:
         head, tail = self.sweep
         sizes, ring = self.back
         try:
-            status, its, _, _, arrays = passes._beam_newton(
+            status, its, dr, dt, info, worst, arrays = passes._beam_newton(
                 _state_arrays(state), self.gather, self.loop, self.loop_tail,
                 (*self.residual, self.zero_targets), self.F, R, ka["norms"], ka["parts"],
                 head, self.xt, tail, sizes, ring, self.fd, self.rhs, self.dx, self.update,
                 float(lam), test, settings.max_iterations, history)
-        except ArithmeticError:  # a singular element: worded by the step pass by pass
-            return None
-        if status != 0:
-            return None
-        return (State(*arrays), its, True, R, history[:its + 1].tolist(), "converged", None)
+        except ZeroDivisionError as err:  # as DiscreteSystem.element_system reports it
+            err = np.linalg.LinAlgError(f"singular element equations ({err})")
+            return state, 0, False, None, [], (
+                f"singular element equations ({type(err).__name__}: {err})"
+                + comp.conditioning_hint()), None
+        hist = history[:its + 1].tolist()
+        if status == 0:
+            return State(*arrays), its, True, R, hist, "converged", None
+        last = State(*arrays)
+        lin = _Linearization(*self.outputs, self.F, R, [(comp.edofs, self.outputs[1])],
+                             np.zeros(nd), None, comp=comp, norms_ready=True)
+        lin.worst_at = (_KINDS[worst], int(ka["norms"][1][worst]), float(ka["parts"][worst]))
+        if status == 1:
+            message = f"non-finite residual ({lin.worst})" + comp.conditioning_hint()
+        elif status == 2:
+            if info < 0:  # pragma: no cover - argument error
+                raise ValueError(f"band sweep argument {-info} invalid")
+            message = (f"singular tangent (zero pivot at free dof {info - 1})"
+                       + comp.conditioning_hint())
+        elif status == 3:
+            message = "singular tangent (non-finite solution)" + comp.conditioning_hint()
+        else:
+            message = _no_convergence(comp, lin, hist, (dr, dt), settings)
+        return last, its, False, None, hist, message, None
 
     def linearize(self, state: State, lam: float) -> _Linearization:
         """:func:`_linearize` at ``state`` and the norms of :func:`_residual_check`."""
@@ -112,26 +128,6 @@ class _FusedIteration:
         g, K, f, X = self.outputs
         return _Linearization(g, K, f, X, F, R, [(comp.edofs, K)], np.zeros(nd), None,
                               comp=comp, norms_ready=True)
-
-    def step(self, state: State, lin: _Linearization):
-        """:func:`_increment` (no prescribed increments) and :func:`_recover`."""
-        arrays = _state_arrays(state)
-        new = tuple(np.empty(a.shape) for a in arrays)
-        xt = self.xt
-        passes._beam_rhs(lin.R, lin.g, lin.f, self.update[0], self.fd, self.rhs, xt)
-        head, tail = self.sweep
-        info = sweep_kernels._sweep_factor(*head, xt, *tail)
-        if info > 0:  # the messages of Assembler.solve
-            raise SingularMatrixError(f"zero pivot at free dof {info - 1}")
-        if info < 0:  # pragma: no cover - argument error
-            raise ValueError(f"band sweep argument {-info} invalid")
-        sizes, ring = self.back
-        sweep_kernels._sweep_back(*sizes, xt, *ring)
-        finite, dr, dt = passes._beam_update(xt, self.fd, self.dx, *arrays, lin.X,
-                                                   *self.update, *new)
-        if not finite:
-            raise SingularMatrixError("non-finite solution")
-        return State(*new), (dr, dt)
 
 
 @dataclass
@@ -364,3 +360,19 @@ def _recover(comp: DiscreteSystem, state: State, lin: _Linearization, dx: np.nda
         *_state_arrays(state), c(dx, dtype=float), lin.X, ka["dofs"], c(rate, dtype=float),
         float(dlam), math_kernels._COEF, math_kernels._XS, *new)
     return State(*new), (dr, dt)
+
+
+def _no_convergence(comp: DiscreteSystem, lin, history: list[float], dprev,
+                    settings: NewtonSettings) -> str:
+    """Why a Newton solve did not converge, and what to look at."""
+    msg = f"no convergence in {settings.max_iterations} iterations"
+    if history and dprev is not None and min(history[-3:]) <= 1.0:
+        return msg + (
+            f": the residual is within its tolerance ({history[-1]:.2g} of it) but the "
+            f"increments do not settle (last {dprev[0]:.2g} in position, {dprev[1]:.2g} in "
+            f"rotation): the tangent is singular or nearly so here (a bifurcation, or a beam "
+            f"closed into full loops with its end rotation prescribed, where the equilibrium "
+            f"is not unique)")
+    if lin is not None and lin.worst:
+        msg += f"; largest residual: {lin.worst}"
+    return msg + comp.conditioning_hint()

@@ -20,7 +20,14 @@ from .. import _checks
 from .._threads import with_single_threaded_blas
 from ..linalg.assembly import SingularMatrixError
 from ..model import Model
-from .iteration import _accept, _increment, _linearize, _recover, _residual_check
+from .iteration import (
+    _accept,
+    _increment,
+    _linearize,
+    _no_convergence,
+    _recover,
+    _residual_check,
+)
 from .result import Result
 from .settings import NewtonSettings
 from .state import State
@@ -45,20 +52,18 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
     Returns (state, iterations, converged, reactions, history, message, mu),
     ``mu`` the end-force corrections of interface elements at the last state.
     A small model of beams alone runs the whole loop compiled
-    (:meth:`~skfem_reissner.solvers.iteration._FusedIteration.newton`) and
-    comes here pass by pass only for a step that does not converge there.
+    (:meth:`~skfem_reissner.solvers.iteration._FusedIteration.newton`, the
+    same passes and tests in the same order, its failures worded alike).
     """
     fused = comp._fused
-    if fused is not None:  # the whole loop compiled; pass by pass when it fails
-        out = fused.newton(state, lam, settings)
-        if out is not None:
-            return out
+    if fused is not None:  # a small model of beams alone: the whole loop compiled
+        return fused.newton(state, lam, settings)
     history: list[float] = []
     dprev = None
     lin = None
     for it in range(settings.max_iterations + 1):
         try:
-            lin = _linearize(comp, state, lam) if fused is None else fused.linearize(state, lam)
+            lin = _linearize(comp, state, lam)
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
@@ -76,36 +81,14 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
         if it == settings.max_iterations:
             break
         try:
-            if fused is None:
-                dx = targets.copy()
-                _increment(comp, lin, dx)
-            else:  # no prescribed increments: the targets are zero
-                new_state, dprev = fused.step(state, lin)
+            dx = targets.copy()
+            _increment(comp, lin, dx)
         except SingularMatrixError as err:
             return state, it, False, None, history, (
                 f"singular tangent ({err})" + comp.conditioning_hint()), None
-        if fused is None:
-            state, dprev = _recover(comp, state, lin, dx)
-        else:
-            state = new_state
+        state, dprev = _recover(comp, state, lin, dx)
     return state, settings.max_iterations, False, None, history, _no_convergence(
         comp, lin, history, dprev, settings), None
-
-
-def _no_convergence(comp: DiscreteSystem, lin, history: list[float], dprev,
-                    settings: NewtonSettings) -> str:
-    """Why a Newton solve did not converge, and what to look at."""
-    msg = f"no convergence in {settings.max_iterations} iterations"
-    if history and dprev is not None and min(history[-3:]) <= 1.0:
-        return msg + (
-            f": the residual is within its tolerance ({history[-1]:.2g} of it) but the "
-            f"increments do not settle (last {dprev[0]:.2g} in position, {dprev[1]:.2g} in "
-            f"rotation): the tangent is singular or nearly so here (a bifurcation, or a beam "
-            f"closed into full loops with its end rotation prescribed, where the equilibrium "
-            f"is not unique)")
-    if lin is not None and lin.worst:
-        msg += f"; largest residual: {lin.worst}"
-    return msg + comp.conditioning_hint()
 
 
 def _store(result, comp, state, lam, its, R, hist, mu) -> None:

@@ -100,10 +100,12 @@ def _residual_norms(F, R, free, force, moment, g, L, targets, out, where):
             h = c // 3  # 0 translation, 1 rotation
             out[h], _ = _max_abs_at(F[d], out[h], 0, 0)
             out[10 + h], _ = _max_abs_at(targets[d], out[10 + h], 0, 0)
-            # free dofs: the residual; held dofs: the reaction (0 in the other)
+            # free dofs: the residual; held dofs: the reaction (0 in the other,
+            # so that a NaN residual does not make the reaction scale NaN)
             rf = R[d] if free[d] else 0.0
+            rc = 0.0 if free[d] else R[d]
             out[6 + h], where[h] = _max_abs_at(rf, out[6 + h], where[h], 3 * n + c - 3 * h)
-            out[2 + h], _ = _max_abs_at(R[d] - rf, out[2 + h], 0, 0)
+            out[2 + h], _ = _max_abs_at(rc, out[2 + h], 0, 0)
     ne = g.shape[0]
     for e in range(ne):
         for c in range(3):
@@ -233,7 +235,8 @@ def _residual_test(v, lam, dl_force_scale, dl_moment_scale, size, force_tol, mom
     ``v`` of :func:`_residual_norms`: returns ``(scaled, at_floor, targets_ok,
     worst)`` and the six scaled residuals in ``parts`` (force, moment, element
     force, element moment, position closure, rotation closure; ``worst`` the
-    first largest of them). NaN anywhere gives a NaN ``scaled``.
+    first largest of them, or the first whose own residual is NaN). NaN
+    anywhere gives a NaN ``scaled``.
 
     The scales: ``F_s`` the largest external force, reaction, element end force
     or distributed force (times ``|lam|``), ``M_s`` the same of the moments, with
@@ -254,10 +257,19 @@ def _residual_test(v, lam, dl_force_scale, dl_moment_scale, size, force_tol, mom
     parts[3] = v[9] / tol_m
     parts[4] = v[12] / displacement_tol
     parts[5] = v[13] / rotation_tol
-    worst = 0
-    for k in range(1, 6):
-        if parts[k] > parts[worst] or (np.isnan(parts[k]) and not np.isnan(parts[worst])):
+    # the worst part: the first whose own residual is NaN (where the NaN came
+    # from, rather than a scale it made NaN), else the first largest (a NaN first)
+    raw = (v[6], v[7], v[8], v[9], v[12], v[13])
+    worst = -1
+    for k in range(6):
+        if np.isnan(raw[k]):
             worst = k
+            break
+    if worst < 0:
+        worst = 0
+        for k in range(1, 6):
+            if parts[k] > parts[worst] or (np.isnan(parts[k]) and not np.isnan(parts[worst])):
+                worst = k
     scaled = parts[worst]
     targets_ok = v[10] <= displacement_tol * size and v[11] <= rotation_tol
     at_floor = scaled <= 1.0
@@ -301,9 +313,11 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
     ``test`` the scalars of :func:`_residual_test` from ``dl_force_scale`` to
     ``Lmin`` (``kitf`` zero) and ``history`` at least ``max_iterations + 1``
     long, given the scaled residuals. Returns ``(status, iterations, dr, dt,
-    state)``: status 0 converged (``state`` the accepted one, ``R`` its nodal
-    residual), else 1 non-finite residual, 2 zero pivot, 3 non-finite solution,
-    4 no convergence in ``max_iterations`` (``state`` the last iterate).
+    info, worst, state)``: status 0 converged (``state`` the accepted one,
+    ``R`` its nodal residual), else 1 non-finite residual, 2 zero pivot
+    (``info`` of the sweep), 3 non-finite solution, 4 no convergence in
+    ``max_iterations`` (``state`` the last iterate); ``worst`` the part of the
+    last test's largest scaled residual (``parts`` and ``norms`` hold that test).
     """
     r, q, strain, curvature, force, moment = state
     L = loop[0]
@@ -317,20 +331,22 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
         _element_loop(*loop, lam, *loop_tail)
         _beam_residual(lam, F_dead, dofs, g, free, force, moment, L, targets, F, R, norms[0],
                        norms[1])
-        scaled, at_floor, targets_ok, _ = _residual_test(
+        scaled, at_floor, targets_ok, worst = _residual_test(
             norms[0], lam, dl_f, dl_m, size, force_tol, moment_tol, displacement_tol,
             rotation_tol, 0.0, xmax, Lmin, parts)
         history[it] = scaled
+        state = (r, q, strain, curvature, force, moment)
         if not np.isfinite(scaled):
-            return 1, it, dr, dt, (r, q, strain, curvature, force, moment)
+            return 1, it, dr, dt, 0, worst, state
         if it > 0 and targets_ok and _accepted(scaled, at_floor, dr, dt, displacement_tol,
                                                rotation_tol, size, xmax):
-            return 0, it, dr, dt, (r, q, strain, curvature, force, moment)
+            return 0, it, dr, dt, 0, worst, state
         if it == max_iterations:
-            break
+            return 4, it, dr, dt, 0, worst, state
         _beam_rhs(R, g, f, dofs, fd, rhs, xt)
-        if _sweep_factor(*sweep_head, xt, *sweep_tail) != 0:
-            return 2, it, dr, dt, (r, q, strain, curvature, force, moment)
+        info = _sweep_factor(*sweep_head, xt, *sweep_tail)
+        if info != 0:
+            return 2, it, dr, dt, info, worst, state
         _sweep_back(*back_sizes, xt, *back_ring)
         r1, q1 = np.empty_like(r), np.empty_like(q)
         strain1, curvature1 = np.empty_like(strain), np.empty_like(curvature)
@@ -338,6 +354,6 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
         finite, dr, dt = _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X,
                                       *update, r1, q1, strain1, curvature1, force1, moment1)
         if not finite:
-            return 3, it, dr, dt, (r, q, strain, curvature, force, moment)
+            return 3, it, dr, dt, 0, worst, state
         r, q, strain, curvature, force, moment = r1, q1, strain1, curvature1, force1, moment1
-    return 4, max_iterations, dr, dt, (r, q, strain, curvature, force, moment)
+    return 4, max_iterations, dr, dt, 0, 0, (r, q, strain, curvature, force, moment)

@@ -29,8 +29,8 @@ class _FusedIteration:
     compiled call (``passes._beam_newton``): per iteration ``passes._gather_ends``,
     the element loop, ``_beam_residual`` and the convergence test
     (``passes._residual_test``, ``passes._accepted``: the functions the
-    general path calls too), then ``_beam_rhs``, the planned band sweep and
-    ``_beam_update``; the general path's passes in its order on the same
+    general path calls too), then the right-hand side, the planned band sweep
+    and ``passes._update_state``; the general path's passes in its order on the same
     arrays, so the iterates are those of the general path to the bit, without
     the Python work between the passes (most of the iteration of a model of a
     few elements). A failure is worded from the status the loop returns, as

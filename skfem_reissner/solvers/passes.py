@@ -191,35 +191,6 @@ def _beam_residual(lam, F_dead, dofs, g, free, force, moment, L, targets, F, R, 
 
 
 @njit(**_JIT)
-def _beam_rhs(R, g, f, dofs, fd, rhs, xt):  # pragma: no cover - compiled
-    """The right-hand side of ``solver._increment`` without prescribed increments
-    (``-R + sum (g - f)``) and its free rows into ``xt[0]``."""
-    for i in range(R.shape[0]):
-        rhs[i] = -R[i]
-    _scatter_rows(rhs, dofs, g, f, True)
-    for i in range(fd.shape[0]):
-        xt[0, i] = rhs[fd[i]]
-
-
-@njit(**_JIT)
-def _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X, dofs, rate, coef, xs,
-                 r1, q1, strain1, curvature1, force1, moment1):  # pragma: no cover - compiled
-    """After the band sweep: whether its solution ``xt[0]`` (free rows) is finite
-    and, if so, the update of ``solver._recover`` with ``dx`` (zero at the held
-    dofs). Returns ``(finite, dr, dt)``."""
-    for i in range(fd.shape[0]):
-        if not np.isfinite(xt[0, i]):
-            return False, 0.0, 0.0
-    for i in range(dx.shape[0]):
-        dx[i] = 0.0
-    for i in range(fd.shape[0]):
-        dx[fd[i]] = xt[0, i]
-    dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, rate, 0.0,
-                           coef, xs, r1, q1, strain1, curvature1, force1, moment1)
-    return True, dr, dt
-
-
-@njit(**_JIT)
 def _larger(a, b):  # pragma: no cover - compiled
     """The larger of two numbers, NaN if either is."""
     if np.isnan(a) or a > b:
@@ -305,9 +276,11 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
                  max_iterations, history):  # pragma: no cover - compiled
     """The Newton loop of one load step of a small model of beams alone, compiled
     whole: ``iteration._FusedIteration``'s passes (``_gather_ends``, the element
-    loop, :func:`_beam_residual` with the test of :func:`_residual_test`;
-    :func:`_beam_rhs`, the planned band sweep, :func:`_beam_update`) and the
-    acceptance of :func:`_accepted`, in the order of ``newton._newton``.
+    loop, :func:`_beam_residual` with the test of :func:`_residual_test`; the
+    right-hand side, the planned band sweep, the recovery and update of
+    :func:`_update_state`) and the acceptance of :func:`_accepted`, in the
+    order of ``newton._newton``; it calls the kernels the general path calls
+    (so that a first run finds them compiled, by it or by the compile helper).
 
     ``state`` the six arrays of the state to start from (left as they are),
     ``test`` the scalars of :func:`_residual_test` from ``dl_force_scale`` to
@@ -324,6 +297,7 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
     dl_f, dl_m, size, force_tol, moment_tol, displacement_tol, rotation_tol, xmax, Lmin = test
     F_dead, dofs, g, free, targets = residual
     f, X = loop[17], loop[18]  # after the static (5), ends (9), compliance, g, K
+    _, no_rate, coef, xs = update
     dr = 0.0
     dt = 0.0
     for it in range(max_iterations + 1):
@@ -343,17 +317,29 @@ def _beam_newton(state, gather, loop, loop_tail, residual, F, R, norms, parts, s
             return 0, it, dr, dt, 0, worst, state
         if it == max_iterations:
             return 4, it, dr, dt, 0, worst, state
-        _beam_rhs(R, g, f, dofs, fd, rhs, xt)
+        # the right-hand side of iteration._increment without prescribed
+        # increments, -R + sum (g - f), its free rows into xt[0]
+        for i in range(R.shape[0]):
+            rhs[i] = -R[i]
+        _scatter_rows(rhs, dofs, g, f, True)
+        for i in range(fd.shape[0]):
+            xt[0, i] = rhs[fd[i]]
         info = _sweep_factor(*sweep_head, xt, *sweep_tail)
         if info != 0:
             return 2, it, dr, dt, info, worst, state
         _sweep_back(*back_sizes, xt, *back_ring)
+        for i in range(fd.shape[0]):
+            if not np.isfinite(xt[0, i]):
+                return 3, it, dr, dt, 0, worst, state
+        for i in range(dx.shape[0]):
+            dx[i] = 0.0
+        for i in range(fd.shape[0]):
+            dx[fd[i]] = xt[0, i]
+        # the recovery and update of iteration._recover
         r1, q1 = np.empty_like(r), np.empty_like(q)
         strain1, curvature1 = np.empty_like(strain), np.empty_like(curvature)
         force1, moment1 = np.empty_like(force), np.empty_like(moment)
-        finite, dr, dt = _beam_update(xt, fd, dx, r, q, strain, curvature, force, moment, X,
-                                      *update, r1, q1, strain1, curvature1, force1, moment1)
-        if not finite:
-            return 3, it, dr, dt, 0, worst, state
+        dr, dt = _update_state(r, q, strain, curvature, force, moment, dx, X, dofs, no_rate,
+                               0.0, coef, xs, r1, q1, strain1, curvature1, force1, moment1)
         r, q, strain, curvature, force, moment = r1, q1, strain1, curvature1, force1, moment1
     return 4, max_iterations, dr, dt, 0, 0, (r, q, strain, curvature, force, moment)

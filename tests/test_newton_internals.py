@@ -337,3 +337,22 @@ def test_a_clamp_on_every_beam_holds_every_rigid_mode():
     model2.clamp(model2.beams[0], "start")
     model2.fix(other, "end", ["r^1", "r^2", "r^3", "theta^1", "theta^2"])
     assert "rotation about axis" in _mechanism_message(model2, DiscreteSystem(model2))
+
+
+@pytest.mark.parametrize("lam_state", [None, 0.3])
+def test_a_held_rotation_targets_the_initial_frame(lam_state):
+    # a prescribed rotation of zero (a held rotation) aims at the initial frame
+    # at every load factor: the shortcut of DiscreteSystem.targets gives the
+    # general path's formula, exp(lam 0) o q0 and the shortest rotation to it
+    _, model = _bend(4)
+    beam = model.beams[0]
+    model.prescribe(beam, "end", rotation=[0.0, 0.0, 0.0])
+    comp = DiscreteSystem(model)
+    state = _random_state(comp, np.random.default_rng(3), scale=0.3)
+    node = comp.rot_nodes[0][0]
+    d = comp.targets(0.7, state, lam_state)
+    q0, q = comp.initial.quaternions[:, node], state.quaternions[:, node]
+    qt = rot.multiply(rot.from_rotation_vector(np.zeros(3)), q0)
+    expected = rot.to_rotation_vector(rot.multiply(qt, rot.conjugate(q)), shortest=True)
+    assert np.allclose(d[6 * node + 3:6 * node + 6], expected, rtol=0, atol=1e-15)
+    assert np.linalg.norm(expected) > 0.1  # the random state is off the target

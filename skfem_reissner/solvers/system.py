@@ -253,8 +253,12 @@ class DiscreteSystem:
             node, c = divmod(dof, 6)
             d[dof] = p0[c, node] + lam * val - state.positions[c, node]
         for node, rv in self.rot_nodes:
-            qt = rot.multiply(rot.from_rotation_vector(lam * rv), self.initial.quaternions[:, node])
             q = state.quaternions[:, node]
+            if not rv.any():  # a held rotation: the target is the initial frame
+                dq = rot.multiply(self.initial.quaternions[:, node], rot.conjugate(q))
+                d[6 * node + 3 : 6 * node + 6] = rot.to_rotation_vector(dq, shortest=True)
+                continue
+            qt = rot.multiply(rot.from_rotation_vector(lam * rv), self.initial.quaternions[:, node])
             step = np.zeros(3)
             if lam_state is not None and lam != lam_state:
                 step = (lam - lam_state) * rv

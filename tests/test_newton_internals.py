@@ -356,3 +356,24 @@ def test_a_held_rotation_targets_the_initial_frame(lam_state):
     expected = rot.to_rotation_vector(rot.multiply(qt, rot.conjugate(q)), shortest=True)
     assert np.allclose(d[6 * node + 3:6 * node + 6], expected, rtol=0, atol=1e-15)
     assert np.linalg.norm(expected) > 0.1  # the random state is off the target
+
+
+@pytest.mark.parametrize("loaded", [True, False])
+def test_tolerances_far_below_double_precision_converge_to_round_off(loaded):
+    # tolerance times a scale may underflow (1e-300 of a model without loads):
+    # the test takes the smallest normal double instead of dividing 0 by 0, and
+    # the step converges at the round-off floor; subnormal tolerances, whose
+    # scaled residuals overflow, are refused by name
+    beam = sr.Beam(sr.line_mesh([0, 0, 0], [1, 0, 0], 4), sr.Section(1, 1, 1, 1, 1, 1))
+    model = sr.Model([beam])
+    model.clamp(beam, "start")
+    if loaded:
+        model.force(beam, "end", [0.0, 0.1, 0.0])
+    tight = {name: 1e-300 for name in ("force_tol", "moment_tol", "displacement_tol",
+                                       "rotation_tol")}
+    r = sr.solve(model, **tight)
+    assert r.converged, r.message
+    ref = sr.solve(model)
+    assert np.allclose(r.positions(beam), ref.positions(beam), rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match=r"force_tol must be at least 2\.23e-308.*1e-320"):
+        sr.NewtonSettings(force_tol=1e-320)

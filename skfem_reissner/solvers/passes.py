@@ -17,6 +17,7 @@ from ..math.kernels import _coefficients, _qmul
 #: Round-off allowance: a residual counts as at the floor of double precision
 #: below this many machine epsilons times the magnitudes that enter it.
 ROUNDOFF = 1e3 * np.finfo(float).eps
+_TINY = float(np.finfo(float).tiny)  # the smallest normal double
 
 # ---------------------------------------------------------------------------
 # the rest of a Newton iteration: gathers, sums, norms and the update, each
@@ -220,8 +221,9 @@ def _residual_test(v, lam, dl_force_scale, dl_moment_scale, size, force_tol, mom
     mscale = _larger(_larger(v[1], v[3]), _larger(v[5], abs(lam) * dl_moment_scale))
     fscale = _larger(_larger(fscale, mscale / size), 1e-300)
     mscale = _larger(mscale, fscale * size)
-    tol_f = force_tol * fscale
-    tol_m = moment_tol * mscale
+    # a tolerance far below double precision must not underflow to zero (0 / 0)
+    tol_f = _larger(force_tol * fscale, _TINY)
+    tol_m = _larger(moment_tol * mscale, _TINY)
     parts[0] = v[6] / tol_f
     parts[1] = v[7] / tol_m
     parts[2] = v[8] / tol_f

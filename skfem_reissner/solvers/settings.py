@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 import warnings
 from dataclasses import dataclass
 
@@ -64,7 +65,13 @@ class NewtonSettings:
             object.__setattr__(self, name, value)
 
         for name in ("force_tol", "moment_tol", "displacement_tol", "rotation_tol"):
-            put(name, _checks.real(f"NewtonSettings: {name}", getattr(self, name), positive=True))
+            tol = _checks.real(f"NewtonSettings: {name}", getattr(self, name), positive=True)
+            if tol < sys.float_info.min:  # a subnormal: the scaled residuals overflow
+                raise _checks.InputError(
+                    f"NewtonSettings: {name} must be at least {sys.float_info.min:.3g} (the "
+                    f"smallest normal double; below about 1e-16 the solver converges to "
+                    f"round-off already), got {tol!r}")
+            put(name, tol)
         put("max_iterations", _checks.integer("NewtonSettings: max_iterations",
                                               self.max_iterations, minimum=1))
         put("fast_iterations", _checks.integer("NewtonSettings: fast_iterations",

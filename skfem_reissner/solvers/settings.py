@@ -28,7 +28,10 @@ class NewtonSettings:
         Position increment, relative to the model size (largest extent);
         also the closure mismatch of an element, relative to its length.
     rotation_tol : float
-        Spin increment and closure rotation mismatch (radians).
+        Spin increment and closure rotation mismatch (radians). The four
+        tolerances are at least the smallest normal double (2.2e-308);
+        below about 1e-16 a step converges at the round-off level of its
+        terms (see ``iteration._residual_check``).
     max_iterations : int
         Iterations before a step counts as diverged.
     fast_iterations : int

@@ -157,7 +157,9 @@ def _coarse_beam(beam: Beam, chain: np.ndarray, cpos: np.ndarray):
         bnd = {}
         for name, facets in mesh.boundaries.items():
             cn = node_map[np.asarray(mesh.facets[0, np.asarray(facets)])]
-            bnd[name] = np.flatnonzero(np.isin(coarse.facets[0], cn)).astype(np.int32)
+            # the facets of a chain line mesh are its nodes, in order (every
+            # node of a boundary is kept)
+            bnd[name] = np.unique(cn[cn >= 0]).astype(np.int32)
         coarse = coarse.with_boundaries(bnd)
     if mesh.subdomains:
         sub = {}
@@ -787,7 +789,7 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
     >>> est.available, 1e-4 < est.position < 1e-2
     (True, True)
     """
-    from .settings import NewtonSettings
+    from .settings import DEFAULT_SETTINGS
     from .state import State
     from .system import DiscreteSystem
 
@@ -835,7 +837,7 @@ def estimate_error(result, step: int = -1, order: float = 2.0, settings=None,
             itf_c.history = _history_at(itf_f, itf_c, data.get("history"))
     except EstimateNotAvailable as err:
         return _unavailable(step, lam, order, str(err), t0)
-    settings = settings or NewtonSettings()
+    settings = settings or DEFAULT_SETTINGS
     try:
         state_c, its, ok, R_c, msg = _coarse_solve(comp_c, s0, lam, settings)
     except (np.linalg.LinAlgError, ArithmeticError) as err:

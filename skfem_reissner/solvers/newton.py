@@ -29,7 +29,7 @@ from .iteration import (
     _residual_check,
 )
 from .result import Result
-from .settings import NewtonSettings
+from .settings import DEFAULT_SETTINGS, NewtonSettings
 from .state import State
 from .system import DiscreteSystem, MechanismError, _mechanism_message
 
@@ -228,12 +228,8 @@ def _solve_arguments(model, steps, settings, max_steps, progress, overrides) -> 
     if unknown:
         raise _checks.InputTypeError(
             f"solve: unknown settings {unknown}; NewtonSettings has {sorted(fields)}")
-    base = settings or _DEFAULT_SETTINGS
+    base = settings or DEFAULT_SETTINGS
     return replace(base, **overrides) if overrides else base
-
-
-#: The settings of a solve that is given none (frozen: shared by every such solve).
-_DEFAULT_SETTINGS = NewtonSettings()
 
 
 @with_single_threaded_blas

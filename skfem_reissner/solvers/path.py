@@ -48,7 +48,7 @@ from .newton import (
     _store,
 )
 from .result import Result
-from .settings import NewtonSettings
+from .settings import DEFAULT_SETTINGS, NewtonSettings
 from .system import DiscreteSystem, MechanismError, _mechanism_message
 
 __all__ = ["ArcLengthSettings", "LocatedPoint", "PathPoint", "follow_path", "solve_path"]
@@ -990,7 +990,7 @@ def solve_path(
         raise _checks.InputTypeError(
             f"solve_path: arc must be an ArcLengthSettings, got {type(arc).__name__}")
     _checks.callable_or_none("solve_path: progress", progress)
-    settings = settings or NewtonSettings()
+    settings = settings or DEFAULT_SETTINGS
     arc = arc or ArcLengthSettings()
     fields_n = set(NewtonSettings.__dataclass_fields__)
     fields_a = set(ArcLengthSettings.__dataclass_fields__)

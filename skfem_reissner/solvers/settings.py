@@ -96,3 +96,8 @@ class NewtonSettings:
                 "NewtonSettings: kernel='numpy' is deprecated: the numpy element kernel has "
                 "left the solver and the compiled kernel runs (the same equations); drop the "
                 "argument", FutureWarning, stacklevel=3)
+
+
+#: The settings of a solve that is given none (frozen: one instance serves every
+#: such solve, path and estimate).
+DEFAULT_SETTINGS = NewtonSettings()

@@ -88,9 +88,8 @@ class _FusedIteration:
                 float(lam), test, settings.max_iterations, history)
         except ZeroDivisionError as err:  # as DiscreteSystem.element_system reports it
             err = np.linalg.LinAlgError(f"singular element equations ({err})")
-            return state, 0, False, None, [], (
-                f"singular element equations ({type(err).__name__}: {err})"
-                + comp.conditioning_hint()), None
+            return state, 0, False, None, [], _failure(
+                comp, "singular element equations", f"{type(err).__name__}: {err}"), None
         hist = history[:its + 1].tolist()
         if status == 0:
             return State(*arrays), its, True, R, hist, "converged", None
@@ -99,14 +98,13 @@ class _FusedIteration:
                              np.zeros(nd), None, comp=comp, norms_ready=True)
         lin.worst_at = (_KINDS[worst], int(ka["norms"][1][worst]), float(ka["parts"][worst]))
         if status == 1:
-            message = f"non-finite residual ({lin.worst})" + comp.conditioning_hint()
+            message = _failure(comp, "non-finite residual", lin.worst)
         elif status == 2:
             if info < 0:  # pragma: no cover - argument error
                 raise ValueError(f"band sweep argument {-info} invalid")
-            message = (f"singular tangent (zero pivot at free dof {info - 1})"
-                       + comp.conditioning_hint())
+            message = _failure(comp, "singular tangent", f"zero pivot at free dof {info - 1}")
         elif status == 3:
-            message = "singular tangent (non-finite solution)" + comp.conditioning_hint()
+            message = _failure(comp, "singular tangent", "non-finite solution")
         else:
             message = _no_convergence(comp, lin, hist, (dr, dt), settings)
         return last, its, False, None, hist, message, None
@@ -376,3 +374,10 @@ def _no_convergence(comp: DiscreteSystem, lin, history: list[float], dprev,
     if lin is not None and lin.worst:
         msg += f"; largest residual: {lin.worst}"
     return msg + comp.conditioning_hint()
+
+
+def _failure(comp: DiscreteSystem, what: str, detail: str) -> str:
+    """The words of a failed Newton step, ``what (detail)``, and the conditioning
+    hint of :meth:`DiscreteSystem.conditioning_hint` (both Newton loops word
+    their failures with it)."""
+    return f"{what} ({detail})" + comp.conditioning_hint()

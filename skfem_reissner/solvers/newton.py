@@ -22,6 +22,7 @@ from ..linalg.assembly import SingularMatrixError
 from ..model import Model
 from .iteration import (
     _accept,
+    _failure,
     _increment,
     _linearize,
     _no_convergence,
@@ -67,15 +68,14 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
         except (np.linalg.LinAlgError, ArithmeticError) as err:
             # a diverging iterate can make the element equations singular or
             # their arithmetic fail: a failed step (cut back), not a crash
-            return state, it, False, None, history, (
-                f"singular element equations ({type(err).__name__}: {err})"
-                + comp.conditioning_hint()), None
+            return state, it, False, None, history, _failure(
+                comp, "singular element equations", f"{type(err).__name__}: {err}"), None
         scaled, at_floor, targets, tgt_ok = _residual_check(
             comp, state, lam, lin, settings, lam_from if it == 0 else None)
         history.append(float(scaled))
         if not math.isfinite(scaled):
-            return state, it, False, None, history, (
-                f"non-finite residual ({lin.worst})" + comp.conditioning_hint()), None
+            return state, it, False, None, history, _failure(
+                comp, "non-finite residual", lin.worst), None
         if it > 0 and tgt_ok and _accept(comp, scaled, at_floor, dprev, settings):
             return state, it, True, lin.R, history, "converged", lin.mu
         if it == settings.max_iterations:
@@ -84,8 +84,8 @@ def _newton(comp: DiscreteSystem, state: State, lam: float, settings: NewtonSett
             dx = targets.copy()
             _increment(comp, lin, dx)
         except SingularMatrixError as err:
-            return state, it, False, None, history, (
-                f"singular tangent ({err})" + comp.conditioning_hint()), None
+            return state, it, False, None, history, _failure(
+                comp, "singular tangent", str(err)), None
         state, dprev = _recover(comp, state, lin, dx)
     return state, settings.max_iterations, False, None, history, _no_convergence(
         comp, lin, history, dprev, settings), None

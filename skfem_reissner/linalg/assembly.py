@@ -151,6 +151,15 @@ def block_matvec(blocks: np.ndarray | FactoredBlocks, x: np.ndarray) -> np.ndarr
     return np.einsum("nij,nj->ni", blocks, x)
 
 
+def _entry_pairs(groups: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column indices of every entry of every element matrix, element
+    after element (row-major within each): ``groups`` of ``(nelems, m)`` index
+    arrays, concatenated."""
+    rows = [np.repeat(g, g.shape[1], axis=1).ravel() for g in groups]
+    cols = [np.tile(g, (1, g.shape[1])).ravel() for g in groups]
+    return np.concatenate(rows), np.concatenate(cols)
+
+
 class Assembler:
     """Cached assembly of element matrices on a fixed dof pattern.
 
@@ -245,13 +254,7 @@ class Assembler:
             self._plan_kept = None  # (blocks, planned sweep) of _planned_sweep
             self._absorb = self._absorb_plan()
             return
-        rows, cols = [], []
-        for loc in locs:
-            m = loc.shape[1]
-            rows.append(np.repeat(loc, m, axis=1).ravel())
-            cols.append(np.tile(loc, (1, m)).ravel())
-        rows = np.concatenate(rows)
-        cols = np.concatenate(cols)
+        rows, cols = _entry_pairs(locs)
         keep = (rows >= 0) & (cols >= 0)
         self._keep = keep
         rows, cols = rows[keep], cols[keep]
@@ -281,13 +284,7 @@ class Assembler:
         nodes = [d[:, ::6] // 6 for d in groups if d.size]
         if not nodes or max(int((n.max(axis=1) - n.min(axis=1)).max()) for n in nodes) <= 2:
             return natural
-        rows, cols = [], []
-        for n in nodes:
-            m = n.shape[1]
-            rows.append(np.repeat(n, m, axis=1).ravel())
-            cols.append(np.tile(n, (1, m)).ravel())
-        r = np.concatenate(rows)
-        c = np.concatenate(cols)
+        r, c = _entry_pairs(nodes)
         graph = sp.csr_matrix((np.ones(r.size), (r, c)), shape=(nnodes, nnodes))
         perm = np.asarray(reverse_cuthill_mckee(graph, symmetric_mode=True))
         rank = np.empty(nnodes, dtype=np.int64)
